@@ -1,0 +1,101 @@
+"""Fins: one per unique undirected edge, with seam-aware st and per-fin albedo du/dv.
+
+Rules (FUR-SCHEMA.md):
+- `edges[i]` is oriented as the edge runs in `faces[i, 0]`'s winding;
+- `faces[i]` are the first two faces (in face order) that use the edge, -1 for a boundary;
+  an edge with 3+ faces (non-manifold) keeps its first two: fins fade by the angle between
+  those two faces' normals, and the rest are ignored;
+- `st[2i], st[2i+1]` are the st of the edge's ends as seen from `faces[i, 0]`;
+- `albedo_dudv[i] = (st[2i+1] - st[2i]) / (length_i * fin_tiling)`, and 0 where the
+  edge has zero length (never a division by zero).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FinData:
+    """Fin arrays, as written to `fur:fin*`.
+
+    edges : (e, 2) int64; faces : (e, 2) int64; st : (2e, 2) float64;
+    albedo_dudv : (e, 2) float64; lengths : (e,) float64 (derived, not written).
+    """
+
+    edges: np.ndarray
+    faces: np.ndarray
+    st: np.ndarray
+    albedo_dudv: np.ndarray
+    lengths: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return int(self.edges.shape[0])
+
+    def subset(self, keep: np.ndarray) -> "FinData":
+        k2 = np.repeat(keep, 2)
+        return FinData(self.edges[keep], self.faces[keep], self.st[k2], self.albedo_dudv[keep],
+                       self.lengths[keep])
+
+
+def build_fins(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices: np.ndarray,
+               fin_tiling: float) -> FinData:
+    """Build the fin arrays of a triangle mesh.
+
+    Parameters
+    ----------
+    points : (n, 3) float64
+    faces : (m, 3) int
+    st : (k, 2) float
+    st_indices : (m, 3) int
+    fin_tiling : repeats of the fin texture per stage unit of edge length (> 0)
+
+    Returns
+    -------
+    FinData
+    """
+    m = len(faces)
+    if m == 0:
+        z = np.zeros((0, 2), np.int64)
+        return FinData(z, z.copy(), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
+    f = np.asarray(faces, np.int64)
+    a = f.reshape(-1)
+    b = np.roll(f, -1, axis=1).reshape(-1)
+    n = np.int64(max(len(points), 1))
+    key = np.minimum(a, b) * n + np.maximum(a, b)
+    # One stable sort gives everything: groups of equal keys, in face order within a group.
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    start = np.flatnonzero(np.concatenate([[True], ks[1:] != ks[:-1]]))
+    count = np.diff(np.concatenate([start, [len(ks)]]))
+    row0 = order[start]
+    row1 = np.where(count >= 2, order[np.minimum(start + 1, len(ks) - 1)], -1)
+    edges = np.stack([a[row0], b[row0]], axis=1)
+    fin_faces = np.stack([row0 // 3, np.where(row1 >= 0, row1 // 3, -1)], axis=1)
+    si = np.asarray(st_indices, np.int64).reshape(-1)
+    nxt = (row0 // 3) * 3 + (row0 % 3 + 1) % 3
+    s0, s1 = st[si[row0]], st[si[nxt]]
+    fin_st = np.stack([s0, s1], axis=1).reshape(-1, 2).astype(np.float64)
+    d = points[edges[:, 1]] - points[edges[:, 0]]
+    length = np.sqrt(np.einsum("ij,ij->i", d, d))
+    denom = length * float(fin_tiling)
+    ok = (denom > 0) & np.isfinite(denom)
+    dudv = np.zeros((len(edges), 2))
+    dudv[ok] = (s1[ok] - s0[ok]) / denom[ok, None]
+    return FinData(edges, fin_faces, fin_st, dudv, length)
+
+
+def bald_fins(fins: FinData, density: np.ndarray) -> np.ndarray:
+    """(e,) bool: fins whose both ends sample density 0 in a density map.
+
+    density : (h, w) float, picture order (row 0 = top, t = 1), sampled nearest, clamped to
+        the edge like the albedo it comes from (albedo st does not repeat).
+    """
+    h, w = density.shape
+    s = fins.st
+    col = np.clip(np.floor(s[:, 0] * w), 0, w - 1).astype(np.int64)
+    row = np.clip(np.floor((1.0 - s[:, 1]) * h), 0, h - 1).astype(np.int64)
+    d = density[row, col].reshape(-1, 2)
+    return (d <= 0).all(axis=1)

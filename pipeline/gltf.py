@@ -1,0 +1,181 @@
+"""A small glTF 2.0 / GLB reader: triangle primitives, UVs, normals, base-colour texture.
+
+Why our own: pymeshlab reads the geometry but not the skin, and keeps the embedded texture only
+as an in-memory image; we need the texture bytes, the node transforms and (for animation) the
+skin. The format is JSON plus typed buffers, so numpy reads it directly.
+"""
+from __future__ import annotations
+
+import base64
+import json
+import struct
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+_COMP = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
+_NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
+
+
+def _load(path: Path) -> tuple[dict, list[bytes]]:
+    raw = path.read_bytes()
+    if not raw:
+        raise InputError(path, "file is empty")
+    bin_chunk = None
+    if raw[:4] == b"glTF":
+        if len(raw) < 20:
+            raise InputError(path, "truncated GLB header")
+        _, _, total = struct.unpack_from("<III", raw, 0)
+        if total > len(raw):
+            raise InputError(path, f"truncated GLB: header says {total} bytes, file has {len(raw)}")
+        off, doc = 12, None
+        while off + 8 <= total:
+            clen, ctype = struct.unpack_from("<II", raw, off)
+            chunk = raw[off + 8: off + 8 + clen]
+            if len(chunk) != clen:
+                raise InputError(path, "truncated GLB chunk")
+            if ctype == 0x4E4F534A:
+                doc = chunk
+            elif ctype == 0x004E4942:
+                bin_chunk = chunk
+            off += 8 + clen
+        if doc is None:
+            raise InputError(path, "GLB has no JSON chunk")
+    else:
+        doc = raw
+    try:
+        gltf = json.loads(doc.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise InputError(path, f"not valid glTF JSON ({e})") from None
+    if not isinstance(gltf, dict) or "asset" not in gltf:
+        raise InputError(path, "not a glTF file (no 'asset')")
+    buffers = []
+    for i, b in enumerate(gltf.get("buffers", [])):
+        uri = b.get("uri")
+        if uri is None:
+            if bin_chunk is None:
+                raise InputError(path, f"buffer {i} has no uri and there is no GLB binary chunk")
+            buffers.append(bin_chunk)
+        elif uri.startswith("data:"):
+            buffers.append(base64.b64decode(uri.split(",", 1)[1]))
+        else:
+            f = (path.parent / uri)
+            if not f.is_file():
+                raise InputError(path, f"buffer file not found: {uri}")
+            buffers.append(f.read_bytes())
+    return gltf, buffers
+
+
+def _accessor(gltf, buffers, idx, path) -> np.ndarray:
+    try:
+        acc = gltf["accessors"][idx]
+        dtype = _COMP[acc["componentType"]]
+        ncomp = _NCOMP[acc["type"]]
+        count = int(acc["count"])
+        if "bufferView" not in acc:
+            return np.zeros((count, ncomp), dtype)
+        view = gltf["bufferViews"][acc["bufferView"]]
+        buf = buffers[view["buffer"]]
+        start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+        itemsize = np.dtype(dtype).itemsize * ncomp
+        stride = view.get("byteStride", itemsize)
+        need = start + stride * (count - 1) + itemsize if count else start
+        if need > len(buf) or need > view.get("byteOffset", 0) + view["byteLength"]:
+            raise InputError(path, f"accessor {idx} reads past the end of its buffer")
+        arr = np.ndarray((count, ncomp), dtype=dtype, buffer=buf, offset=start,
+                         strides=(stride, np.dtype(dtype).itemsize)).copy()
+    except (KeyError, IndexError, TypeError) as e:
+        raise InputError(path, f"accessor {idx} is malformed ({e})") from None
+    if acc.get("normalized") and dtype != np.float32:
+        arr = arr.astype(np.float64) / np.iinfo(dtype).max
+    return arr
+
+
+def _node_matrix(node) -> np.ndarray:
+    if "matrix" in node:
+        return np.array(node["matrix"], np.float64).reshape(4, 4).T  # column-major
+    t = np.array(node.get("translation", [0, 0, 0]), np.float64)
+    x, y, z, w = node.get("rotation", [0, 0, 0, 1])
+    s = np.array(node.get("scale", [1, 1, 1]), np.float64)
+    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    m = np.eye(4)
+    m[:3, :3] = r * s[None, :]
+    m[:3, 3] = t
+    return m
+
+
+def read_gltf(path: Path) -> list[dict]:
+    """Each triangle primitive of each mesh node, in world space.
+
+    Returns a list of dicts: name, points (n, 3) float64, faces (m, 3) int64, st (n, 2) or None
+    (flipped to USD's t-up convention), normals (n, 3) or None, texture (dict with 'uri' or
+    'data' bytes and 'mime') or None.
+    """
+    gltf, buffers = _load(path)
+    nodes = gltf.get("nodes", [])
+    scene = gltf.get("scenes", [{}])[gltf.get("scene", 0)] if gltf.get("scenes") else {"nodes": list(range(len(nodes)))}
+    out: list[dict] = []
+    stack = [(i, np.eye(4)) for i in scene.get("nodes", [])]
+    seen = set()
+    while stack:  # walks the node tree (a handful of nodes), not geometry
+        ni, parent = stack.pop()
+        if ni in seen or ni >= len(nodes):
+            continue
+        seen.add(ni)
+        node = nodes[ni]
+        world = parent @ _node_matrix(node)
+        stack.extend((c, world) for c in node.get("children", []))
+        if "mesh" not in node:
+            continue
+        mesh = gltf["meshes"][node["mesh"]]
+        for pi, prim in enumerate(mesh.get("primitives", [])):
+            if prim.get("mode", 4) != 4:
+                continue
+            attrs = prim.get("attributes", {})
+            if "POSITION" not in attrs:
+                continue
+            pts = _accessor(gltf, buffers, attrs["POSITION"], path).astype(np.float64)
+            if "indices" in prim:
+                idx = _accessor(gltf, buffers, prim["indices"], path).astype(np.int64).reshape(-1)
+            else:
+                idx = np.arange(len(pts), dtype=np.int64)
+            if idx.size % 3:
+                raise InputError(path, f"mesh {node['mesh']} primitive {pi}: index count {idx.size} is not a multiple of 3")
+            faces = idx.reshape(-1, 3)
+            pts = pts @ world[:3, :3].T + world[:3, 3]
+            if np.linalg.det(world[:3, :3]) < 0:
+                faces = faces[:, ::-1].copy()
+            st = None
+            if "TEXCOORD_0" in attrs:
+                uv = _accessor(gltf, buffers, attrs["TEXCOORD_0"], path).astype(np.float64)
+                st = np.stack([uv[:, 0], 1.0 - uv[:, 1]], axis=1)  # glTF v=0 is the top
+            normals = None
+            if "NORMAL" in attrs:
+                normals = _accessor(gltf, buffers, attrs["NORMAL"], path).astype(np.float64)
+            out.append(dict(name=mesh.get("name") or node.get("name") or f"mesh{node['mesh']}",
+                            points=pts, faces=faces, st=st, normals=normals,
+                            texture=_base_colour(gltf, buffers, prim, path)))
+    return out
+
+
+def _base_colour(gltf, buffers, prim, path):
+    try:
+        mat = gltf["materials"][prim["material"]]
+        tex = gltf["textures"][mat["pbrMetallicRoughness"]["baseColorTexture"]["index"]]
+        img = gltf["images"][tex["source"]]
+    except (KeyError, IndexError, TypeError):
+        return None
+    if "uri" in img:
+        uri = img["uri"]
+        if uri.startswith("data:"):
+            head, payload = uri.split(",", 1)
+            return dict(data=base64.b64decode(payload), mime=head[5:].split(";")[0])
+        return dict(uri=str((path.parent / uri).resolve()))
+    view = gltf["bufferViews"][img["bufferView"]]
+    b = buffers[view["buffer"]]
+    o = view.get("byteOffset", 0)
+    return dict(data=bytes(b[o:o + view["byteLength"]]), mime=img.get("mimeType", "image/png"))

@@ -1,0 +1,172 @@
+"""Ingest: mesh files and USD stages into `MeshData`.
+
+OBJ has our strict reader (objreader.py), glTF/GLB our small reader (gltf.py), PLY/STL/OFF go
+through pymeshlab, USD through pxr. Every path out of here is either a list of valid
+`MeshData` or an `InputError` naming the file and the cause.
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .meshdata import MeshData
+
+MESH_EXTS = {".obj", ".ply", ".stl", ".off", ".gltf", ".glb"}
+USD_EXTS = {".usd", ".usda", ".usdc", ".usdz"}
+_TEX_HINTS = ("albedo", "diffuse", "basecolor", "base_color", "texture", "color", "col")
+_IMG_EXTS = (".png", ".jpg", ".jpeg", ".exr", ".tif", ".tiff", ".tga")
+
+
+def safe_name(name: str) -> str:
+    """A valid USD prim name made from any string."""
+    n = re.sub(r"[^A-Za-z0-9_]", "_", name) or "mesh"
+    return "_" + n if n[0].isdigit() else n
+
+
+def load(path: str | Path, prims: str | None = None) -> list[MeshData]:
+    """Read every mesh in a file.
+
+    Parameters
+    ----------
+    path : mesh file (OBJ, PLY, STL, OFF, glTF, GLB) or USD layer.
+    prims : for USD, a regular expression on prim paths selecting meshes; None selects all.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise InputError(p, "no such file")
+    if not p.is_file():
+        raise InputError(p, "not a file")
+    ext = p.suffix.lower()
+    if ext == ".obj":
+        meshes = [_from_obj(p)]
+    elif ext in (".gltf", ".glb"):
+        meshes = _from_gltf(p)
+    elif ext in (".ply", ".stl", ".off"):
+        meshes = [_from_meshlab(p)]
+    elif ext in USD_EXTS:
+        from .usdread import read_usd_meshes
+        meshes = read_usd_meshes(p, prims)
+    else:
+        raise InputError(p, f"unknown file type '{ext or p.name}' (expected one of "
+                            f"{', '.join(sorted(MESH_EXTS | USD_EXTS))})")
+    if not meshes:
+        raise InputError(p, "contains no triangle mesh")
+    return meshes
+
+
+def corners_to_indexed(wedge: np.ndarray, n_faces: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per-corner values (3m, 2) to unique values (k, 2) and per-corner indices (m, 3)."""
+    w = np.ascontiguousarray(wedge, dtype=np.float64)
+    keys = w.view(np.complex128).reshape(-1)
+    uniq, inv = np.unique(keys, return_inverse=True)
+    st = np.stack([uniq.real, uniq.imag], axis=1)
+    return st, inv.reshape(n_faces, 3).astype(np.int64)
+
+
+def _pair_texture(p: Path) -> str | None:
+    """An albedo next to a mesh that names none: same stem, or stem's first word + a hint."""
+    stem = p.stem.lower()
+    first = re.split(r"[_\-. ]", stem)[0]
+    cands = sorted(x for x in p.parent.iterdir() if x.suffix.lower() in _IMG_EXTS)
+    for x in cands:
+        if x.stem.lower() == stem:
+            return str(x.resolve())
+    for x in cands:
+        s = x.stem.lower()
+        if s.startswith(first) and any(h in s for h in _TEX_HINTS):
+            return str(x.resolve())
+    return None
+
+
+def _from_obj(p: Path) -> MeshData:
+    from .objreader import read_mtl_albedo, read_obj
+    d = read_obj(p)
+    albedo = None
+    for lib in d["mtllib"]:
+        albedo = read_mtl_albedo(p.parent / lib)
+        if albedo:
+            break
+    if albedo is None and d["st"] is not None:
+        albedo = _pair_texture(p)
+    if albedo is not None and not Path(albedo).is_file():
+        d["notes"].append(f"albedo texture {albedo} not found: ignored")
+        albedo = None
+    return MeshData(points=d["points"], faces=d["faces"], st=d["st"], st_indices=d["st_indices"],
+                    albedo=albedo, name=safe_name(p.stem), source=str(p), up_axis="Y",
+                    meters_per_unit=0.01, extra={"notes": d["notes"], "polygons": d["polygons"]})
+
+
+def _from_gltf(p: Path) -> list[MeshData]:
+    from .gltf import read_gltf
+    out = []
+    for d in read_gltf(p):
+        st = d["st"]
+        extra: dict = {"notes": []}
+        albedo = None
+        tex = d["texture"]
+        if tex and "uri" in tex:
+            albedo = tex["uri"] if Path(tex["uri"]).is_file() else None
+        elif tex:
+            extra["albedo_data"] = tex["data"]
+            extra["albedo_mime"] = tex["mime"]
+        out.append(MeshData(points=d["points"], faces=d["faces"].astype(np.int64),
+                            st=st, st_indices=None if st is None else d["faces"].astype(np.int64),
+                            normals=d["normals"], albedo=albedo, name=safe_name(d["name"]),
+                            source=f"{p}:{d['name']}", up_axis="Y", meters_per_unit=1.0, extra=extra))
+    return out
+
+
+def _header_counts(p: Path) -> tuple[int | None, int | None]:
+    """Vertex and face counts a PLY/OFF/STL header declares (None where it declares none)."""
+    ext = p.suffix.lower()
+    head = p.open("rb").read(1 << 16)
+    if ext == ".ply":
+        v = re.search(rb"element\s+vertex\s+(\d+)", head)
+        f = re.search(rb"element\s+face\s+(\d+)", head)
+        return (int(v.group(1)) if v else None, int(f.group(1)) if f else None)
+    if ext == ".off":
+        toks = re.sub(rb"#[^\n]*", b"", head).split()
+        if toks and toks[0].endswith(b"OFF"):
+            toks = toks[1:]
+        try:
+            return int(toks[0]), int(toks[1])
+        except (IndexError, ValueError):
+            raise InputError(p, "OFF header has no vertex and face counts") from None
+    if ext == ".stl" and not head.lstrip().startswith(b"solid") and len(head) >= 84:
+        return None, int(np.frombuffer(head[80:84], "<u4")[0])
+    return None, None
+
+
+def _from_meshlab(p: Path) -> MeshData:
+    import pymeshlab
+    if p.stat().st_size == 0:
+        raise InputError(p, "file is empty")
+    nv_decl, nf_decl = _header_counts(p)
+    ms = pymeshlab.MeshSet()
+    try:
+        ms.load_new_mesh(str(p))
+    except pymeshlab.PyMeshLabException as e:
+        msg = " ".join(str(e).split())
+        raise InputError(p, f"could not be read: {msg}") from None
+    m = ms.current_mesh()
+    pts = np.ascontiguousarray(m.vertex_matrix(), dtype=np.float64)
+    faces = np.ascontiguousarray(m.face_matrix(), dtype=np.int64)
+    # pymeshlab drops bad records without a word: compare with what the header promised.
+    if nv_decl is not None and p.suffix.lower() != ".stl" and len(pts) < nv_decl:
+        raise InputError(p, f"{nv_decl - len(pts)} of {nv_decl} vertices could not be read "
+                            "(NaN/Inf or malformed records)")
+    if nf_decl is not None and faces.shape[0] < nf_decl:
+        raise InputError(p, f"{nf_decl - faces.shape[0]} of {nf_decl} faces could not be read "
+                            "(index out of range or malformed records)")
+    st = st_idx = None
+    if m.has_wedge_tex_coord():
+        st, st_idx = corners_to_indexed(m.wedge_tex_coord_matrix(), faces.shape[0])
+    elif m.has_vertex_tex_coord():
+        st, st_idx = np.asarray(m.vertex_tex_coord_matrix(), np.float64), faces.copy()
+    albedo = _pair_texture(p) if st is not None else None
+    return MeshData(points=pts, faces=faces, st=st, st_indices=st_idx, albedo=albedo,
+                    name=safe_name(p.stem), source=str(p), up_axis="Y", meters_per_unit=0.01,
+                    extra={"notes": []})

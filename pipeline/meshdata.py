@@ -1,0 +1,96 @@
+"""`MeshData`: the one array type the geometry stages pass along."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .errors import InputError
+
+
+@dataclass(frozen=True)
+class MeshData:
+    """A triangle mesh with optional face-varying texture coordinates.
+
+    Attributes
+    ----------
+    points : (n, 3) float64
+        Positions in stage units (any transform already applied).
+    faces : (m, 3) int64
+        Point indices per triangle, counter-clockwise seen from outside.
+    st : (k, 2) float64 or None
+        Texture coordinates, USD convention (t = 0 at the bottom of the picture).
+    st_indices : (m, 3) int64 or None
+        Per-corner index into `st`; seams are corners of one point with different st.
+    normals : (n, 3) float64 or None
+        Normals read from the file (informative; extrusion normals are recomputed).
+    albedo : str or None
+        Path of the albedo (base colour) texture, absolute.
+    name : str
+        A USD-safe prim name.
+    source : str
+        Where it came from: the file, and the prim path for USD input.
+    up_axis : str
+        "Y" or "Z".
+    meters_per_unit : float
+    """
+
+    points: np.ndarray
+    faces: np.ndarray
+    st: np.ndarray | None = None
+    st_indices: np.ndarray | None = None
+    normals: np.ndarray | None = None
+    albedo: str | None = None
+    name: str = "mesh"
+    source: str = ""
+    up_axis: str = "Y"
+    meters_per_unit: float = 0.01
+    extra: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self):
+        check_mesh_arrays(self)
+
+    @property
+    def n_points(self) -> int:
+        return int(self.points.shape[0])
+
+    @property
+    def n_faces(self) -> int:
+        return int(self.faces.shape[0])
+
+    @property
+    def has_st(self) -> bool:
+        return self.st is not None and self.st_indices is not None
+
+    def with_(self, **changes) -> "MeshData":
+        return replace(self, **changes)
+
+
+def check_mesh_arrays(m: MeshData) -> None:
+    """Raise InputError naming the source if the arrays are not a usable mesh."""
+    src = m.source or m.name
+    p, f = m.points, m.faces
+    if p.ndim != 2 or p.shape[1] != 3 or p.dtype != np.float64:
+        raise InputError(src, f"points must be (n, 3) float64, got {p.shape} {p.dtype}")
+    if f.ndim != 2 or f.shape[1] != 3 or f.dtype.kind not in "iu":
+        raise InputError(src, f"faces must be (m, 3) int, got {f.shape} {f.dtype}")
+    if not np.isfinite(p).all():
+        bad = int((~np.isfinite(p)).any(axis=1).sum())
+        raise InputError(src, f"{bad} point(s) have NaN or Inf coordinates")
+    if f.size and (f.min() < 0 or f.max() >= len(p)):
+        raise InputError(src, f"face index out of range: indices span {f.min()}..{f.max()}, "
+                              f"but there are {len(p)} points")
+    if (m.st is None) != (m.st_indices is None):
+        raise InputError(src, "st and st_indices must be given together")
+    if m.st is not None:
+        st, si = m.st, m.st_indices
+        if st.ndim != 2 or st.shape[1] != 2:
+            raise InputError(src, f"st must be (k, 2), got {st.shape}")
+        if si.shape != f.shape:
+            raise InputError(src, f"st_indices must be {f.shape} like faces, got {si.shape}")
+        if not np.isfinite(st).all():
+            bad = int((~np.isfinite(st)).any(axis=1).sum())
+            raise InputError(src, f"{bad} texture coordinate(s) are NaN or Inf")
+        if si.size and (si.min() < 0 or si.max() >= len(st)):
+            raise InputError(src, f"texture coordinate index out of range: {si.min()}..{si.max()}"
+                                  f" for {len(st)} coordinates")

@@ -1,0 +1,65 @@
+"""Smooth extrusion normals: angle-weighted, one per position, never zero or NaN."""
+from __future__ import annotations
+
+import numpy as np
+
+from .params import TOL
+
+
+def _unit(v: np.ndarray, tiny: float = TOL.tiny) -> tuple[np.ndarray, np.ndarray]:
+    """Row-normalize v (k, 3); rows shorter than `tiny` come back zero. Returns (unit, ok mask)."""
+    n = np.linalg.norm(v, axis=1)
+    ok = np.isfinite(n) & (n > tiny)
+    out = np.zeros_like(v)
+    out[ok] = v[ok] / n[ok, None]
+    return out, ok
+
+
+def vertex_normals(points: np.ndarray, faces: np.ndarray, up_axis: str = "Y") -> np.ndarray:
+    """Angle-weighted vertex normals for shell and fin extrusion.
+
+    Normals are per position, so they are never split at creases or UV seams: split normals
+    would tear the shells apart at hard edges.
+
+    Fallbacks, in order, for a vertex whose angle-weighted sum vanishes (all its faces
+    degenerate, or opposite faces cancelling): the area-weighted sum of its face normals; the
+    direction from the mesh centre to the vertex; the stage's up axis.
+
+    Parameters
+    ----------
+    points : (n, 3) float64
+    faces : (m, 3) int
+    up_axis : "Y" or "Z"
+
+    Returns
+    -------
+    (n, 3) float64, unit length, finite.
+    """
+    n = len(points)
+    up = np.array([0.0, 0.0, 1.0]) if up_axis == "Z" else np.array([0.0, 1.0, 0.0])
+    if n == 0:
+        return np.zeros((0, 3))
+    centre = (points.max(axis=0) + points.min(axis=0)) * 0.5
+    acc = np.zeros((n, 3))
+    area = np.zeros((n, 3))
+    if len(faces):
+        p = points[faces] - centre  # relative coordinates keep precision far from the origin
+        e = [p[:, (c + 1) % 3] - p[:, c] for c in range(3)]
+        fn = np.cross(e[0], -e[2])
+        fu, _ = _unit(fn)
+        flat = faces.reshape(-1)
+        for c in range(3):  # three corners, each vectorized over all faces
+            a, b = e[c], -e[(c + 2) % 3]
+            ang = np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
+            w = fu * ang[:, None]
+            for k in range(3):
+                acc[:, k] += np.bincount(faces[:, c], weights=w[:, k], minlength=n)
+                area[:, k] += np.bincount(faces[:, c], weights=fn[:, k], minlength=n)
+        del flat
+    out, ok = _unit(acc)
+    if not ok.all():
+        alt, ok2 = _unit(area[~ok])
+        rad, ok3 = _unit(points[~ok] - centre)
+        fb = np.where(ok2[:, None], alt, np.where(ok3[:, None], rad, up[None, :]))
+        out[~ok] = fb
+    return out

@@ -1,0 +1,198 @@
+"""A strict, vectorized Wavefront OBJ reader.
+
+Why our own and not pymeshlab's: pymeshlab silently drops vertices with NaN coordinates and
+faces with out-of-range indices (measured), and it loses the authored `vt` indices that carry
+the UV seams. This reader keeps both and refuses bad files with a message naming the cause.
+It works on the file's bytes with numpy: no Python loop over lines, vertices or faces.
+"""
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .topology import triangulate_polygons
+
+_SP, _NL, _SLASH = 32, 10, ord("/")
+
+
+def _select_lines(buf: np.ndarray, starts, ends, sel, skip: int) -> tuple[np.ndarray, int]:
+    """Concatenate the selected lines (minus their `skip`-byte keyword), each ending in '\\n'."""
+    s = starts[sel] + skip
+    e = ends[sel]
+    s = np.minimum(s, e)
+    mark = np.zeros(len(buf) + 1, np.int32)
+    # line starts and ends are distinct, so plain fancy-index updates are exact here
+    mark[s] += 1
+    mark[e + 1] -= 1  # e is the newline: keep it
+    mask = np.cumsum(mark[:-1]) > 0
+    return buf[mask], int(sel.sum())
+
+
+def _tokens(sub: np.ndarray, sep_mask: np.ndarray):
+    """Token starts and the line of each byte, for a buffer of '\\n'-terminated lines."""
+    is_tok = ~sep_mask
+    prev_sep = np.concatenate([[True], sep_mask[:-1]])
+    tok_start = np.flatnonzero(is_tok & prev_sep)
+    line_of_byte = np.cumsum(np.concatenate([[0], (sub[:-1] == _NL)]))
+    return tok_start, line_of_byte
+
+
+def _parse(text: bytes, dtype, expected: int, path, what: str) -> np.ndarray:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            vals = np.fromstring(text, dtype=dtype, sep=" ")  # noqa: NPY201 (text mode is supported)
+        except ValueError:
+            vals = np.zeros(0, dtype)
+    if vals.size != expected:
+        raise InputError(path, f"could not parse the {what} records (a value is not a number, "
+                               f"near value {vals.size + 1} of {expected})")
+    return vals
+
+
+def _numbers_per_line(buf, starts, ends, sel, skip, dtype, path, what):
+    """Values of the selected lines and the number of values on each line."""
+    sub, nlines = _select_lines(buf, starts, ends, sel, skip)
+    if nlines == 0:
+        return np.zeros(0, dtype), np.zeros(0, np.int64), sub
+    sep = (sub == _SP) | (sub == _NL)
+    tok_start, line_of_byte = _tokens(sub, sep)
+    per_line = np.bincount(line_of_byte[tok_start], minlength=nlines).astype(np.int64)
+    vals = _parse(sub.tobytes(), dtype, int(per_line.sum()), path, what)
+    return vals, per_line, sub
+
+
+def read_obj(path: Path) -> dict:
+    """Read an OBJ file.
+
+    Returns
+    -------
+    dict with points (n, 3) float64, faces (m, 3) int64, st (k, 2) float64 or None,
+    st_indices (m, 3) int64 or None, mtllib (list of str), polygons (int: source polygon count),
+    notes (list of str).
+    """
+    data = path.read_bytes()
+    if not data.strip():
+        raise InputError(path, "file is empty")
+    if b"\x00" in data[:4096]:
+        raise InputError(path, "not a text OBJ file (binary data)")
+    buf = np.frombuffer(data + b"\n", np.uint8).copy()
+    buf[(buf == 13) | (buf == 9)] = _SP
+    nl = np.flatnonzero(buf == _NL)
+    starts = np.concatenate([[0], nl[:-1] + 1])
+    ends = nl
+    n = len(buf) - 1
+    c0 = buf[np.minimum(starts, n)]
+    c1 = buf[np.minimum(starts + 1, n)]
+    c2 = buf[np.minimum(starts + 2, n)]
+    long1 = ends - starts >= 2
+    long2 = ends - starts >= 3
+    is_v = long1 & (c0 == ord("v")) & (c1 == _SP)
+    is_vt = long2 & (c0 == ord("v")) & (c1 == ord("t")) & (c2 == _SP)
+    is_f = long1 & (c0 == ord("f")) & (c1 == _SP)
+    notes: list[str] = []
+
+    vv, vcount, _ = _numbers_per_line(buf, starts, ends, is_v, 2, np.float64, path, "vertex (v)")
+    if np.any(vcount < 3):
+        raise InputError(path, f"a vertex record has fewer than 3 coordinates "
+                               f"(record {int(np.argmax(vcount < 3)) + 1})")
+    voff = np.concatenate([[0], np.cumsum(vcount)[:-1]]).astype(np.int64)
+    points = np.stack([vv[voff], vv[voff + 1], vv[voff + 2]], axis=1) if vcount.size else np.zeros((0, 3))
+
+    tv, tcount, _ = _numbers_per_line(buf, starts, ends, is_vt, 3, np.float64, path, "texture (vt)")
+    if np.any(tcount < 2):
+        # 1D texture coordinates exist in the spec; we need two.
+        tcount_ok = False
+    else:
+        tcount_ok = True
+    toff = np.concatenate([[0], np.cumsum(tcount)[:-1]]).astype(np.int64)
+    st = (np.stack([tv[toff], tv[toff + 1]], axis=1) if tcount.size and tcount_ok else None)
+
+    # Faces: groups "v", "v/t", "v//n", "v/t/n" separated by spaces.
+    fsub, nflines = _select_lines(buf, starts, ends, is_f, 2)
+    if nflines == 0:
+        return dict(points=points, faces=np.zeros((0, 3), np.int64), st=None, st_indices=None,
+                    mtllib=_mtllibs(data), polygons=0, notes=notes)
+    sep = (fsub == _SP) | (fsub == _NL)
+    grp_start, line_of_byte = _tokens(fsub, sep)
+    groups_per_line = np.bincount(line_of_byte[grp_start], minlength=nflines).astype(np.int64)
+    is_grp = np.zeros(len(fsub), bool)
+    is_grp[grp_start] = True
+    grp_of_byte = np.cumsum(is_grp) - 1
+    fsep = sep | (fsub == _SLASH)
+    fld_start, _ = _tokens(fsub, fsep)
+    grp_of_fld = grp_of_byte[fld_start]
+    nfld = np.bincount(grp_of_fld, minlength=len(grp_start))
+    dbl = np.flatnonzero((fsub[:-1] == _SLASH) & (fsub[1:] == _SLASH))
+    has_dbl = np.zeros(len(grp_start), bool)
+    has_dbl[grp_of_byte[dbl]] = True
+    ftext = fsub.copy()
+    ftext[ftext == _SLASH] = _SP
+    fv = _parse(ftext.tobytes(), np.int64, int(nfld.sum()), path, "face (f)")
+    goff = np.concatenate([[0], np.cumsum(nfld)[:-1]]).astype(np.int64)
+    if np.any(nfld == 0):
+        raise InputError(path, "a face record has an empty vertex reference")
+
+    # Resolve 1-based and negative (relative) indices against the records seen so far.
+    f_line = np.flatnonzero(is_f)
+    v_before = np.cumsum(is_v)[f_line][line_of_byte[grp_start]]
+    t_before = np.cumsum(is_vt)[f_line][line_of_byte[grp_start]]
+    vi = fv[goff]
+    if np.any(vi == 0):
+        raise InputError(path, "a face uses vertex index 0 (OBJ indices start at 1)")
+    vi = np.where(vi < 0, v_before + vi, vi - 1)
+    has_t = (nfld >= 2) & ~has_dbl
+    ti = np.where(has_t, fv[np.minimum(goff + 1, fv.size - 1)], 0)
+    ti = np.where(ti < 0, t_before + ti, ti - 1)
+
+    corners, _ = triangulate_polygons(groups_per_line, vi)
+    faces = vi[corners]
+    if faces.size and (faces.min() < 0 or faces.max() >= len(points)):
+        bad = faces.max() + 1 if faces.max() >= len(points) else faces.min() + 1
+        raise InputError(path, f"face index out of range: vertex {bad} referenced, "
+                               f"but the file has {len(points)} vertices")
+    st_indices = None
+    if st is not None and has_t.all():
+        st_indices = ti[corners]
+        if st_indices.size and (st_indices.min() < 0 or st_indices.max() >= len(st)):
+            raise InputError(path, f"texture index out of range (the file has {len(st)} vt records)")
+    elif st is not None and has_t.any():
+        notes.append("some faces have texture coordinates and some do not: st ignored")
+        st = None
+    elif st is not None:
+        st = None  # vt records that no face uses
+    if np.any(groups_per_line < 3):
+        notes.append(f"{int((groups_per_line < 3).sum())} face record(s) with fewer than 3 vertices skipped")
+    return dict(points=points, faces=faces, st=st, st_indices=st_indices, mtllib=_mtllibs(data),
+                polygons=int(nflines), notes=notes)
+
+
+def _mtllibs(data: bytes) -> list[str]:
+    out = []
+    pos = data.find(b"mtllib")
+    while pos != -1:
+        if pos == 0 or data[pos - 1:pos] in (b"\n", b"\r"):
+            end = data.find(b"\n", pos)
+            line = data[pos + 6: end if end != -1 else None].strip()
+            if line:
+                out.append(line.decode("utf-8", "replace"))
+        pos = data.find(b"mtllib", pos + 6)
+    return out
+
+
+def read_mtl_albedo(mtl: Path) -> str | None:
+    """The first `map_Kd` texture named in a .mtl file, resolved next to it."""
+    try:
+        text = mtl.read_text(errors="replace")
+    except OSError:
+        return None
+    for line in text.splitlines():
+        parts = line.strip().split()
+        if len(parts) >= 2 and parts[0] == "map_Kd":
+            # Options (-bm 1 ...) may precede the file name: the name is the last token.
+            tex = (mtl.parent / parts[-1]).resolve()
+            return str(tex)
+    return None

@@ -1,0 +1,137 @@
+"""Parameterize: keep valid input st, else unwrap with xatlas; report distortion; fur tiling."""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .meshdata import MeshData
+from .params import TOL
+from .topology import bbox_diagonal, face_areas_doubled
+
+
+@dataclass(frozen=True)
+class UVReport:
+    """How st was obtained and how good it is.
+
+    area_ratio_spread : p95 / p5 of (st area / 3D area) over faces (1 = no area distortion).
+    angle_distortion_deg : mean |3D corner angle - st corner angle|, degrees.
+    """
+
+    source: str                 # "input" or "xatlas"
+    reason: str                 # why input st was kept or replaced
+    charts: int
+    degenerate_share: float
+    flipped_share: float
+    mirrored_charts: int
+    area_ratio_spread: float
+    angle_distortion_deg: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def _signed_st_area(st: np.ndarray, st_idx: np.ndarray) -> np.ndarray:
+    t = st[st_idx]
+    a, b = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    return 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+
+
+def _corner_angles(p: np.ndarray) -> np.ndarray:
+    """(m, 3) corner angles of triangles p (m, 3, d), d = 2 or 3; stable (atan2, no acos)."""
+    out = np.zeros(p.shape[:2])
+    for c in range(3):
+        a = p[:, (c + 1) % 3] - p[:, c]
+        b = p[:, (c + 2) % 3] - p[:, c]
+        if p.shape[2] == 2:
+            cr = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+        else:
+            cr = np.linalg.norm(np.cross(a, b), axis=1)
+        out[:, c] = np.arctan2(cr, np.einsum("ij,ij->i", a, b))
+    return out
+
+
+def st_quality(mesh: MeshData) -> tuple[UVReport, bool, str]:
+    """Measure the mesh's st. Returns (report with source 'input', valid?, reason)."""
+    from .clean import face_components
+    st, si = mesh.st, mesh.st_indices
+    m = mesh.n_faces
+    sa = _signed_st_area(st, si)
+    deg = np.abs(sa) <= TOL.uv_zero_area
+    ncharts, lab = face_components(si, len(st))
+    pos = np.bincount(lab, weights=(sa > 0) & ~deg, minlength=ncharts)
+    neg = np.bincount(lab, weights=(sa < 0) & ~deg, minlength=ncharts)
+    mirrored = int((neg > pos).sum())
+    major = np.where(neg > pos, -1.0, 1.0)[lab]
+    flipped = (~deg) & (np.sign(sa) != major)
+    diag = bbox_diagonal(mesh.points)
+    a3 = face_areas_doubled(mesh.points, mesh.faces) * 0.5
+    good = ~deg & (a3 > TOL.zero_area_relative * diag * diag)
+    if good.sum() >= 1:
+        ratio = np.abs(sa[good]) / a3[good]
+        p5, p95 = np.percentile(ratio, [5, 95])
+        spread = float(p95 / p5) if p5 > 0 else float("inf")
+        ang = np.abs(_corner_angles(mesh.points[mesh.faces][good] - mesh.points.mean(axis=0))
+                     - _corner_angles(st[si][good]))
+        angle = float(np.degrees(ang.mean()))
+    else:
+        spread, angle = float("inf"), 90.0
+    deg_share = float(deg.mean()) if m else 0.0
+    flip_share = float(flipped.mean()) if m else 0.0
+    reason = "input st kept"
+    valid = True
+    if deg_share + flip_share > TOL.uv_bad_share:
+        valid, reason = False, (f"{deg_share:.1%} degenerate and {flip_share:.1%} flipped st triangles "
+                                f"(more than {TOL.uv_bad_share:.0%})")
+    elif not spread <= TOL.uv_ratio_spread:
+        valid, reason = False, f"st area / 3D area varies {spread:.3g}x across faces (limit {TOL.uv_ratio_spread:g}x)"
+    rep = UVReport("input", reason, ncharts, deg_share, flip_share, mirrored,
+                   min(spread, 1e300), angle)
+    return rep, valid, reason
+
+
+def unwrap_xatlas(mesh: MeshData) -> MeshData:
+    """xatlas unwrap written as face-varying st on the original topology (no points duplicated).
+
+    xatlas works in float32, so points are recentred and scaled to a unit box first; st is
+    invariant to that similarity transform.
+    """
+    import xatlas
+    p = mesh.points
+    c = (p.max(axis=0) + p.min(axis=0)) * 0.5
+    s = max(bbox_diagonal(p), TOL.tiny)
+    pos = ((p - c) / s).astype(np.float32)
+    vmap, idx, uvs = xatlas.parametrize(pos, mesh.faces.astype(np.uint32))
+    idx = idx.astype(np.int64)
+    if idx.shape != mesh.faces.shape or not (vmap[idx] == mesh.faces).all():
+        raise RuntimeError("xatlas changed the face list; cannot map its st to the original topology")
+    return mesh.with_(st=uvs.astype(np.float64), st_indices=idx)
+
+
+def parameterize(mesh: MeshData, force_xatlas: bool = False) -> tuple[MeshData, UVReport]:
+    """Keep the input st where valid, else unwrap with xatlas. Returns (mesh with st, report)."""
+    if mesh.n_faces == 0:
+        return mesh, UVReport("none", "no faces", 0, 0.0, 0.0, 0, 1.0, 0.0)
+    if mesh.has_st and not force_xatlas:
+        rep, valid, reason = st_quality(mesh)
+        if valid:
+            return mesh, rep
+    else:
+        reason = "forced by option" if mesh.has_st else "input has no st"
+    out = unwrap_xatlas(mesh)
+    rep, _, _ = st_quality(out)
+    return out, UVReport("xatlas", f"xatlas: {reason}", rep.charts, rep.degenerate_share,
+                         rep.flipped_share, rep.mirrored_charts, rep.area_ratio_spread,
+                         rep.angle_distortion_deg)
+
+
+def fur_tiling(mesh: MeshData, tile_size: float) -> float:
+    """Repeats of the fur tile per st unit so one tile spans `tile_size` stage units.
+
+    The world length of one st unit is sqrt(3D area / st area), over the whole mesh.
+    """
+    a3 = float(face_areas_doubled(mesh.points, mesh.faces).sum() * 0.5)
+    ast = float(np.abs(_signed_st_area(mesh.st, mesh.st_indices)).sum())
+    if not (a3 > 0 and ast > 0 and tile_size > 0):
+        return 1.0
+    return float(np.sqrt(a3 / ast) / tile_size)

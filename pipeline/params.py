@@ -1,0 +1,38 @@
+"""Tolerances and defaults, in one place (units in comments).
+
+Every threshold a stage compares against lives here, so a TD can see and change them
+together; no function hides a magic number.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    # Geometry, relative to the bounding-box diagonal (so results do not change with scale).
+    weld_relative: float = 1e-6          # weld vertices closer than this x diagonal
+    zero_area_relative: float = 1e-12    # a face with area < this x diagonal^2 is zero-area
+    # Texture coordinates.
+    uv_zero_area: float = 1e-12          # st triangle area (st units^2) below this is degenerate
+    uv_bad_share: float = 0.02           # tolerated share of degenerate or flipped st triangles
+    uv_ratio_spread: float = 1e3         # tolerated p95/p5 of st-area / 3D-area over faces
+    # Division guard for unit vectors: a vector shorter than this (relative to its scale) has no
+    # direction and takes a documented fallback instead of being normalized.
+    tiny: float = 1e-300
+    # du/dv agreement with its formula (relative), used by tests and the validator.
+    dudv_rtol: float = 1e-6
+
+
+TOL = Tolerances()
+
+
+@dataclass(frozen=True)
+class GeometryParams:
+    """Options of the geometry half of the pipeline (ingest .. fins)."""
+
+    clean: bool = True
+    weld_relative: float = TOL.weld_relative
+    tile_size: float | None = None        # world size of one fur tile (stage units); None: 1/20 of the diagonal
+    force_xatlas: bool = False            # ignore input st and unwrap anyway
+    drop_bald_fins: bool = False          # drop fins whose both ends have density 0

@@ -1,0 +1,57 @@
+"""Shared fixtures: the ../shared meshes (skipped cleanly where absent) and generated meshes."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = Path(os.environ.get("FURPIPE_SHARED", ROOT.parent / "shared")) / "meshes"
+SHARED_MESHES = sorted(p.name for p in SHARED.glob("*") if p.suffix.lower() in
+                       {".obj", ".ply", ".glb", ".gltf", ".stl", ".off"}) if SHARED.is_dir() else []
+
+
+def shared(name: str) -> Path:
+    p = SHARED / name
+    if not p.is_file():
+        pytest.skip(f"shared mesh {name} not available (no ../shared here)")
+    return p
+
+
+def grid(k: int, with_st: bool = True):
+    """A k x k unit grid in z = 0: points (n, 3), faces (2k^2, 3), st == xy."""
+    x, y = np.meshgrid(np.linspace(0, 1, k + 1), np.linspace(0, 1, k + 1))
+    pts = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], 1)
+    i = np.arange(k * k)
+    v = (i // k) * (k + 1) + i % k
+    f = np.concatenate([np.stack([v, v + 1, v + k + 2], 1), np.stack([v, v + k + 2, v + k + 1], 1)])
+    return pts, f.astype(np.int64), pts[:, :2].copy()
+
+
+def uv_sphere(nu: int = 24, nv: int = 12, r: float = 1.0):
+    """A closed UV sphere with a seam: points, faces, st (k, 2), st_indices (m, 3)."""
+    from furpipe.topology import triangulate_polygons  # noqa: F401 (import check)
+    th = np.linspace(0, np.pi, nv + 1)[1:-1]
+    ph = np.linspace(0, 2 * np.pi, nu, endpoint=False)
+    T, P = np.meshgrid(th, ph, indexing="ij")
+    ring = np.stack([np.sin(T) * np.cos(P), np.sin(T) * np.sin(P), np.cos(T)], -1).reshape(-1, 3)
+    pts = np.concatenate([[[0, 0, 1]], ring, [[0, 0, -1]]]) * r
+    top, bot = 0, len(pts) - 1
+    idx = lambda i, j: 1 + i * nu + (j % nu)  # noqa: E731
+    faces, sti = [], []
+    # st grid with a seam column j = nu duplicated
+    def sid(i, j):
+        return i * (nu + 1) + j
+    st = np.array([[j / nu, 1 - (i + 1) / nv] for i in range(-1, nv) for j in range(nu + 1)])
+    for j in range(nu):
+        faces.append([top, idx(0, j), idx(0, j + 1)]); sti.append([sid(0, j), sid(1, j), sid(1, j + 1)])
+        for i in range(nv - 2):
+            a, b, c, d = idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1)
+            faces += [[a, b, c], [a, c, d]]
+            A, B, C, D = sid(i + 1, j), sid(i + 2, j), sid(i + 2, j + 1), sid(i + 1, j + 1)
+            sti += [[A, B, C], [A, C, D]]
+        faces.append([bot, idx(nv - 2, j + 1), idx(nv - 2, j)])
+        sti.append([sid(nv, j), sid(nv - 1, j + 1), sid(nv - 1, j)])
+    return pts.astype(np.float64), np.array(faces, np.int64), st.astype(np.float64), np.array(sti, np.int64)

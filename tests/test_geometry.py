@@ -1,0 +1,255 @@
+"""Geometry stages on real meshes and generated hard cases."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import SHARED_MESHES, grid, shared, uv_sphere
+
+from furpipe.clean import clean, orientation_conflicts
+from furpipe.errors import InputError
+from furpipe.fins import bald_fins, build_fins
+from furpipe.geometry import build_geometry
+from furpipe.ingest import load
+from furpipe.meshdata import MeshData
+from furpipe.normals import vertex_normals
+from furpipe.params import TOL, GeometryParams
+from furpipe.parameterize import parameterize
+
+
+def reference_edges(faces: np.ndarray) -> set:
+    """Unique undirected edges, computed the slow, obvious way."""
+    return {frozenset((int(a), int(b))) for f in faces for a, b in ((f[0], f[1]), (f[1], f[2]), (f[2], f[0]))}
+
+
+def check_fin_contract(g):
+    m, fins = g.mesh, g.fins
+    assert fins.count == len(reference_edges(m.faces))
+    assert len({frozenset(e) for e in fins.edges.tolist()}) == fins.count
+    assert fins.st.shape == (2 * fins.count, 2)
+    d = m.points[fins.edges[:, 1]] - m.points[fins.edges[:, 0]]
+    length = np.linalg.norm(d, axis=1)
+    s = fins.st.reshape(-1, 2, 2)
+    ok = length > 0
+    expect = (s[ok, 1] - s[ok, 0]) / (length[ok, None] * g.fin_tiling)
+    np.testing.assert_allclose(fins.albedo_dudv[ok], expect, rtol=TOL.dudv_rtol, atol=1e-12)
+    # each fin's face 0 holds the edge in that direction; face 1 holds it reversed or is -1
+    f0 = m.faces[fins.faces[:, 0]]
+    fwd = ((f0 == fins.edges[:, :1]) & (np.roll(f0, -1, axis=1) == fins.edges[:, 1:])).any(axis=1)
+    assert fwd.all()
+    has1 = fins.faces[:, 1] >= 0
+    f1 = m.faces[fins.faces[has1, 1]]
+    e1 = fins.edges[has1]
+    assert ((f1 == e1[:, :1]).any(axis=1) & (f1 == e1[:, 1:]).any(axis=1)).all()
+    for arr in (g.normals, m.st, fins.albedo_dudv, fins.st):
+        assert np.isfinite(arr).all()
+    np.testing.assert_allclose(np.linalg.norm(g.normals, axis=1), 1.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", SHARED_MESHES or ["<none>"])
+def test_shared_mesh_through_geometry(name):
+    path = shared(name)
+    for mesh in load(path):
+        g = build_geometry(mesh)
+        check_fin_contract(g)
+        assert g.mesh.has_st and g.tiling > 0
+
+
+def test_obj_keeps_seams_and_pairs_texture():
+    m = load(shared("spot_triangulated.obj"))[0]
+    assert m.st.shape == (3225, 2) and m.n_points == 2930
+    assert m.albedo.endswith("spot_texture.png")
+    q = load(shared("spot_quadrangulated.obj"))[0]
+    assert q.n_faces == 2 * 2928
+
+
+def test_gltf_flips_t_and_reads_embedded_texture():
+    fox = load(shared("Fox.glb"))[0]
+    assert "albedo_data" in fox.extra and fox.extra["albedo_data"][:4] == b"\x89PNG"
+    g = build_geometry(fox)
+    assert g.mesh.n_points == 290   # welded: closes the unindexed triangles
+    assert g.clean_report.orientable
+
+
+def _mesh(points, faces, st=None, sti=None, **kw):
+    return MeshData(np.asarray(points, np.float64), np.asarray(faces, np.int64),
+                    None if st is None else np.asarray(st, np.float64),
+                    None if sti is None else np.asarray(sti, np.int64), **kw)
+
+
+@pytest.mark.parametrize("offset,scale", [(1e6, 1.0), (0.0, 1e-5), (0.0, 1e5), (1e6, 1e-5)])
+def test_translated_and_scaled_give_same_relative_results(offset, scale):
+    p, f, st, si = uv_sphere()
+    base = build_geometry(_mesh(p, f, st, si))
+    moved = build_geometry(_mesh(p * scale + offset, f, st, si))
+    np.testing.assert_array_equal(base.fins.edges, moved.fins.edges)
+    np.testing.assert_array_equal(base.fins.faces, moved.fins.faces)
+    # the input itself carries float64 rounding of offset * eps, relative to the mesh's size
+    tol = max(1e-6, 100 * np.finfo(float).eps * offset / scale)
+    np.testing.assert_allclose(moved.normals, base.normals, atol=tol)
+    # du/dv is per stage unit: with the tile scaled too, it is unchanged
+    np.testing.assert_allclose(moved.tiling, base.tiling, rtol=max(1e-6, tol))
+    np.testing.assert_allclose(moved.fins.albedo_dudv, base.fins.albedo_dudv, rtol=max(1e-5, tol), atol=1e-9)
+
+
+def test_xatlas_far_from_origin_matches_near():
+    p, f, _ = grid(12)
+    z = np.sin(p[:, 0] * 3)[:, None] * 0.2
+    p = np.concatenate([p[:, :2], z], 1)
+    near, _ = parameterize(_mesh(p, f))
+    far, _ = parameterize(_mesh(p + 1e6, f))
+    assert near.st_indices.max() == far.st_indices.max()  # same charts, same seams
+
+
+def test_slivers_give_finite_normals_and_fins():
+    eps = np.tan(np.radians(1e-5))
+    p = [[0, 0, 0], [1, 0, 0], [0.5, eps, 0], [0.5, -1, 0]]
+    f = [[0, 1, 2], [0, 3, 1]]
+    st = [[0, 0], [1, 0], [0.5, 0.5], [0.5, -0.5]]
+    m = _mesh(p, f, st, f)
+    n = vertex_normals(m.points, m.faces)
+    assert np.isfinite(n).all() and np.allclose(np.linalg.norm(n, axis=1), 1)
+    fins = build_fins(m.points, m.faces, m.st, m.st_indices, 3.0)
+    assert fins.count == 5 and np.isfinite(fins.albedo_dudv).all()
+
+
+def test_zero_area_and_zero_length_edges():
+    p = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 0]]       # point 3 coincides with 0
+    f = [[0, 1, 2], [1, 3, 0]]                                 # second face has zero area
+    m = _mesh(p, f, [[0, 0], [1, 0], [0, 1], [0, 0]], f)
+    fins = build_fins(m.points, m.faces, m.st, m.st_indices, 2.0)
+    assert np.isfinite(fins.albedo_dudv).all()
+    assert (fins.albedo_dudv[fins.lengths == 0] == 0).all()
+    c, rep = clean(m)
+    assert c.n_faces == 1 and dict(((s, w), n) for s, w, n in rep.rows)[("degenerate", "zero-area faces removed")] == 1
+
+
+def test_zero_normal_fallback():
+    # every face degenerate at vertex 3 (a lone point on a line): fallback gives a unit normal
+    p = [[0, 0, 0], [1, 0, 0], [2, 0, 0], [0, 1, 0], [1, 1, 0]]
+    f = [[0, 1, 2], [0, 1, 3], [1, 4, 3]]
+    n = vertex_normals(np.array(p, float), np.array(f))
+    assert np.isfinite(n).all() and np.allclose(np.linalg.norm(n, axis=1), 1)
+
+
+def test_duplicate_vertices_and_faces_are_welded_and_removed():
+    p, f, st = grid(3)
+    p2 = np.concatenate([p, p + 1e-9])                     # every point twice, 1e-9 apart
+    f2 = np.concatenate([f, f + len(p), f[:4]])             # second copy uses the duplicates
+    m = _mesh(p2, f2, np.concatenate([st, st]), np.concatenate([f, f + len(p), f[:4]]))
+    c, rep = clean(m)
+    assert c.n_points == len(p) and c.n_faces == len(f)
+    steps = {s for s, _, _ in rep.rows}
+    assert {"weld tolerance", "duplicate faces"} <= steps or {"weld exact", "duplicate faces"} <= steps
+
+
+def test_weld_never_merges_st_across_a_seam():
+    p, f, st, si = uv_sphere()
+    c, _ = clean(_mesh(p, f, st, si))
+    # the seam column keeps two st per point
+    assert len(c.st) > c.n_points
+    w = c.st[c.st_indices]
+    seam_u = {0.0, 1.0}
+    assert seam_u <= set(np.round(w[..., 0].ravel(), 9))
+
+
+@pytest.mark.parametrize("k", [3, 4])
+def test_edge_shared_by_k_faces(k):
+    # k triangles sharing the edge (0, 1), like pages of a book
+    ang = np.linspace(0, np.pi, k)
+    tips = np.stack([np.zeros(k) + 0.5, np.cos(ang), np.sin(ang)], 1)
+    p = np.concatenate([[[0, 0, 0], [1, 0, 0]], tips])
+    f = np.stack([np.zeros(k, int), np.ones(k, int), np.arange(2, 2 + k)], 1)
+    m = _mesh(p, f, p[:, :2], f)
+    fins = build_fins(m.points, m.faces, m.st, m.st_indices, 1.0)
+    i = np.flatnonzero((np.sort(fins.edges, axis=1) == [0, 1]).all(axis=1))[0]
+    assert fins.faces[i].tolist() == [0, 1]      # the documented rule: first two faces
+    c, rep = clean(m)
+    from furpipe.topology import unique_edges
+    e, inv = unique_edges(c.faces, c.n_points)
+    assert np.bincount(inv).max() <= 2
+    assert c.n_faces == k
+
+
+def test_open_strip_has_boundary_fins():
+    p, f, st = grid(1)
+    p = np.concatenate([p, [[2, 0, 0], [2, 1, 0]]])
+    f = np.concatenate([f, [[1, 4, 5], [1, 5, 3]]])
+    g = build_geometry(_mesh(p, f, p[:, :2], f))
+    check_fin_contract(g)
+    assert (g.fins.faces[:, 1] == -1).sum() == 6
+
+
+def test_moebius_band_is_reported_not_crashed():
+    n = 24
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    pts = []
+    for s in (-0.3, 0.3):
+        pts.append(np.stack([(1 + s * np.cos(t / 2)) * np.cos(t), (1 + s * np.cos(t / 2)) * np.sin(t),
+                             s * np.sin(t / 2)], 1))
+    p = np.concatenate(pts)
+    i = np.arange(n)
+    j = (i + 1) % n
+    # the last quad joins with a half twist: (n-1) -> 0 swaps the two rows
+    a, b, c, d = i, j, np.where(j == 0, i * 0, j + n), i + n
+    c = np.where(j == 0, 0, j + n)
+    b = np.where(j == 0, n, j)
+    f = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    m = _mesh(p, f)
+    c_mesh, rep = clean(m)
+    assert not rep.orientable
+    assert any("non-orientable" in w for _, w, _ in rep.rows)
+    g = build_geometry(m)
+    check_fin_contract(g)
+
+
+def test_single_triangle():
+    g = build_geometry(_mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]]))
+    check_fin_contract(g)
+    assert g.fins.count == 3 and (g.fins.faces[:, 1] == -1).all()
+
+
+def test_every_st_equal_is_replaced_by_xatlas():
+    p, f, st, si = uv_sphere()
+    g = build_geometry(_mesh(p, f, np.full_like(st, 0.5), si))
+    assert g.uv_report.source == "xatlas" and "degenerate" in g.uv_report.reason
+    check_fin_contract(g)
+
+
+def test_no_faces():
+    m = _mesh([[0, 0, 0]], np.zeros((0, 3)))
+    with pytest.raises(InputError, match="no faces"):
+        build_geometry(m)
+    fins = build_fins(m.points, m.faces, np.zeros((0, 2)), np.zeros((0, 3), np.int64), 1.0)
+    assert fins.count == 0
+
+
+def test_nan_and_out_of_range_in_arrays_are_input_errors():
+    with pytest.raises(InputError, match="NaN"):
+        _mesh([[0, 0, np.nan], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], source="x.obj")
+    with pytest.raises(InputError, match="out of range"):
+        _mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 3]])
+    with pytest.raises(InputError, match="texture coordinate"):
+        _mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], [[0, 0], [np.inf, 0], [0, 1]], [[0, 1, 2]])
+
+
+def test_drop_bald_fins():
+    p, f, st = grid(4)
+    fins = build_fins(p, f, st, f, 1.0)
+    dens = np.ones((8, 8))
+    dens[:, :4] = 0    # left half of the picture bald
+    bald = bald_fins(fins, dens)
+    s = fins.st.reshape(-1, 2, 2)
+    assert bald.any() and (~bald).any()
+    assert (s[bald, :, 0] < 0.5 + 1e-9).all()
+
+
+def test_no_clean_option_keeps_input():
+    m = load(shared("bun_zipper_res2.ply"))[0]
+    g = build_geometry(m, GeometryParams(clean=False))
+    assert g.mesh.n_faces == m.n_faces and not g.clean_report.rows
+
+
+def test_orientation_made_coherent():
+    m = load(shared("triple_vierbein.obj"))[0]
+    c, rep = clean(m)
+    assert orientation_conflicts(c.faces, c.n_points) == 0 and rep.orientable
