@@ -1,10 +1,17 @@
 """Clean: weld, drop degenerate and duplicate faces, repair non-manifold parts, orient.
 
-pymeshlab's filters do the welding, duplicate removal, non-manifold repair and coherent
-orientation; st rides along as wedge (per-corner) coordinates, so welding merges positions and
-never st: a UV seam stays a seam. The zero-area test (relative to the bounding-box diagonal)
-and the outward flip of closed components are vectorized numpy, since pymeshlab's null-face
-test is absolute and it has no per-component outward rule.
+pymeshlab's filters weld (exact and within a tolerance), remove null and duplicate faces and
+unreferenced vertices, and split non-manifold vertices. Each face carries its original index
+through them (pymeshlab keeps per-face scalars and corner order), so st indices follow their
+faces: welding merges positions and never st, and a UV seam stays a seam.
+
+Ours, in vectorized numpy, where pymeshlab fell short on the shared meshes (measured):
+- the zero-area test is relative to the bounding-box diagonal (pymeshlab's is absolute);
+- non-manifold edges: pymeshlab's "Split Vertices" repair added 553k vertices to
+  bun_zipper_res2 (8k points), so we detach the third and later faces of such edges;
+- coherent orientation: pymeshlab's re_orient_faces_coherently raised the conflicting edges
+  of bun_zipper_res2 from 15 to 554, so we orient by parity over a spanning forest;
+- outward orientation of each closed component by its signed volume.
 """
 from __future__ import annotations
 
@@ -12,12 +19,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
+from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
 
-from .ingest import corners_to_indexed
 from .meshdata import MeshData
 from .params import TOL
-from .topology import bbox_diagonal, face_areas_doubled, unique_edges
+from .topology import bbox_diagonal, face_areas_doubled, face_components, unique_edges
+
+__all__ = ["CleanReport", "clean", "degenerate_faces", "orientation_conflicts", "face_components",
+           "orient_coherently", "orient_outward", "split_nonmanifold_edges"]
 
 
 @dataclass
@@ -44,208 +53,123 @@ class CleanReport:
 
 
 def degenerate_faces(points: np.ndarray, faces: np.ndarray, rel: float = TOL.zero_area_relative) -> tuple[np.ndarray, np.ndarray]:
-    """Masks (m,) bool of repeated-index faces and of zero-area faces (relative to diagonal^2)."""
+    """Masks (m,) bool of repeated-index faces and of zero-area faces (area <= rel x diagonal^2)."""
     rep = (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2]) | (faces[:, 2] == faces[:, 0])
     diag = bbox_diagonal(points)
     zero = (face_areas_doubled(points, faces) * 0.5 <= rel * diag * diag) & ~rep
     return rep, zero
 
 
+@dataclass(frozen=True)
+class _Manifold:
+    """The two-face edges of a mesh: faces a, b on each side, and whether they agree."""
+
+    fa: np.ndarray
+    fb: np.ndarray
+    same: np.ndarray       # both faces run the edge the same way: one must flip
+    counts: np.ndarray     # faces per unique edge
+    inverse: np.ndarray    # unique edge of each directed edge (3m,)
+
+
+def _manifold_pairs(faces: np.ndarray, n_points: int, topo=None) -> _Manifold:
+    edges, inv = topo if topo is not None else unique_edges(faces, n_points)
+    cnt = np.bincount(inv, minlength=len(edges))
+    f = faces.reshape(-1)
+    start = f
+    rows = np.flatnonzero(cnt[inv] == 2)
+    order = np.argsort(inv[rows], kind="stable")
+    pair = rows[order].reshape(-1, 2)
+    fa, fb = pair[:, 0] // 3, pair[:, 1] // 3
+    same = start[pair[:, 0]] == start[pair[:, 1]]
+    ok = fa != fb
+    return _Manifold(fa[ok], fb[ok], same[ok], cnt, inv)
+
+
 def orientation_conflicts(faces: np.ndarray, n_points: int) -> int:
     """Number of two-face edges that both faces traverse the same way (0 when coherent)."""
     if len(faces) == 0:
         return 0
-    edges, inv = unique_edges(faces, n_points)
-    d = np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2)
-    forward = d[:, 0] < d[:, 1]
-    cnt = np.bincount(inv, minlength=len(edges))
-    fwd = np.bincount(inv, weights=forward, minlength=len(edges))
-    return int(((cnt == 2) & (fwd != 1)).sum())
+    return int(_manifold_pairs(faces, n_points).same.sum())
 
 
-def face_components(faces: np.ndarray, n_points: int) -> tuple[int, np.ndarray]:
-    """Connected components through shared points: (count, (m,) label per face)."""
-    m = len(faces)
-    if m == 0:
-        return 0, np.zeros(0, np.int64)
-    rows = np.repeat(np.arange(m), 3)
-    g = coo_matrix((np.ones(3 * m, np.int8), (rows, faces.reshape(-1))), shape=(m, n_points)).tocsr()
-    # faces joined through points: bipartite graph face <-> point
-    from scipy.sparse import bmat
-    big = bmat([[None, g], [g.T, None]]).tocsr()
-    n, lab = connected_components(big, directed=False)
-    lab_f = lab[:m]
-    _, lab_f = np.unique(lab_f, return_inverse=True)
-    return int(lab_f.max()) + 1, lab_f
-
-
-def orient_coherently(faces: np.ndarray, n_points: int) -> tuple[np.ndarray, int, int]:
+def orient_coherently(faces: np.ndarray, n_points: int, mp: _Manifold | None = None) -> tuple[np.ndarray, int, int]:
     """Flip faces so that neighbours across two-face edges agree.
 
-    A spanning forest of the face graph (through two-face edges) fixes each face's flip as the
-    parity of "same direction" edges on its path to the root (pointer jumping, no Python loop
-    over faces). Per component, the choice that flips fewer faces wins, so authored winding is
-    kept where it was coherent.
+    A spanning forest of the face graph (through two-face edges, preferring edges that already
+    agree) fixes each face's flip as the parity of "same direction" edges on its path to the
+    root (pointer jumping: log2(m) vectorized steps). Per component, the choice that flips
+    fewer faces wins, so authored winding is kept where it was coherent.
 
     Returns (faces (m, 3), faces flipped, edges still in conflict: > 0 means non-orientable).
     """
-    from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
     m = len(faces)
     if m == 0:
         return faces, 0, 0
-    edges, inv = unique_edges(faces, n_points)
-    d = np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2)
-    cnt = np.bincount(inv, minlength=len(edges))
-    rows = np.flatnonzero(cnt[inv] == 2)
-    order = np.argsort(inv[rows], kind="stable")
-    pair = rows[order].reshape(-1, 2)            # the two directed edges of each manifold edge
-    fa, fb = pair[:, 0] // 3, pair[:, 1] // 3
-    same = (d[pair[:, 0], 0] == d[pair[:, 1], 0]).astype(np.int8)  # same direction: must differ in flip
-    ok = fa != fb
-    fa, fb, same = fa[ok], fb[ok], same[ok]
-    # weights 1 (agree) / 2 (same): a spanning forest that prefers agreeing edges
+    mp = mp or _manifold_pairs(faces, n_points)
+    if not mp.same.any():
+        return faces, 0, 0          # already coherent: the common case costs nothing more
+    fa, fb, same = mp.fa, mp.fb, mp.same
     g = coo_matrix(((same + 1).astype(np.float64), (fa, fb)), shape=(m, m)).tocsr()
     g = g + g.T
     t = minimum_spanning_tree(g).tocoo()
+    ncomp, lab = face_components(faces, n_points)
+    roots = np.unique(lab, return_index=True)[1]
+    # one BFS from a virtual node joined to each component's lowest face orients the forest
+    tt = coo_matrix((np.ones(t.nnz + len(roots)),
+                     (np.concatenate([t.row, np.full(len(roots), m)]), np.concatenate([t.col, roots]))),
+                    shape=(m + 1, m + 1)).tocsr()
+    tt = tt + tt.T
+    _, pred = breadth_first_order(tt, m, directed=False, return_predecessors=True)
+    pred = pred[:m]
+    has = (pred >= 0) & (pred < m)
     parent = np.arange(m)
+    parent[has] = pred[has]
     val = np.zeros(m, np.int8)
-    ncomp, lab = connected_components(t, directed=False)
-    if t.nnz:
-        # one BFS from a virtual node joined to each component's lowest face orients the forest
-        roots = np.unique(lab, return_index=True)[1]
-        tt = coo_matrix((np.ones(t.nnz + len(roots)),
-                         (np.concatenate([t.row, np.full(len(roots), m)]), np.concatenate([t.col, roots]))),
-                        shape=(m + 1, m + 1)).tocsr()
-        tt = tt + tt.T
-        _, pred = breadth_first_order(tt, m, directed=False, return_predecessors=True)
-        pred = pred[:m]
-        has = (pred >= 0) & (pred < m)
-        parent[has] = pred[has]
-        w = np.asarray(g[np.flatnonzero(has), pred[has]]).reshape(-1)
-        val[has] = (np.round(w) == 2).astype(np.int8)
-        par = parent.copy()
-        for _ in range(int(np.ceil(np.log2(max(m, 2)))) + 1):  # pointer jumping: log2(m) steps
-            val = val ^ val[par]
-            par = par[par]
-    # keep the majority: invert a component's flips if more than half its faces would flip
+    w = np.asarray(g[np.flatnonzero(has), pred[has]]).reshape(-1)
+    val[has] = (np.round(w) == 2).astype(np.int8)
+    par = parent
+    for _ in range(int(np.ceil(np.log2(max(m, 2)))) + 1):
+        val = val ^ val[par]
+        par = par[par]
     flips_per = np.bincount(lab, weights=val, minlength=ncomp)
     size = np.bincount(lab, minlength=ncomp)
     invert = flips_per * 2 > size
     flip = (val ^ invert[lab].astype(np.int8)).astype(bool)
     out = faces.copy()
     out[flip] = out[flip][:, ::-1]
-    conflicts = int(((flip[fa] ^ flip[fb]) != same.astype(bool)).sum())
+    conflicts = int(((flip[fa] ^ flip[fb]) != same).sum())
     return out, int(flip.sum()), conflicts
 
 
-def orient_outward(points: np.ndarray, faces: np.ndarray, report: CleanReport) -> np.ndarray:
-    """Flip each closed component whose signed volume is negative."""
+def orient_outward(points: np.ndarray, faces: np.ndarray, report: CleanReport,
+                   mp: _Manifold | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Flip each closed component whose signed volume is negative.
+
+    Returns (faces, (m,) bool of faces flipped).
+    """
     ncomp, lab = face_components(faces, len(points))
     report.components = ncomp
+    flipped = np.zeros(len(faces), bool)
     if ncomp == 0:
-        return faces
-    edges, inv = unique_edges(faces, len(points))
-    cnt = np.bincount(inv, minlength=len(edges))
-    open_face = np.zeros(len(faces), bool)
-    open_face[(cnt[inv] != 2).reshape(-1, 3).any(axis=1)] = True
+        return faces, flipped
+    mp = mp or _manifold_pairs(faces, len(points))
+    open_face = (mp.counts[mp.inverse] != 2).reshape(-1, 3).any(axis=1)
     closed = np.bincount(lab, weights=open_face, minlength=ncomp) == 0
-    c = points.mean(axis=0)
-    p = points[faces] - c  # relative to the centroid: keeps precision far from the origin
+    c = (points.max(axis=0) + points.min(axis=0)) * 0.5
+    p = points[faces] - c  # relative to the centre: keeps precision far from the origin
     vol = np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2]))
     comp_vol = np.bincount(lab, weights=vol, minlength=ncomp)
     flip = closed & (comp_vol < 0)
     report.flipped_components = int(flip.sum())
     if flip.any():
-        ff = flip[lab]
+        flipped = flip[lab]
         faces = faces.copy()
-        faces[ff] = faces[ff][:, ::-1]
-        report.add("orient", "faces flipped outward", int(ff.sum()))
-    return faces
+        faces[flipped] = faces[flipped][:, ::-1]
+        report.add("orient", "faces flipped outward", int(flipped.sum()))
+    return faces, flipped
 
 
-def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[MeshData, CleanReport]:
-    """Clean a mesh; returns the new mesh and a report of every change."""
-    import pymeshlab
-
-    rep = CleanReport()
-    pts, faces = mesh.points, mesh.faces.astype(np.int64)
-    if len(faces) == 0:
-        return mesh, rep
-    wedge = mesh.st[mesh.st_indices].reshape(-1, 2) if mesh.has_st else None
-
-    r, z = degenerate_faces(pts, faces)
-    rep.add("degenerate", "repeated-index faces removed", int(r.sum()))
-    rep.add("degenerate", "zero-area faces removed", int(z.sum()))
-    keep = ~(r | z)
-    faces = faces[keep]
-    if wedge is not None:
-        wedge = wedge.reshape(-1, 3, 2)[keep].reshape(-1, 2)
-    if len(faces) == 0:
-        return mesh.with_(faces=faces, st=None, st_indices=None), rep
-
-    # Work relative to the centroid: pymeshlab's tolerances and orientation are then unaffected
-    # by a far-away origin; the offset is added back in float64.
-    centre = (pts.max(axis=0) + pts.min(axis=0)) * 0.5
-    kw = dict(vertex_matrix=pts - centre, face_matrix=faces.astype(np.int32))
-    if wedge is not None:
-        kw["w_tex_coords_matrix"] = wedge
-    ms = pymeshlab.MeshSet()
-    ms.add_mesh(pymeshlab.Mesh(**kw))
-
-    def step(name: str, fn, **params):
-        m = ms.current_mesh()
-        v0, f0 = m.vertex_number(), m.face_number()
-        getattr(ms, fn)(**params)
-        m = ms.current_mesh()
-        rep.add(name, "vertices removed", v0 - m.vertex_number())
-        rep.add(name, "vertices added", m.vertex_number() - v0)
-        rep.add(name, "faces removed", f0 - m.face_number())
-
-    step("weld exact", "meshing_remove_duplicate_vertices")
-    if weld_relative > 0:
-        step("weld tolerance", "meshing_merge_close_vertices",
-             threshold=pymeshlab.PercentageValue(weld_relative * 100.0))
-    step("degenerate", "meshing_remove_null_faces")
-    step("duplicate faces", "meshing_remove_duplicate_faces")
-    step("unreferenced", "meshing_remove_unreferenced_vertices")
-    m = ms.current_mesh()
-    v, f = np.asarray(m.vertex_matrix(), np.float64), np.asarray(m.face_matrix(), np.int64)
-    v2, f2, nsplit = split_nonmanifold_edges(v, f)
-    if nsplit:
-        # pymeshlab's own "Split Vertices" repair detached whole sheets here (553k new
-        # vertices on bun_zipper_res2), so the split is ours: see split_nonmanifold_edges.
-        w = np.asarray(m.wedge_tex_coord_matrix()) if m.has_wedge_tex_coord() else None
-        kw = dict(vertex_matrix=v2, face_matrix=f2.astype(np.int32))
-        if w is not None:
-            kw["w_tex_coords_matrix"] = w
-        ms.add_mesh(pymeshlab.Mesh(**kw))
-        rep.add("non-manifold edges", "edges split", nsplit)
-        rep.add("non-manifold edges", "vertices added", len(v2) - len(v))
-    step("non-manifold vertices", "meshing_repair_non_manifold_vertices")
-    m = ms.current_mesh()
-    out_pts = np.ascontiguousarray(m.vertex_matrix(), np.float64)
-    ml_faces = np.ascontiguousarray(m.face_matrix(), np.int64)
-    # pymeshlab's re_orient_faces_coherently made bun_zipper_res2 worse (15 -> 554 conflicting
-    # edges, measured), so coherent orientation is ours: see orient_coherently.
-    out_faces, nflip, conflicts = orient_coherently(ml_faces, len(out_pts))
-    rep.add("orient", "faces flipped to agree with neighbours", nflip)
-    rep.orientable = conflicts == 0
-    if conflicts:
-        rep.add("orient", "edges left inconsistently oriented (non-orientable surface)", conflicts)
-    out_faces = orient_outward(out_pts, out_faces, rep)
-    st = st_idx = None
-    if wedge is not None and m.has_wedge_tex_coord():
-        w = np.asarray(m.wedge_tex_coord_matrix(), np.float64).reshape(-1, 3, 2)
-        # re-orientation reorders corners; wedges follow pymeshlab's faces, and our outward flip
-        # reversed some: reverse their wedges the same way.
-        flipped = _reversed_rows(ml_faces, out_faces)
-        w[flipped] = w[flipped][:, ::-1]
-        st, st_idx = corners_to_indexed(w.reshape(-1, 2), len(out_faces))
-    out = mesh.with_(points=out_pts + centre, faces=out_faces, st=st, st_indices=st_idx, normals=None)
-    return out, rep
-
-
-def split_nonmanifold_edges(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+def split_nonmanifold_edges(points: np.ndarray, faces: np.ndarray, topo=None) -> tuple[np.ndarray, np.ndarray, int]:
     """Detach the third and later faces (in face order) of every edge with 3+ faces.
 
     Each such face gets its own copies of that edge's two points, so every edge ends with at
@@ -255,7 +179,7 @@ def split_nonmanifold_edges(points: np.ndarray, faces: np.ndarray) -> tuple[np.n
     """
     if len(faces) == 0:
         return points, faces, 0
-    edges, inv = unique_edges(faces, len(points))
+    edges, inv = topo if topo is not None else unique_edges(faces, len(points))
     cnt = np.bincount(inv, minlength=len(edges))
     nm = cnt[inv] > 2
     if not nm.any():
@@ -278,5 +202,78 @@ def split_nonmanifold_edges(points: np.ndarray, faces: np.ndarray) -> tuple[np.n
     return np.concatenate([points, new_pts]), faces, int((cnt > 2).sum())
 
 
-def _reversed_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return (a[:, ::-1] == b).all(axis=1) & ~(a == b).all(axis=1)
+def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[MeshData, CleanReport]:
+    """Clean a mesh; returns the new mesh and a report of every change."""
+    import pymeshlab
+
+    rep = CleanReport()
+    pts, faces = mesh.points, mesh.faces.astype(np.int64)
+    if len(faces) == 0:
+        return mesh, rep
+    r, z = degenerate_faces(pts, faces)
+    rep.add("degenerate", "repeated-index faces removed", int(r.sum()))
+    rep.add("degenerate", "zero-area faces removed", int(z.sum()))
+    orig = np.flatnonzero(~(r | z))          # original face of each face we keep
+    faces = faces[orig]
+    if len(faces) == 0:
+        return mesh.with_(faces=faces, st=None, st_indices=None), rep
+
+    # Relative to the box centre: pymeshlab's float tolerances are then unaffected by a
+    # far-away origin; the offset is added back in float64.
+    centre = (pts.max(axis=0) + pts.min(axis=0)) * 0.5
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=pts - centre, face_matrix=faces.astype(np.int32),
+                               f_scalar_array=orig.astype(np.float64)))
+
+    def step(name: str, fn, **params):
+        m = ms.current_mesh()
+        v0, f0 = m.vertex_number(), m.face_number()
+        getattr(ms, fn)(**params)
+        m = ms.current_mesh()
+        rep.add(name, "vertices removed", v0 - m.vertex_number())
+        rep.add(name, "faces removed", f0 - m.face_number())
+
+    if weld_relative > 0:   # merges exact duplicates too, in one pass
+        step("weld", "meshing_merge_close_vertices",
+             threshold=pymeshlab.PercentageValue(weld_relative * 100.0))
+    else:
+        step("weld", "meshing_remove_duplicate_vertices")
+    step("degenerate", "meshing_remove_null_faces")
+    step("duplicate faces", "meshing_remove_duplicate_faces")
+    step("unreferenced", "meshing_remove_unreferenced_vertices")
+    m = ms.current_mesh()
+    v = np.asarray(m.vertex_matrix(), np.float64)
+    f = np.asarray(m.face_matrix(), np.int64)
+    topo = unique_edges(f, len(v))
+    v2, f2, nsplit = split_nonmanifold_edges(v, f, topo)
+    if nsplit:
+        ms.add_mesh(pymeshlab.Mesh(vertex_matrix=v2, face_matrix=f2.astype(np.int32),
+                                   f_scalar_array=np.asarray(m.face_scalar_array(), np.float64)))
+        rep.add("non-manifold edges", "edges split", nsplit)
+        rep.add("non-manifold edges", "vertices added", len(v2) - len(v))
+    nv = ms.current_mesh().vertex_number()
+    ms.meshing_repair_non_manifold_vertices()
+    m = ms.current_mesh()
+    rep.add("non-manifold vertices", "vertices added", m.vertex_number() - nv)
+    out_pts = np.ascontiguousarray(m.vertex_matrix(), np.float64)
+    out_faces = np.ascontiguousarray(m.face_matrix(), np.int64)
+    src_face = np.asarray(m.face_scalar_array()).round().astype(np.int64)
+    # the edge topology still holds unless a repair above changed the points
+    same_topo = not nsplit and len(out_pts) == len(v) and np.array_equal(out_faces, f)
+    mp = _manifold_pairs(out_faces, len(out_pts), topo if same_topo else None)
+    oriented, nflip, conflicts = orient_coherently(out_faces, len(out_pts), mp)
+    flipped = (oriented != out_faces).any(axis=1)
+    rep.add("orient", "faces flipped to agree with neighbours", nflip)
+    rep.orientable = conflicts == 0
+    if conflicts:
+        rep.add("orient", "edges left inconsistently oriented (non-orientable surface)", conflicts)
+    # flips change no undirected edge: the edge topology above still holds
+    oriented, flipped2 = orient_outward(out_pts, oriented, rep, mp)
+    flipped ^= flipped2
+    st_idx = None
+    if mesh.has_st:
+        st_idx = mesh.st_indices[src_face]
+        st_idx[flipped] = st_idx[flipped][:, ::-1]
+    out = mesh.with_(points=out_pts + centre, faces=oriented, st=mesh.st if mesh.has_st else None,
+                     st_indices=st_idx, normals=None)
+    return out, rep

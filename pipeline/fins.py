@@ -62,28 +62,44 @@ def build_fins(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices
         return FinData(z, z.copy(), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
     f = np.asarray(faces, np.int64)
     a = f.reshape(-1)
-    b = np.roll(f, -1, axis=1).reshape(-1)
+    b = f[:, [1, 2, 0]].reshape(-1)
     n = np.int64(max(len(points), 1))
-    key = np.minimum(a, b) * n + np.maximum(a, b)
+    key = np.minimum(a, b)
+    key *= n
+    key += np.maximum(a, b)
     # One stable sort gives everything: groups of equal keys, in face order within a group.
     order = np.argsort(key, kind="stable")
     ks = key[order]
-    start = np.flatnonzero(np.concatenate([[True], ks[1:] != ks[:-1]]))
-    count = np.diff(np.concatenate([start, [len(ks)]]))
+    newgrp = np.empty(len(ks), bool)
+    newgrp[0] = True
+    np.not_equal(ks[1:], ks[:-1], out=newgrp[1:])
+    start = np.flatnonzero(newgrp)
+    e = len(start)
+    nxt_start = np.empty(e, np.int64)
+    nxt_start[:-1] = start[1:]
+    nxt_start[-1] = len(ks)
     row0 = order[start]
-    row1 = np.where(count >= 2, order[np.minimum(start + 1, len(ks) - 1)], -1)
-    edges = np.stack([a[row0], b[row0]], axis=1)
-    fin_faces = np.stack([row0 // 3, np.where(row1 >= 0, row1 // 3, -1)], axis=1)
+    second = order[np.minimum(start + 1, len(ks) - 1)]
+    row1 = np.where(nxt_start - start >= 2, second, -1)
+    # contiguous 1-D index arrays and np.take: strided fancy indexing costs twice as much here
+    e0 = np.take(a, row0)
+    e1 = np.take(b, row0)
+    face0 = row0 // 3
+    nxt = face0 * 3 + (row0 - face0 * 3 + 1) % 3
     si = np.asarray(st_indices, np.int64).reshape(-1)
-    nxt = (row0 // 3) * 3 + (row0 % 3 + 1) % 3
-    s0, s1 = st[si[row0]], st[si[nxt]]
-    fin_st = np.stack([s0, s1], axis=1).reshape(-1, 2).astype(np.float64)
-    d = points[edges[:, 1]] - points[edges[:, 0]]
+    s0 = np.take(st, np.take(si, row0), axis=0)
+    s1 = np.take(st, np.take(si, nxt), axis=0)
+    d = np.take(points, e1, axis=0)
+    d -= np.take(points, e0, axis=0)
     length = np.sqrt(np.einsum("ij,ij->i", d, d))
     denom = length * float(fin_tiling)
     ok = (denom > 0) & np.isfinite(denom)
-    dudv = np.zeros((len(edges), 2))
-    dudv[ok] = (s1[ok] - s0[ok]) / denom[ok, None]
+    inv = np.divide(1.0, denom, out=np.zeros(e), where=ok)   # 0 for zero-length edges
+    dudv = s1 - s0
+    dudv *= inv[:, None]
+    edges = np.stack([e0, e1], axis=1)
+    fin_faces = np.stack([face0, np.where(row1 >= 0, row1 // 3, -1)], axis=1)
+    fin_st = np.stack([s0, s1], axis=1).reshape(-1, 2)
     return FinData(edges, fin_faces, fin_st, dudv, length)
 
 

@@ -41,25 +41,30 @@ def vertex_normals(points: np.ndarray, faces: np.ndarray, up_axis: str = "Y") ->
         return np.zeros((0, 3))
     centre = (points.max(axis=0) + points.min(axis=0)) * 0.5
     acc = np.zeros((n, 3))
-    area = np.zeros((n, 3))
+    fn = None
     if len(faces):
         p = points[faces] - centre  # relative coordinates keep precision far from the origin
         e = [p[:, (c + 1) % 3] - p[:, c] for c in range(3)]
         fn = np.cross(e[0], -e[2])
         fu, _ = _unit(fn)
-        flat = faces.reshape(-1)
+        w = np.empty((len(faces), 3, 3))
         for c in range(3):  # three corners, each vectorized over all faces
             a, b = e[c], -e[(c + 2) % 3]
             ang = np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
-            w = fu * ang[:, None]
-            for k in range(3):
-                acc[:, k] += np.bincount(faces[:, c], weights=w[:, k], minlength=n)
-                area[:, k] += np.bincount(faces[:, c], weights=fn[:, k], minlength=n)
-        del flat
+            w[:, c] = fu * ang[:, None]
+        # one bincount over (point, component) pairs accumulates every corner at once
+        idx = (np.asarray(faces, np.int64)[:, :, None] * 3 + np.arange(3)).reshape(-1)
+        acc = np.bincount(idx, weights=w.reshape(-1), minlength=3 * n).reshape(n, 3)
     out, ok = _unit(acc)
     if not ok.all():
-        alt, ok2 = _unit(area[~ok])
-        rad, ok3 = _unit(points[~ok] - centre)
-        fb = np.where(ok2[:, None], alt, np.where(ok3[:, None], rad, up[None, :]))
-        out[~ok] = fb
+        bad = np.flatnonzero(~ok)
+        alt = np.zeros((len(bad), 3))
+        if fn is not None:
+            idx = (np.asarray(faces, np.int64)[:, :, None] * 3 + np.arange(3)).reshape(-1)
+            area = np.bincount(idx, weights=np.repeat(fn[:, None, :], 3, axis=1).reshape(-1),
+                               minlength=3 * n).reshape(n, 3)
+            alt = area[bad]
+        alt, ok2 = _unit(alt)
+        rad, ok3 = _unit(points[bad] - centre)
+        out[bad] = np.where(ok2[:, None], alt, np.where(ok3[:, None], rad, up[None, :]))
     return out

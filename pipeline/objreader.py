@@ -18,26 +18,32 @@ from .topology import triangulate_polygons
 _SP, _NL, _SLASH = 32, 10, ord("/")
 
 
-def _select_lines(buf: np.ndarray, starts, ends, sel, skip: int) -> tuple[np.ndarray, int]:
-    """Concatenate the selected lines (minus their `skip`-byte keyword), each ending in '\\n'."""
-    s = starts[sel] + skip
-    e = ends[sel]
-    s = np.minimum(s, e)
-    mark = np.zeros(len(buf) + 1, np.int32)
-    # line starts and ends are distinct, so plain fancy-index updates are exact here
-    mark[s] += 1
-    mark[e + 1] -= 1  # e is the newline: keep it
-    mask = np.cumsum(mark[:-1]) > 0
-    return buf[mask], int(sel.sum())
+def _select_lines(buf: np.ndarray, starts, ends, sel, skip: int) -> tuple[np.ndarray, np.ndarray]:
+    """Concatenate the selected lines, each ending in '\\n', with their keyword blanked.
+
+    Returns the bytes (uint8) and the start offset of each line in them. Only byte-wide masks
+    and per-line arrays are built (a byte-level int64 index would cost 8 bytes per file byte).
+    """
+    lens = ends - starts + 1                       # with the newline
+    mask = np.repeat(sel, lens[: len(sel)])
+    sub = buf[: mask.size][mask]
+    sel_lens = lens[sel]
+    sub_starts = np.zeros(len(sel_lens), np.int64)
+    np.cumsum(sel_lens[:-1], out=sub_starts[1:])
+    for k in range(skip):                          # blank the keyword ("v", "vt", "f")
+        sub[sub_starts + k] = _SP
+    return sub, sub_starts
 
 
-def _tokens(sub: np.ndarray, sep_mask: np.ndarray):
-    """Token starts and the line of each byte, for a buffer of '\\n'-terminated lines."""
-    is_tok = ~sep_mask
-    prev_sep = np.concatenate([[True], sep_mask[:-1]])
-    tok_start = np.flatnonzero(is_tok & prev_sep)
-    line_of_byte = np.cumsum(np.concatenate([[0], (sub[:-1] == _NL)]))
-    return tok_start, line_of_byte
+def _tokens(sub: np.ndarray, sep_mask: np.ndarray, line_starts: np.ndarray):
+    """Start offsets of tokens in `sub` and the line each one is on."""
+    nonsep = ~sep_mask
+    tok = np.empty(len(sub), bool)
+    tok[0] = nonsep[0]
+    np.logical_and(nonsep[1:], sep_mask[:-1], out=tok[1:])
+    tok_start = np.flatnonzero(tok)
+    line = np.searchsorted(line_starts, tok_start, side="right") - 1
+    return tok_start, line
 
 
 def _parse(text: bytes, dtype, expected: int, path, what: str) -> np.ndarray:
@@ -55,14 +61,15 @@ def _parse(text: bytes, dtype, expected: int, path, what: str) -> np.ndarray:
 
 def _numbers_per_line(buf, starts, ends, sel, skip, dtype, path, what):
     """Values of the selected lines and the number of values on each line."""
-    sub, nlines = _select_lines(buf, starts, ends, sel, skip)
+    nlines = int(sel.sum())
     if nlines == 0:
-        return np.zeros(0, dtype), np.zeros(0, np.int64), sub
+        return np.zeros(0, dtype), np.zeros(0, np.int64)
+    sub, sub_starts = _select_lines(buf, starts, ends, sel, skip)
     sep = (sub == _SP) | (sub == _NL)
-    tok_start, line_of_byte = _tokens(sub, sep)
-    per_line = np.bincount(line_of_byte[tok_start], minlength=nlines).astype(np.int64)
+    _, line = _tokens(sub, sep, sub_starts)
+    per_line = np.bincount(line, minlength=nlines).astype(np.int64)
     vals = _parse(sub.tobytes(), dtype, int(per_line.sum()), path, what)
-    return vals, per_line, sub
+    return vals, per_line
 
 
 def read_obj(path: Path) -> dict:
@@ -95,14 +102,14 @@ def read_obj(path: Path) -> dict:
     is_f = long1 & (c0 == ord("f")) & (c1 == _SP)
     notes: list[str] = []
 
-    vv, vcount, _ = _numbers_per_line(buf, starts, ends, is_v, 2, np.float64, path, "vertex (v)")
+    vv, vcount = _numbers_per_line(buf, starts, ends, is_v, 2, np.float64, path, "vertex (v)")
     if np.any(vcount < 3):
         raise InputError(path, f"a vertex record has fewer than 3 coordinates "
                                f"(record {int(np.argmax(vcount < 3)) + 1})")
     voff = np.concatenate([[0], np.cumsum(vcount)[:-1]]).astype(np.int64)
     points = np.stack([vv[voff], vv[voff + 1], vv[voff + 2]], axis=1) if vcount.size else np.zeros((0, 3))
 
-    tv, tcount, _ = _numbers_per_line(buf, starts, ends, is_vt, 3, np.float64, path, "texture (vt)")
+    tv, tcount = _numbers_per_line(buf, starts, ends, is_vt, 3, np.float64, path, "texture (vt)")
     if np.any(tcount < 2):
         # 1D texture coordinates exist in the spec; we need two.
         tcount_ok = False
@@ -112,25 +119,23 @@ def read_obj(path: Path) -> dict:
     st = (np.stack([tv[toff], tv[toff + 1]], axis=1) if tcount.size and tcount_ok else None)
 
     # Faces: groups "v", "v/t", "v//n", "v/t/n" separated by spaces.
-    fsub, nflines = _select_lines(buf, starts, ends, is_f, 2)
+    nflines = int(is_f.sum())
     if nflines == 0:
         return dict(points=points, faces=np.zeros((0, 3), np.int64), st=None, st_indices=None,
                     mtllib=_mtllibs(data), polygons=0, notes=notes)
+    fsub, f_starts = _select_lines(buf, starts, ends, is_f, 1)
     sep = (fsub == _SP) | (fsub == _NL)
-    grp_start, line_of_byte = _tokens(fsub, sep)
-    groups_per_line = np.bincount(line_of_byte[grp_start], minlength=nflines).astype(np.int64)
-    is_grp = np.zeros(len(fsub), bool)
-    is_grp[grp_start] = True
-    grp_of_byte = np.cumsum(is_grp) - 1
-    fsep = sep | (fsub == _SLASH)
-    fld_start, _ = _tokens(fsub, fsep)
-    grp_of_fld = grp_of_byte[fld_start]
+    grp_start, grp_line = _tokens(fsub, sep, f_starts)
+    groups_per_line = np.bincount(grp_line, minlength=nflines).astype(np.int64)
+    slash = fsub == _SLASH
+    fld_start, _ = _tokens(fsub, sep | slash, f_starts)
+    grp_of_fld = np.searchsorted(grp_start, fld_start, side="right") - 1
     nfld = np.bincount(grp_of_fld, minlength=len(grp_start))
-    dbl = np.flatnonzero((fsub[:-1] == _SLASH) & (fsub[1:] == _SLASH))
+    dbl = np.flatnonzero(slash[:-1] & slash[1:])
     has_dbl = np.zeros(len(grp_start), bool)
-    has_dbl[grp_of_byte[dbl]] = True
-    ftext = fsub.copy()
-    ftext[ftext == _SLASH] = _SP
+    has_dbl[np.searchsorted(grp_start, dbl, side="right") - 1] = True
+    ftext = fsub
+    ftext[slash] = _SP
     fv = _parse(ftext.tobytes(), np.int64, int(nfld.sum()), path, "face (f)")
     goff = np.concatenate([[0], np.cumsum(nfld)[:-1]]).astype(np.int64)
     if np.any(nfld == 0):
@@ -138,8 +143,8 @@ def read_obj(path: Path) -> dict:
 
     # Resolve 1-based and negative (relative) indices against the records seen so far.
     f_line = np.flatnonzero(is_f)
-    v_before = np.cumsum(is_v)[f_line][line_of_byte[grp_start]]
-    t_before = np.cumsum(is_vt)[f_line][line_of_byte[grp_start]]
+    v_before = np.cumsum(is_v)[f_line][grp_line]
+    t_before = np.cumsum(is_vt)[f_line][grp_line]
     vi = fv[goff]
     if np.any(vi == 0):
         raise InputError(path, "a face uses vertex index 0 (OBJ indices start at 1)")

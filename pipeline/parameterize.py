@@ -71,8 +71,12 @@ def st_quality(mesh: MeshData) -> tuple[UVReport, bool, str]:
         ratio = np.abs(sa[good]) / a3[good]
         p5, p95 = np.percentile(ratio, [5, 95])
         spread = float(p95 / p5) if p5 > 0 else float("inf")
-        ang = np.abs(_corner_angles(mesh.points[mesh.faces][good] - mesh.points.mean(axis=0))
-                     - _corner_angles(st[si][good]))
+        # the angle statistic is a report, not a decision: an even stride of at most
+        # TOL.stat_sample faces measures it to well under a tenth of a degree
+        gi = np.flatnonzero(good)
+        gi = gi[:: max(1, len(gi) // TOL.stat_sample)]
+        ang = np.abs(_corner_angles(mesh.points[mesh.faces[gi]] - mesh.points.mean(axis=0))
+                     - _corner_angles(st[si[gi]]))
         angle = float(np.degrees(ang.mean()))
     else:
         spread, angle = float("inf"), 90.0

@@ -17,6 +17,7 @@ class Tolerances:
     uv_zero_area: float = 1e-12          # st triangle area (st units^2) below this is degenerate
     uv_bad_share: float = 0.02           # tolerated share of degenerate or flipped st triangles
     uv_ratio_spread: float = 1e3         # tolerated p95/p5 of st-area / 3D-area over faces
+    stat_sample: int = 100_000           # faces sampled (even stride) for report-only statistics
     # Division guard for unit vectors: a vector shorter than this (relative to its scale) has no
     # direction and takes a documented fallback instead of being normalized.
     tiny: float = 1e-300

@@ -49,14 +49,41 @@ def unique_edges(faces: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarr
     inverse : (3m,) int64
         Unique-edge index of each directed edge of `directed_edges(faces)`.
     """
-    d = directed_edges(faces)
-    lo = np.minimum(d[:, 0], d[:, 1])
-    hi = np.maximum(d[:, 0], d[:, 1])
-    key = lo * np.int64(max(n_points, 1)) + hi
-    ukey, inverse = np.unique(key, return_inverse=True)
+    f = np.asarray(faces, np.int64)
+    a = f.reshape(-1)
+    b = f[:, [1, 2, 0]].reshape(-1)
     n = np.int64(max(n_points, 1))
-    edges = np.stack([ukey // n, ukey % n], axis=1)
-    return edges, inverse.reshape(-1)
+    key = np.minimum(a, b)
+    key *= n
+    key += np.maximum(a, b)
+    order = np.argsort(key, kind="stable")   # one sort; cheaper than np.unique's sort + extras
+    ks = key[order]
+    new = np.empty(len(ks), bool)
+    if len(ks):
+        new[0] = True
+        np.not_equal(ks[1:], ks[:-1], out=new[1:])
+    gid = np.cumsum(new) - 1
+    inverse = np.empty(len(ks), np.int64)
+    inverse[order] = gid
+    uk = ks[new]
+    edges = np.stack([uk // n, uk % n], axis=1)
+    return edges, inverse
+
+
+def face_components(faces: np.ndarray, n_points: int) -> tuple[int, np.ndarray]:
+    """Connected components through shared points: (count, (m,) int64 label per face)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    m = len(faces)
+    if m == 0:
+        return 0, np.zeros(0, np.int64)
+    f = np.asarray(faces, np.int64)
+    rows = np.concatenate([f[:, 0], f[:, 1]])
+    cols = np.concatenate([f[:, 1], f[:, 2]])
+    g = coo_matrix((np.ones(2 * m, np.int8), (rows, cols)), shape=(n_points, n_points))
+    _, lab = connected_components(g, directed=False)
+    _, lab_f = np.unique(lab[f[:, 0]], return_inverse=True)
+    return int(lab_f.max()) + 1, lab_f.astype(np.int64)
 
 
 def face_areas_doubled(points: np.ndarray, faces: np.ndarray) -> np.ndarray:

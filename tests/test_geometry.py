@@ -139,7 +139,7 @@ def test_duplicate_vertices_and_faces_are_welded_and_removed():
     c, rep = clean(m)
     assert c.n_points == len(p) and c.n_faces == len(f)
     steps = {s for s, _, _ in rep.rows}
-    assert {"weld tolerance", "duplicate faces"} <= steps or {"weld exact", "duplicate faces"} <= steps
+    assert {"weld", "duplicate faces"} <= steps
 
 
 def test_weld_never_merges_st_across_a_seam():

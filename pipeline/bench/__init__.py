@@ -1,0 +1,1 @@
+"""Benchmarks: they print tables; targets live here, never in timed tests."""
