@@ -1,0 +1,56 @@
+"""Write to a temporary folder, then move into place: no half-written output, nothing lost."""
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+from .errors import InputError
+
+
+def check_output_dir(out: Path) -> Path:
+    """Refuse an output that is a file, or a folder we cannot create."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(out, "output exists and is not a folder")
+    return out
+
+
+@contextmanager
+def staged_dir(target: Path, replace_whole: bool = False):
+    """Yield a temporary folder beside `target`; on success move its contents into place.
+
+    replace_whole=False: each file moves into `target` with os.replace (atomic per file); other
+    files already in `target` are kept. replace_whole=True: `target` is a folder we own (an
+    asset): the old one is renamed aside, the new one renamed in, then the old one removed,
+    so a reader sees either the old asset or the new one. On any error the temporary folder
+    is removed and `target` is untouched.
+    """
+    target = check_output_dir(Path(target))
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)     # mkdtemp makes 0700; the result is an ordinary folder
+    try:
+        yield tmp
+        if replace_whole or not target.exists():
+            old = None
+            if target.exists():
+                old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
+                os.replace(target, old / "prev")
+            os.replace(tmp, target)
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+        else:
+            for src in sorted(tmp.rglob("*")):
+                if src.is_file():
+                    dst = target / src.relative_to(tmp)
+                    dst.parent.mkdir(parents=True, exist_ok=True)
+                    os.replace(src, dst)
+            shutil.rmtree(tmp, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
