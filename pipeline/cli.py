@@ -122,6 +122,115 @@ def furtex(output: Optional[Path] = typer.Option(None, "-o", "--output", help="f
         ("files", "shells.exr, fins.exr, contact_sheet.png, hair_params.json")]))
 
 
+def _stage_progress():
+    """A Rich progress display with one line per stage; returns (progress, callback)."""
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+    prog = Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
+                    console=err, transient=False)
+    state = {"task": None}
+
+    def tick(stage: str) -> None:
+        if state["task"] is not None:
+            prog.update(state["task"], completed=1, total=1)
+        state["task"] = prog.add_task(stage, total=None)
+
+    def done() -> None:
+        if state["task"] is not None:
+            prog.update(state["task"], completed=1, total=1)
+    return prog, tick, done
+
+
+def _convert_summary(rep) -> None:
+    t = Table(title=f"asset {rep.asset}", title_justify="left")
+    for c in ("mesh", "points", "faces", "fins", "st", "charts", "tiling"):
+        t.add_column(c)
+    for m in rep.meshes:
+        t.add_row(m["name"], str(m["points"]), str(m["faces"]), str(m["fins"]), m["uv"]["source"],
+                  str(m["uv"]["charts"]), f"{m['tiling']:.3g}")
+    out.print(t)
+    tt = Table(title="stages", title_justify="left")
+    tt.add_column("stage")
+    tt.add_column("seconds", justify="right")
+    for k, v in rep.timings.items():
+        tt.add_row(k, f"{v:.3f}")
+    out.print(tt)
+    out.print(f"root layer: {rep.root_layer}" + (f"\nusdz: {rep.usdz}" if rep.usdz else ""))
+
+
+def _parse_colour(s: Optional[str]):
+    if s is None:
+        return None
+    try:
+        vals = tuple(float(x) for x in s.replace(",", " ").split())
+    except ValueError:
+        raise InputError(None, f"--fur-color needs three numbers, got {s!r}") from None
+    if len(vals) != 3:
+        raise InputError(None, f"--fur-color needs three numbers, got {s!r}")
+    return vals
+
+
+@app.command()
+def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OFF, glTF, GLB) or USD layer"),
+            output: Path = typer.Option(..., "-o", "--output", help="output folder; the asset goes in OUTPUT/NAME"),
+            name: Optional[str] = typer.Option(None, help="asset name (default: the input's file name)"),
+            preset_name: str = typer.Option("default", "--preset", help="fur preset (furpipe furtex --list)"),
+            sets: Optional[List[str]] = typer.Option(None, "--set", help="hair parameter override key=value"),
+            presets_file: Optional[List[Path]] = typer.Option(None, "--presets", help="extra TOML preset file"),
+            tile_size: Optional[float] = typer.Option(None, help="world size of one fur tile (stage units)"),
+            fur_length: Optional[float] = typer.Option(None, help="fur length in stage units"),
+            no_clean: bool = typer.Option(False, "--no-clean", help="skip the cleaning stage"),
+            xatlas: bool = typer.Option(False, "--xatlas", help="unwrap with xatlas even if the input st is valid"),
+            colour_space: Optional[str] = typer.Option(None, "--albedo-colorspace", help="the albedo's colour space (default: sRGB for 8-bit, linear for EXR)"),
+            target_space: str = typer.Option("acescg", "--working-colorspace", help="scene-linear space of the asset"),
+            density_map: Optional[Path] = typer.Option(None, help="greyscale image: hair density, becomes albedo A"),
+            fur_color: Optional[str] = typer.Option(None, help="constant fur colour 'r g b' (sRGB 0..1) when there is no albedo"),
+            density: float = typer.Option(1.0, help="fur:density, global density multiplier"),
+            up_axis: Optional[str] = typer.Option(None, help="Y or Z (default: from the input)"),
+            meters_per_unit: Optional[float] = typer.Option(None, help="default: from the input"),
+            usdz: bool = typer.Option(False, "--usdz", help="also package NAME.usdz"),
+            prims: Optional[str] = typer.Option(None, help="USD input: regex on prim paths to give fur"),
+            drop_bald_fins: bool = typer.Option(False, help="drop fins whose both ends have density 0"),
+            json_out: Optional[Path] = typer.Option(None, "--json", help="write the report as JSON here")):
+    """Convert a mesh into a fur-ready USD asset."""
+    from .convert import ConvertOptions
+    from .convert import convert as run_convert
+    try:
+        opts = ConvertOptions(name=name, preset=preset_name, overrides=_parse_sets(sets),
+                              preset_files=tuple(presets_file or ()), tile_size=tile_size,
+                              fur_length=fur_length, clean=not no_clean, force_xatlas=xatlas,
+                              colour_space=colour_space, target_space=target_space,
+                              density_map=str(density_map) if density_map else None,
+                              fur_color=_parse_colour(fur_color), up_axis=up_axis,
+                              meters_per_unit=meters_per_unit, usdz=usdz, prims=prims,
+                              drop_bald_fins=drop_bald_fins, density=density)
+        prog, tick, done = _stage_progress()
+        with prog:
+            rep = run_convert(input, output, opts, progress=tick)
+            done()
+        if json_out:
+            json_out.write_text(json.dumps(rep.as_dict(), indent=2, default=float) + "\n")
+    except Exception as e:  # noqa: BLE001 - the CLI boundary
+        fail(e)
+    _convert_summary(rep)
+
+
+@app.command()
+def demo(output: Path = typer.Option(Path("furpipe-demo"), "-o", "--output", help="output folder")):
+    """Convert the bundled sample (spot, public domain) and say where everything went."""
+    from .convert import ConvertOptions, bundled_sample
+    from .convert import convert as run_convert
+    try:
+        src = bundled_sample()
+        prog, tick, done = _stage_progress()
+        with prog:
+            rep = run_convert(src, output, ConvertOptions(name="spot", preset="short"), progress=tick)
+            done()
+    except Exception as e:  # noqa: BLE001 - the CLI boundary
+        fail(e)
+    _convert_summary(rep)
+    out.print("files:\n  " + "\n  ".join(str(rep.asset / f) for f in rep.files))
+
+
 def main() -> None:
     try:
         app()

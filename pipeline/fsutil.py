@@ -18,6 +18,30 @@ def check_output_dir(out: Path) -> Path:
     return out
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale(target: Path) -> list[Path]:
+    """Remove temporary folders a killed run left beside `target` (their process is gone)."""
+    gone = []
+    for p in target.parent.glob(f".{target.name}.tmp-*"):
+        try:
+            pid = int(p.name[len(f".{target.name}.tmp-"):].split("-", 1)[0])
+        except ValueError:
+            continue
+        if pid != os.getpid() and not _alive(pid):
+            shutil.rmtree(p, ignore_errors=True)
+            gone.append(p)
+    return gone
+
+
 @contextmanager
 def staged_dir(target: Path, replace_whole: bool = False):
     """Yield a temporary folder beside `target`; on success move its contents into place.
@@ -30,7 +54,8 @@ def staged_dir(target: Path, replace_whole: bool = False):
     """
     target = check_output_dir(Path(target))
     target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
+    remove_stale(target)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-{os.getpid()}-", dir=target.parent))
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(tmp, 0o777 & ~umask)     # mkdtemp makes 0700; the result is an ordinary folder

@@ -1,0 +1,162 @@
+"""`furpipe convert`: ingest, clean, parameterize, fins, fur textures, colour, USD."""
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .colour import load_albedo
+from .errors import InputError
+from .fins import bald_fins
+from .fsutil import staged_dir
+from .furtex import preset, synthesize
+from .geometry import build_geometry, default_tile_size
+from .ingest import load, safe_name
+from .params import GeometryParams
+from .usdwrite import AssetMesh, FurValues, package_usdz, write_asset
+
+
+@dataclass(frozen=True)
+class ConvertOptions:
+    """Everything `furpipe convert` takes besides the input and the output folder."""
+
+    name: str | None = None                 # asset name (default: the input's stem)
+    preset: str = "default"
+    overrides: dict = field(default_factory=dict)
+    preset_files: tuple = ()
+    tile_size: float | None = None          # stage units; default: 1/20 of the diagonal
+    fur_length: float | None = None         # stage units; default: preset height x tile size
+    clean: bool = True
+    force_xatlas: bool = False
+    colour_space: str | None = None         # of the input albedo
+    target_space: str = "acescg"
+    density_map: str | None = None
+    fur_color: tuple | None = None
+    up_axis: str | None = None
+    meters_per_unit: float | None = None
+    usdz: bool = False
+    prims: str | None = None
+    drop_bald_fins: bool = False
+    density: float = 1.0
+    specular_exponent: float = 40.0
+
+
+@dataclass
+class ConvertReport:
+    asset: Path
+    root_layer: Path
+    usdz: Path | None
+    meshes: list[dict]
+    textures: dict
+    timings: dict
+    files: list[str]
+
+    def as_dict(self) -> dict:
+        return {"asset": str(self.asset), "root_layer": str(self.root_layer),
+                "usdz": str(self.usdz) if self.usdz else None, "meshes": self.meshes,
+                "textures": self.textures, "timings": self.timings, "files": self.files}
+
+
+def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = ConvertOptions(),
+            progress=None) -> ConvertReport:
+    """Convert one mesh file or USD layer into a fur asset at out_dir/NAME.
+
+    progress : optional callable(stage: str) called as each stage starts.
+    """
+    tick = progress or (lambda s: None)
+    t: dict = {}
+    src = Path(src)
+    name = safe_name(opts.name or src.stem)
+    if not (opts.density >= 0 and np.isfinite(opts.density)):
+        raise InputError(None, f"--density must be a finite number >= 0, got {opts.density}")
+
+    def timed(stage, fn, *a, **k):
+        tick(stage)
+        t0 = time.perf_counter()
+        r = fn(*a, **k)
+        t[stage] = t.get(stage, 0.0) + time.perf_counter() - t0
+        return r
+
+    meshes = timed("ingest", load, src, opts.prims)
+    gp = GeometryParams(clean=opts.clean, tile_size=opts.tile_size, force_xatlas=opts.force_xatlas)
+    # one tile size for the whole asset, so the fur has one world scale on every mesh
+    if gp.tile_size is None:
+        gp = dataclasses.replace(gp, tile_size=max(default_tile_size(m) for m in meshes))
+    geos = []
+    for m in meshes:
+        g = build_geometry(m, gp, progress=tick)
+        for k, v in g.timings.items():
+            t[k] = t.get(k, 0.0) + v
+        geos.append(g)
+    tile = gp.tile_size
+    if not (tile > 0 and np.isfinite(tile)):
+        raise InputError(src, f"tile size must be a positive number, got {tile}")
+
+    overrides = dict(opts.overrides)
+    if opts.fur_length is not None:
+        if not (opts.fur_length > 0 and np.isfinite(opts.fur_length)):
+            raise InputError(None, f"--fur-length must be a positive number, got {opts.fur_length}")
+        overrides["height"] = opts.fur_length / tile      # so slant and curl keep their world scale
+    params = preset(opts.preset, overrides, [Path(p) for p in opts.preset_files])
+    fur_length = params.height * tile
+    tex = timed("fur textures", synthesize, params)
+
+    albedos = []
+    for m in meshes:
+        albedos.append(timed("colour", load_albedo, m.albedo, m.extra.get("albedo_data"),
+                             opts.colour_space, opts.target_space, opts.density_map,
+                             opts.fur_color or (0.5, 0.4, 0.3)))
+    items, mesh_info = [], []
+    used = set()
+    for m, g, a in zip(meshes, geos, albedos):
+        if opts.drop_bald_fins:
+            bald = bald_fins(g.fins, a.rgba[..., 3])
+            g = dataclasses.replace(g, fins=g.fins.subset(~bald))
+        nm = safe_name(m.name)
+        while nm in used or nm == "Looks":
+            nm += "_"
+        used.add(nm)
+        items.append(AssetMesh(g, a, nm))
+        mesh_info.append({"name": nm, "source": m.source, "points": g.mesh.n_points, "faces": g.mesh.n_faces,
+                          "fins": g.fins.count, "tiling": g.tiling, "fin_tiling": g.fin_tiling,
+                          "uv": g.uv_report.as_dict(), "cleaning": g.clean_report.as_dict(),
+                          "albedo": a.source})
+    up = (opts.up_axis or meshes[0].up_axis).upper()
+    if up not in ("Y", "Z"):
+        raise InputError(None, f"--up-axis must be Y or Z, got {opts.up_axis}")
+    mpu = opts.meters_per_unit if opts.meters_per_unit is not None else meshes[0].meters_per_unit
+    if not (mpu > 0 and np.isfinite(mpu)):
+        raise InputError(None, f"--meters-per-unit must be a positive number, got {mpu}")
+    provenance = {"version": __version__, "source": src.name, "preset": opts.preset,
+                  "hair": params.as_dict(), "tile_size": tile}
+    out_dir = Path(out_dir)
+    final = out_dir / name
+    tick("usd")
+    t0 = time.perf_counter()
+    with staged_dir(final, replace_whole=True) as tmp:
+        info = write_asset(tmp, name, items, tex,
+                           FurValues(fur_length, params.shells, opts.density, opts.specular_exponent),
+                           up, mpu, provenance)
+        usdz = None
+        if opts.usdz:
+            usdz = tmp / f"{name}.usdz"
+            package_usdz(info.root, usdz)
+        files = sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())
+    t["usd"] = time.perf_counter() - t0
+    return ConvertReport(final, final / info.root.name, final / usdz.name if usdz else None, mesh_info,
+                         {"shells": list(tex.shells.shape), "fins": list(tex.fins.shape),
+                          "fur_length": fur_length, "tile_size": tile, "preset": opts.preset},
+                         t, files)
+
+
+def bundled_sample() -> Path:
+    """The spot sample shipped with furpipe (samples/spot, installed as furpipe.samples)."""
+    from importlib import resources
+    p = Path(str(resources.files("furpipe.samples"))) / "spot" / "spot_triangulated.obj"
+    if not p.is_file():
+        raise InputError(p, "the bundled sample is missing from this installation")
+    return p

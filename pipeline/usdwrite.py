@@ -1,0 +1,201 @@
+"""Write the fur asset of FUR-SCHEMA.md: root layer, geometry.usdc, fur.usda, textures/."""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .colour import Albedo, write_albedo
+from .furtex import FurTextures
+from .furtex.io import write_fins, write_shells
+from .geometry import GeometryResult
+from .topology import bbox_diagonal
+
+FAR_ORIGIN = 100.0      # recentre a mesh whose centre is farther than this x its diagonal from the origin
+
+
+@dataclass(frozen=True)
+class FurValues:
+    """Per-asset fur attribute values (stage units)."""
+
+    length: float
+    shell_count: int
+    density: float = 1.0
+    specular_exponent: float = 40.0
+
+
+@dataclass(frozen=True)
+class AssetMesh:
+    geometry: GeometryResult
+    albedo: Albedo
+    name: str
+
+
+@dataclass
+class AssetInfo:
+    root: Path
+    files: list[str] = field(default_factory=list)
+
+
+def _fallbacks() -> dict:
+    """FurAPI fallbacks, from the registered schema (the contract's values)."""
+    from .schema import fallbacks
+    return fallbacks()
+
+
+def _local_origin(points: np.ndarray) -> np.ndarray | None:
+    """The offset to write in a double translate, or None when float32 points are precise enough."""
+    c = (points.max(axis=0) + points.min(axis=0)) * 0.5
+    d = bbox_diagonal(points)
+    return c if np.linalg.norm(c) > FAR_ORIGIN * max(d, 1e-300) else None
+
+
+def _define_mesh(stage, path: str, am: AssetMesh, albedo_file: str, looks: str):
+    from pxr import Gf, Sdf, UsdGeom, UsdShade, Vt
+    g = am.geometry
+    m = g.mesh
+    mesh = UsdGeom.Mesh.Define(stage, path)
+    origin = _local_origin(m.points)
+    pts = m.points - origin if origin is not None else m.points
+    p32 = pts.astype(np.float32)
+    mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(p32))
+    mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(m.n_faces, 3, np.int32)))
+    mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(m.faces.reshape(-1).astype(np.int32)))
+    mesh.CreateExtentAttr(Vt.Vec3fArray.FromNumpy(np.stack([p32.min(axis=0), p32.max(axis=0)])))
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)   # polygonal: fur sits on these triangles
+    if origin is not None:
+        mesh.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*map(float, origin)))
+    pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray,
+                                                 UsdGeom.Tokens.faceVarying)
+    pv.Set(Vt.Vec2fArray.FromNumpy(m.st.astype(np.float32)))
+    pv.SetIndices(Vt.IntArray.FromNumpy(m.st_indices.reshape(-1).astype(np.int32)))
+
+    mat = UsdShade.Material.Define(stage, f"{looks}/{am.name}_albedo")
+    surf = UsdShade.Shader.Define(stage, f"{mat.GetPath()}/PreviewSurface")
+    surf.CreateIdAttr("UsdPreviewSurface")
+    surf.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(0.8)
+    reader = UsdShade.Shader.Define(stage, f"{mat.GetPath()}/StReader")
+    reader.CreateIdAttr("UsdPrimvarReader_float2")
+    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("st")
+    tex = UsdShade.Shader.Define(stage, f"{mat.GetPath()}/Albedo")
+    tex.CreateIdAttr("UsdUVTexture")
+    f = tex.CreateInput("file", Sdf.ValueTypeNames.Asset)
+    f.Set(Sdf.AssetPath(albedo_file))
+    f.GetAttr().SetColorSpace(am.albedo.colour_space)
+    tex.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set("raw")   # already linear
+    tex.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader.ConnectableAPI(), "result")
+    rgb = tex.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
+    surf.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(rgb)
+    mat.CreateSurfaceOutput().ConnectToSource(surf.ConnectableAPI(), "surface")
+    UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(mat)
+    return mesh
+
+
+def _author_fur(prim, am: AssetMesh, fur: FurValues, albedo_file: str, fb: dict) -> None:
+    """FurAPI and its attributes; values equal to the schema's fallback are not written."""
+    from pxr import Sdf, Vt
+    prim.AddAppliedSchema("FurAPI")      # works with or without the schema registered
+    g = am.geometry
+    T = Sdf.ValueTypeNames
+
+    def put(name, typ, value):
+        ref = fb.get(name)
+        if ref is not None and np.isclose(float(ref), float(value), rtol=1e-7, atol=0):
+            return None
+        a = prim.CreateAttribute(name, typ, custom=False)
+        a.Set(value)
+        return a
+
+    put("fur:length", T.Float, float(fur.length))
+    put("fur:shellCount", T.Int, int(fur.shell_count))
+    put("fur:tiling", T.Float, float(g.tiling))
+    put("fur:finTiling", T.Float, float(g.fin_tiling))
+    put("fur:density", T.Float, float(fur.density))
+    put("fur:specularExponent", T.Float, float(fur.specular_exponent))
+    for name, path in (("fur:shellTexture", "./textures/shells.exr"), ("fur:finTexture", "./textures/fins.exr")):
+        prim.CreateAttribute(name, T.Asset, custom=False).Set(Sdf.AssetPath(path))
+    alb = prim.CreateAttribute("fur:albedoTexture", T.Asset, custom=False)
+    alb.Set(Sdf.AssetPath(albedo_file))
+    alb.SetColorSpace(am.albedo.colour_space)
+    fins = g.fins
+    prim.CreateAttribute("fur:finEdges", T.Int2Array, custom=False).Set(Vt.Vec2iArray.FromNumpy(fins.edges.astype(np.int32)))
+    prim.CreateAttribute("fur:finFaces", T.Int2Array, custom=False).Set(Vt.Vec2iArray.FromNumpy(fins.faces.astype(np.int32)))
+    prim.CreateAttribute("fur:finSt", T.TexCoord2fArray, custom=False).Set(Vt.Vec2fArray.FromNumpy(fins.st.astype(np.float32)))
+    prim.CreateAttribute("fur:finAlbedoDuDv", T.Float2Array, custom=False).Set(
+        Vt.Vec2fArray.FromNumpy(fins.albedo_dudv.astype(np.float32)))
+
+
+def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextures, fur: FurValues,
+                up_axis: str, meters_per_unit: float, provenance: dict) -> AssetInfo:
+    """Write the whole asset into `folder` (a fresh, empty folder: the caller stages it).
+
+    Returns the root layer path and the files written (relative to `folder`).
+    """
+    from pxr import Kind, Sdf, Usd, UsdGeom
+
+    folder = Path(folder)
+    (folder / "textures").mkdir(parents=True, exist_ok=True)
+    write_shells(folder / "textures" / "shells.exr", tex.shells)
+    write_fins(folder / "textures" / "fins.exr", tex.fins)
+    albedo_files = []
+    for am in meshes:
+        fn = "albedo.exr" if len(meshes) == 1 else f"albedo_{am.name}.exr"
+        write_albedo(folder / "textures" / fn, am.albedo)
+        albedo_files.append(f"./textures/{fn}")
+
+    root_path = folder / f"{name}.usda"
+    geo = Sdf.Layer.CreateNew(str(folder / "geometry.usdc"))
+    furl = Sdf.Layer.CreateNew(str(folder / "fur.usda"))
+    root = Sdf.Layer.CreateNew(str(root_path))
+    root.subLayerPaths.append("./fur.usda")
+    root.subLayerPaths.append("./geometry.usdc")
+    stage = Usd.Stage.Open(root)
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if up_axis.upper() == "Z" else UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, float(meters_per_unit))
+    root.customLayerData = {"furpipe": json.dumps(provenance, sort_keys=True, default=str)}
+
+    # geometry.usdc stands alone too: its own metadata and a def of the model
+    stage.SetEditTarget(Usd.EditTarget(geo))
+    top = UsdGeom.Xform.Define(stage, f"/{name}")
+    looks = f"/{name}/Looks"
+    stage.DefinePrim(looks, "Scope")
+    prims = [_define_mesh(stage, f"/{name}/{am.name}", am, albedo_files[i], looks)
+             for i, am in enumerate(meshes)]
+    geo.defaultPrim = name
+    geo.pseudoRoot.SetInfo("upAxis", "Z" if up_axis.upper() == "Z" else "Y")
+    geo.pseudoRoot.SetInfo("metersPerUnit", float(meters_per_unit))
+
+    stage.SetEditTarget(Usd.EditTarget(furl))
+    fb = _fallbacks_or_contract()
+    for am, mesh, alb in zip(meshes, prims, albedo_files):
+        _author_fur(stage.OverridePrim(mesh.GetPath()), am, fur, alb, fb)
+    furl.defaultPrim = name
+
+    stage.SetEditTarget(Usd.EditTarget(root))
+    root.defaultPrim = name
+    Usd.ModelAPI(stage.DefinePrim(f"/{name}", "Xform")).SetKind(Kind.Tokens.component)
+    del top
+    for layer in (geo, furl, root):
+        layer.Save()
+    files = sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
+    return AssetInfo(root_path, files)
+
+
+CONTRACT_FALLBACKS = {"fur:length": 0.02, "fur:shellCount": 16, "fur:tiling": 8.0, "fur:density": 1.0,
+                      "fur:specularExponent": 40.0}
+
+
+def _fallbacks_or_contract() -> dict:
+    try:
+        return _fallbacks()
+    except RuntimeError:
+        return dict(CONTRACT_FALLBACKS)
+
+
+def package_usdz(root: Path, usdz: Path) -> None:
+    """Package the asset with UsdUtils (all dependencies, relative paths kept)."""
+    from pxr import Sdf, UsdUtils
+    if not UsdUtils.CreateNewUsdzPackage(Sdf.AssetPath(str(root)), str(usdz)):
+        raise RuntimeError(f"UsdUtils could not package {root} into {usdz}")
