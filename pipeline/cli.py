@@ -231,6 +231,42 @@ def demo(output: Path = typer.Option(Path("furpipe-demo"), "-o", "--output", hel
     out.print("files:\n  " + "\n  ".join(str(rep.asset / f) for f in rep.files))
 
 
+@app.command()
+def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset root layers, usdz files or asset folders"),
+             strict: bool = typer.Option(False, "--strict", help="warnings fail too"),
+             list_rules_: bool = typer.Option(False, "--list-rules", help="list every rule and exit"),
+             json_out: Optional[Path] = typer.Option(None, "--json", help="write findings as JSON"),
+             junit: Optional[Path] = typer.Option(None, "--junit", help="write JUnit XML (a case per rule)")):
+    """Validate fur assets with USD's validators and furpipe's rules: exit 0 clean, 1 on errors."""
+    from .validate.run import junit_xml, list_rules, validate_asset, write_json
+    try:
+        if list_rules_:
+            for r in list_rules():
+                print(f"{r['rule']}\t{r['doc']}")
+            return
+        if not assets:
+            raise InputError(None, "validate needs at least one asset (or --list-rules)")
+        reports = [validate_asset(a) for a in assets]
+        if json_out:
+            write_json(reports, json_out, strict)
+        if junit:
+            junit.write_text(junit_xml(reports, strict))
+    except Exception as e:  # noqa: BLE001 - the CLI boundary
+        fail(e)
+    failed = False
+    for r in reports:
+        bad = r.errors(strict)
+        failed |= bool(bad)
+        verdict = "[red]FAIL[/]" if bad else "[green]ok[/]"
+        out.print(f"{verdict} {r.asset}  ({len(r.findings)} finding(s), "
+                  f"{sum(r.timings.values()):.2f} s)", highlight=False)
+        for f in r.findings:
+            colour = {"error": "red", "warning": "yellow"}.get(f.severity, "white")
+            out.print(f"  [{colour}]{f.severity}[/] {f.rule}  {f.site}: {f.message}", highlight=False,
+                      soft_wrap=True)
+    raise typer.Exit(1 if failed else 0)
+
+
 def main() -> None:
     try:
         app()

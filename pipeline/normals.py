@@ -15,7 +15,7 @@ def _unit(v: np.ndarray, tiny: float = TOL.tiny) -> tuple[np.ndarray, np.ndarray
     return out, ok
 
 
-def vertex_normals(points: np.ndarray, faces: np.ndarray, up_axis: str = "Y") -> np.ndarray:
+def vertex_normals(points: np.ndarray, faces: np.ndarray, up_axis: str = "Y", return_fallback: bool = False):
     """Angle-weighted vertex normals for shell and fin extrusion.
 
     Normals are per position, so they are never split at creases or UV seams: split normals
@@ -33,12 +33,13 @@ def vertex_normals(points: np.ndarray, faces: np.ndarray, up_axis: str = "Y") ->
 
     Returns
     -------
-    (n, 3) float64, unit length, finite.
+    (n, 3) float64, unit length, finite; with return_fallback, also (n,) bool: the points that
+    took a fallback.
     """
     n = len(points)
     up = np.array([0.0, 0.0, 1.0]) if up_axis == "Z" else np.array([0.0, 1.0, 0.0])
     if n == 0:
-        return np.zeros((0, 3))
+        return (np.zeros((0, 3)), np.zeros(0, bool)) if return_fallback else np.zeros((0, 3))
     centre = (points.max(axis=0) + points.min(axis=0)) * 0.5
     acc = np.zeros((n, 3))
     fn = None
@@ -67,4 +68,4 @@ def vertex_normals(points: np.ndarray, faces: np.ndarray, up_axis: str = "Y") ->
         alt, ok2 = _unit(alt)
         rad, ok3 = _unit(points[bad] - centre)
         out[bad] = np.where(ok2[:, None], alt, np.where(ok3[:, None], rad, up[None, :]))
-    return out
+    return (out, ~ok) if return_fallback else out

@@ -136,8 +136,11 @@ def check_asset(root_layer: Path):
 
 @pytest.mark.parametrize("name", SHARED_MESHES or ["<none>"])
 def test_convert_every_shared_mesh(tmp_path, name):
+    from furpipe.validate.run import validate_asset
     rep = convert(shared(name), tmp_path, FAST)
     check_asset(rep.root_layer)
+    found = validate_asset(rep.asset).findings
+    assert found == [], found
     assert {"ingest", "clean", "parameterize", "fins", "fur textures", "colour", "usd"} <= set(rep.timings)
 
 

@@ -1,0 +1,451 @@
+"""furpipe's validation rules, registered with USD's validation framework (keyword `furpipe`).
+
+One function per rule; its docstring's first line is the rule's doc. Prim rules run on prims
+with FurAPI applied (schemaTypes = the generated TfType); layer rules on every used layer.
+Each returns findings as (message, site) pairs, turned into UsdValidation.ValidationError
+values: errors are data, never exceptions. Rules skip what an earlier rule already reports
+(an unreadable texture is not also "missing channels"), so one defect gives one finding.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .textures import TextureCache
+
+KEYWORD = "furpipe"
+SHELL_CH = ("dir.x", "dir.y", "dir.z", "opacity", "src.s", "src.t", "thinning", "coverage")
+FIN_CH = ("dir.x", "dir.y", "dir.z", "opacity", "src.u", "thinning", "coverage")
+ALBEDO_CH = ("R", "G", "B", "A")
+TEXTURES = {"fur:shellTexture": SHELL_CH, "fur:finTexture": FIN_CH, "fur:albedoTexture": ALBEDO_CH}
+SCALARS = ("fur:length", "fur:shellCount", "fur:tiling", "fur:finTiling", "fur:density", "fur:specularExponent")
+ARRAYS = ("fur:finEdges", "fur:finFaces", "fur:finSt", "fur:finAlbedoDuDv")
+
+
+@dataclass(frozen=True)
+class Rule:
+    name: str
+    kind: str            # "prim" or "layer"
+    severity: str        # "error" or "warning"
+    fn: object
+
+    @property
+    def doc(self) -> str:
+        return (self.fn.__doc__ or "").strip().splitlines()[0]
+
+
+RULES: list[Rule] = []
+CACHE = TextureCache()
+
+
+def rule(name: str, kind: str = "prim", severity: str = "error"):
+    def deco(fn):
+        RULES.append(Rule(f"{KEYWORD}:{name}", kind, severity, fn))
+        return fn
+    return deco
+
+
+# -- helpers ---------------------------------------------------------------------------------
+
+def _get(prim, name):
+    a = prim.GetAttribute(name)
+    return a.Get() if a and a.HasValue() else None
+
+
+def _np(v, dtype=np.float64):
+    return None if v is None else np.asarray(v, dtype)
+
+
+def _mesh_arrays(prim):
+    from pxr import UsdGeom
+    m = UsdGeom.Mesh(prim)
+    pts = _np(m.GetPointsAttr().Get())
+    counts = _np(m.GetFaceVertexCountsAttr().Get(), np.int64)
+    idx = _np(m.GetFaceVertexIndicesAttr().Get(), np.int64)
+    return pts, counts, idx
+
+
+def _triangles(counts, idx):
+    from ..topology import triangulate_polygons
+    if counts is None or idx is None or counts.sum() != idx.size:
+        return None
+    corners, _ = triangulate_polygons(counts, idx)
+    return idx[corners]
+
+
+def _fins(prim):
+    e = _np(_get(prim, "fur:finEdges"), np.int64)
+    f = _np(_get(prim, "fur:finFaces"), np.int64)
+    s = _np(_get(prim, "fur:finSt"))
+    d = _np(_get(prim, "fur:finAlbedoDuDv"))
+    return e, f, s, d
+
+
+def _valid_edges(prim, e):
+    """(k,) bool: fins whose edge is in point range with distinct ends (others are FinEdgesValid's)."""
+    pts, _, _ = _mesh_arrays(prim)
+    n = 0 if pts is None else len(pts)
+    return (e >= 0).all(axis=1) & (e < n).all(axis=1) & (e[:, 0] != e[:, 1])
+
+
+def asset_root(stage) -> Path:
+    """The asset's folder: where its root layer lives (for a usdz, where the package lives)."""
+    p = stage.GetRootLayer().realPath or stage.GetRootLayer().identifier
+    return Path(p.split("[")[0]).resolve().parent
+
+
+def _resolved(prim, name):
+    v = _get(prim, name)
+    return None if v is None else (v.resolvedPath or "")
+
+
+# -- rules -----------------------------------------------------------------------------------
+
+@rule("FurApiOnMesh")
+def fur_api_on_mesh(prim):
+    """FurAPI is applied only to Mesh prims."""
+    if prim.GetTypeName() != "Mesh":
+        return [(f"FurAPI is applied to {prim.GetTypeName() or 'a typeless prim'} {prim.GetPath()}; "
+                 "it can only apply to Mesh", prim.GetPath())]
+    return []
+
+
+@rule("AttributesPresent")
+def attributes_present(prim):
+    """Every contract attribute has a value (authored, or the schema's fallback)."""
+    if prim.GetTypeName() != "Mesh":
+        return []
+    missing = [n for n in SCALARS + tuple(TEXTURES) + ARRAYS if _get(prim, n) is None]
+    return [(f"{prim.GetPath()}: {n} has no value (expected by the fur contract)", prim.GetPath().AppendProperty(n))
+            for n in missing]
+
+
+@rule("AttributesFinite")
+def attributes_finite(prim):
+    """Scalar fur attributes are finite numbers."""
+    if prim.GetTypeName() != "Mesh":
+        return []
+    out = []
+    for n in SCALARS:
+        v = _get(prim, n)
+        if v is not None and not math.isfinite(float(v)):
+            out.append((f"{prim.GetPath()}.{n} = {v}: expected a finite number", prim.GetPath().AppendProperty(n)))
+    return out
+
+
+@rule("AttributeRanges")
+def attribute_ranges(prim):
+    """length > 0, shellCount in 1..256, tilings > 0, density >= 0, specularExponent > 0."""
+    if prim.GetTypeName() != "Mesh":
+        return []
+    ranges = {"fur:length": (lambda v: v > 0, "> 0"), "fur:shellCount": (lambda v: 1 <= v <= 256, "in 1..256"),
+              "fur:tiling": (lambda v: v > 0, "> 0"), "fur:finTiling": (lambda v: v > 0, "> 0"),
+              "fur:density": (lambda v: v >= 0, ">= 0"), "fur:specularExponent": (lambda v: v > 0, "> 0")}
+    out = []
+    for n, (ok, want) in ranges.items():
+        v = _get(prim, n)
+        if v is not None and math.isfinite(float(v)) and not ok(v):
+            out.append((f"{prim.GetPath()}.{n} = {v}: expected {want}", prim.GetPath().AppendProperty(n)))
+    return out
+
+
+@rule("TextureReadable")
+def texture_readable(prim):
+    """Each fur texture is an image OpenImageIO can read whole."""
+    out = []
+    for n in TEXTURES:
+        r = _resolved(prim, n)
+        if r:
+            t = CACHE.get(r)
+            if not t.ok:
+                out.append((f"{prim.GetPath()}.{n}: {r} cannot be read ({t.error})", prim.GetPath().AppendProperty(n)))
+    return out
+
+
+@rule("TextureChannels")
+def texture_channels(prim):
+    """Each fur texture (every part of shells.exr) has the contract's channels."""
+    out = []
+    for n, want in TEXTURES.items():
+        r = _resolved(prim, n)
+        t = CACHE.get(r) if r else None
+        if t is None or not t.ok:
+            continue
+        for i, (pname, chans, _) in enumerate(t.parts):
+            miss = [c for c in want if c not in chans and not (n == "fur:albedoTexture" and c == "A")]
+            if n == "fur:albedoTexture" and not {"R", "G", "B"} <= set(chans):
+                miss = ["R", "G", "B"]
+            if miss:
+                out.append((f"{prim.GetPath()}.{n}: part {pname or i} lacks channel(s) {', '.join(miss)} "
+                            f"(has {', '.join(chans)})", prim.GetPath().AppendProperty(n)))
+    return out
+
+
+@rule("TextureFinite")
+def texture_finite(prim):
+    """Fur textures hold no NaN or Inf."""
+    out = []
+    for n in TEXTURES:
+        r = _resolved(prim, n)
+        t = CACHE.get(r) if r else None
+        if t is None or not t.ok:
+            continue
+        bad = sum(int((~np.isfinite(px)).sum()) for _, _, px in t.parts)
+        if bad:
+            out.append((f"{prim.GetPath()}.{n}: {bad} value(s) are NaN or Inf", prim.GetPath().AppendProperty(n)))
+    return out
+
+
+@rule("ShellCountMatchesTexture")
+def shell_count_matches(prim):
+    """fur:shellCount equals the number of parts in shells.exr."""
+    r = _resolved(prim, "fur:shellTexture")
+    n = _get(prim, "fur:shellCount")
+    t = CACHE.get(r) if r else None
+    if t is None or not t.ok or n is None:
+        return []
+    if len(t.parts) != n:
+        return [(f"{prim.GetPath()}.fur:shellCount = {n}, but {Path(r).name} has {len(t.parts)} part(s)",
+                 prim.GetPath().AppendProperty("fur:shellCount"))]
+    return []
+
+
+@rule("FinArrayLengths")
+def fin_array_lengths(prim):
+    """finFaces and finAlbedoDuDv have one entry per fin, finSt two."""
+    e, f, s, d = _fins(prim)
+    if e is None:
+        return []
+    k = len(e)
+    out = []
+    for n, arr, want in (("fur:finFaces", f, k), ("fur:finSt", s, 2 * k), ("fur:finAlbedoDuDv", d, k)):
+        if arr is not None and len(arr) != want:
+            out.append((f"{prim.GetPath()}.{n} has {len(arr)} entries, expected {want} for {k} fins",
+                        prim.GetPath().AppendProperty(n)))
+    return out
+
+
+@rule("FinEdgesValid")
+def fin_edges_valid(prim):
+    """finEdges index existing points, with two distinct ends, and each edge appears once."""
+    e, _, _, _ = _fins(prim)
+    if e is None or len(e) == 0:
+        return []
+    ok = _valid_edges(prim, e)
+    out = []
+    if not ok.all():
+        i = int(np.flatnonzero(~ok)[0])
+        pts, _, _ = _mesh_arrays(prim)
+        out.append((f"{prim.GetPath()}.fur:finEdges: {int((~ok).sum())} fin(s) index past the last point or "
+                    f"repeat a point (first: fin {i} = {tuple(e[i])}, {0 if pts is None else len(pts)} points)",
+                    prim.GetPath().AppendProperty("fur:finEdges")))
+    key = np.sort(e, axis=1)
+    _, counts = np.unique(key, axis=0, return_counts=True)
+    if (counts > 1).any():
+        out.append((f"{prim.GetPath()}.fur:finEdges: {int((counts > 1).sum())} edge(s) appear more than once",
+                    prim.GetPath().AppendProperty("fur:finEdges")))
+    return out
+
+
+@rule("FinFacesConsistent")
+def fin_faces_consistent(prim):
+    """finFaces name the faces on each side of each fin's edge (-1 only on boundaries)."""
+    from ..topology import unique_edges
+    e, f, _, _ = _fins(prim)
+    pts, counts, idx = _mesh_arrays(prim)
+    tris = _triangles(counts, idx)
+    if e is None or f is None or tris is None or pts is None or len(f) != len(e) or len(e) == 0:
+        return []
+    ok_e = _valid_edges(prim, e)
+    m = len(tris)
+    in_range = ((f[:, 0] >= 0) & (f[:, 0] < m)) & ((f[:, 1] == -1) | ((f[:, 1] >= 0) & (f[:, 1] < m)))
+    bad = ok_e & ~in_range
+    chk = ok_e & in_range
+
+    def holds(face_ids, sel):
+        t = tris[face_ids[sel]]
+        ee = e[sel]
+        return (t == ee[:, :1]).any(axis=1) & (t == ee[:, 1:]).any(axis=1)
+
+    bad[chk] |= ~holds(f[:, 0], chk)
+    two = chk & (f[:, 1] >= 0)
+    bad[two] |= ~holds(f[:, 1], two)
+    # -1 only where the edge really is a boundary (one face)
+    edges, inv = unique_edges(tris, len(pts))
+    cnt = np.bincount(inv, minlength=len(edges))
+    key = np.minimum(e[:, 0], e[:, 1]) * max(len(pts), 1) + np.maximum(e[:, 0], e[:, 1])
+    ukey = edges[:, 0] * max(len(pts), 1) + edges[:, 1]
+    pos = np.clip(np.searchsorted(ukey, key), 0, len(ukey) - 1)
+    found = ukey[pos] == key
+    nfaces = np.where(found, cnt[pos], 0)
+    bad |= ok_e & in_range & (f[:, 1] == -1) & (nfaces >= 2)
+    bad |= ok_e & ~found
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        return [(f"{prim.GetPath()}.fur:finFaces: {int(bad.sum())} fin(s) name faces that do not hold their edge "
+                 f"(first: fin {i}, edge {tuple(e[i])}, faces {tuple(f[i])})",
+                 prim.GetPath().AppendProperty("fur:finFaces"))]
+    return []
+
+
+@rule("FinDataFinite")
+def fin_data_finite(prim):
+    """finSt and finAlbedoDuDv are finite."""
+    _, _, s, d = _fins(prim)
+    out = []
+    for n, arr in (("fur:finSt", s), ("fur:finAlbedoDuDv", d)):
+        if arr is not None and not np.isfinite(arr).all():
+            out.append((f"{prim.GetPath()}.{n}: {int((~np.isfinite(arr)).any(axis=-1).sum())} entries are NaN or Inf",
+                        prim.GetPath().AppendProperty(n)))
+    return out
+
+
+@rule("FinDuDvFormula")
+def fin_dudv_formula(prim):
+    """finAlbedoDuDv = (finSt[2i+1] - finSt[2i]) / (edge length * fur:finTiling)."""
+    e, _, s, d = _fins(prim)
+    ft = _get(prim, "fur:finTiling")
+    pts, _, _ = _mesh_arrays(prim)
+    if e is None or s is None or d is None or ft is None or pts is None or len(s) != 2 * len(e) \
+            or len(d) != len(e) or not (math.isfinite(ft) and ft > 0):
+        return []
+    ok = _valid_edges(prim, e) & np.isfinite(d).all(axis=1) & np.isfinite(s.reshape(-1, 4)).all(axis=1)
+    ee = np.where(ok[:, None], e, 0)
+    length = np.linalg.norm(pts[ee[:, 1]] - pts[ee[:, 0]], axis=1)
+    ok &= length > 0                      # zero-length edges: the formula has no value
+    s2 = s.reshape(-1, 2, 2)
+    expect = (s2[ok, 1] - s2[ok, 0]) / (length[ok, None] * ft)
+    # stored as float32: allow its rounding on top of the formula's tolerance
+    tol = np.maximum(np.abs(expect) * 1e-4, 1e-6 * np.abs(s2[ok]).max(axis=(1, 2))[:, None] / (length[ok, None] * ft))
+    bad = (np.abs(d[ok] - expect) > tol).any(axis=1)
+    if bad.any():
+        i = int(np.flatnonzero(ok)[np.flatnonzero(bad)[0]])
+        return [(f"{prim.GetPath()}.fur:finAlbedoDuDv: {int(bad.sum())} fin(s) disagree with the formula "
+                 f"(first: fin {i}, {tuple(d[i])} stored)", prim.GetPath().AppendProperty("fur:finAlbedoDuDv"))]
+    return []
+
+
+@rule("StPresent")
+def st_present(prim):
+    """The mesh has primvars:st, finite, with an index per face corner."""
+    from pxr import UsdGeom
+    if prim.GetTypeName() != "Mesh":
+        return []
+    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar("st")
+    if not pv or not pv.HasValue():
+        return [(f"{prim.GetPath()} has no primvars:st (fur tiling and albedo need it)", prim.GetPath())]
+    v = _np(pv.Get())
+    if v is None or not np.isfinite(v).all():
+        return [(f"{prim.GetPath()}.primvars:st has NaN or Inf values", prim.GetPath().AppendProperty("primvars:st"))]
+    return []
+
+
+@rule("ExtrusionNormals", severity="warning")
+def extrusion_normals(prim):
+    """Every point used by a face has a non-zero angle-weighted extrusion normal."""
+    from ..normals import vertex_normals
+    pts, counts, idx = _mesh_arrays(prim)
+    tris = _triangles(counts, idx)
+    if pts is None or tris is None or len(tris) == 0 or not np.isfinite(pts).all() or tris.max() >= len(pts):
+        return []
+    _, fallback = vertex_normals(pts, tris, return_fallback=True)
+    used = np.zeros(len(pts), bool)
+    used[tris.reshape(-1)] = True
+    n = int((fallback & used).sum())
+    if n:
+        return [(f"{prim.GetPath()}: {n} point(s) have no extrusion normal (all their faces are degenerate); "
+                 "they take a fallback direction", prim.GetPath().AppendProperty("points"))]
+    return []
+
+
+@rule("AssetPathInsidePackage", kind="layer")
+def asset_path_inside_package(layer):
+    """Every asset path in the asset's layers is relative and stays inside the asset's folder."""
+    from pxr import Sdf
+    real = layer.realPath or ""
+    if not real or "[" in real:
+        return []       # anonymous, or inside a usdz: USD's own package validators judge those
+    here = Path(real).resolve().parent
+    root = RUN.get("root") or here
+    out = []
+    for path in sorted(set(_layer_asset_paths(layer))):
+        p = Path(path)
+        if p.is_absolute():
+            out.append((f"{layer.identifier}: asset path @{path}@ is absolute (the asset must be relocatable)",
+                        Sdf.Path.absoluteRootPath))
+            continue
+        try:
+            (here / p).resolve().relative_to(root)
+        except ValueError:
+            out.append((f"{layer.identifier}: asset path @{path}@ leaves the asset's folder {root}",
+                        Sdf.Path.absoluteRootPath))
+    return out
+
+
+RUN: dict = {}   # per validation run: "root", the asset's folder
+
+
+def _layer_asset_paths(layer) -> list[str]:
+    """Every asset path a layer names: sublayers, references, payloads, asset-valued attributes."""
+    from pxr import Sdf
+    paths = list(layer.subLayerPaths)
+
+    def visit(path):
+        spec = layer.GetObjectAtPath(path)
+        if isinstance(spec, Sdf.PrimSpec):
+            for lst in (spec.referenceList, spec.payloadList):
+                for item in lst.GetAddedOrExplicitItems():
+                    if item.assetPath:
+                        paths.append(item.assetPath)
+        elif isinstance(spec, Sdf.AttributeSpec):
+            v = spec.default
+            if isinstance(v, Sdf.AssetPath):
+                paths.append(v.path)
+            elif v is not None and hasattr(v, "__iter__") and spec.typeName == Sdf.ValueTypeNames.AssetArray:
+                paths.extend(a.path for a in v)
+    layer.Traverse(Sdf.Path.absoluteRootPath, visit)
+    return paths
+
+
+def broken_layers(root_layer) -> list[tuple[str, str]]:
+    """(path, reason) of every layer under the root (sublayers, references, payloads) that fails
+    to open; checked before any validator runs, since USD's raise on such a layer."""
+    from pxr import Sdf, Tf
+    out, seen, todo = [], set(), [root_layer]
+    while todo:
+        layer = todo.pop()
+        for path in _layer_dependencies(layer):
+            full = layer.ComputeAbsolutePath(path)
+            if full in seen or "[" in full:
+                continue
+            seen.add(full)
+            try:
+                sub = Sdf.Layer.FindOrOpen(full)
+            except Tf.ErrorException as e:
+                msg = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
+                out.append((path, msg[-1].strip("'") if msg else "cannot be parsed"))
+                continue
+            if sub is not None:
+                todo.append(sub)
+    return out
+
+
+def _layer_dependencies(layer) -> list[str]:
+    """Layer-valued asset paths only: sublayers, references, payloads."""
+    from pxr import Sdf
+    paths = list(layer.subLayerPaths)
+
+    def visit(path):
+        spec = layer.GetObjectAtPath(path)
+        if isinstance(spec, Sdf.PrimSpec):
+            for lst in (spec.referenceList, spec.payloadList):
+                paths.extend(i.assetPath for i in lst.GetAddedOrExplicitItems() if i.assetPath)
+    layer.Traverse(Sdf.Path.absoluteRootPath, visit)
+    return paths
+
+
+def rule_names() -> list[str]:
+    return [r.name for r in RULES]
