@@ -236,17 +236,19 @@ def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset roo
              strict: bool = typer.Option(False, "--strict", help="warnings fail too"),
              list_rules_: bool = typer.Option(False, "--list-rules", help="list every rule and exit"),
              json_out: Optional[Path] = typer.Option(None, "--json", help="write findings as JSON"),
-             junit: Optional[Path] = typer.Option(None, "--junit", help="write JUnit XML (a case per rule)")):
+             junit: Optional[Path] = typer.Option(None, "--junit", help="write JUnit XML (a case per rule)"),
+             render: bool = typer.Option(False, "--render", help="also render views and check them"),
+             render_dir: Path = typer.Option(Path("furpipe-render"), help="where --render writes views")):
     """Validate fur assets with USD's validators and furpipe's rules: exit 0 clean, 1 on errors."""
     from .validate.run import junit_xml, list_rules, validate_asset, write_json
     try:
         if list_rules_:
-            for r in list_rules():
+            for r in list_rules(render=render):
                 print(f"{r['rule']}\t{r['doc']}")
             return
         if not assets:
             raise InputError(None, "validate needs at least one asset (or --list-rules)")
-        reports = [validate_asset(a) for a in assets]
+        reports = [validate_asset(a, render_dir=render_dir if render else None) for a in assets]
         if json_out:
             write_json(reports, json_out, strict)
         if junit:
@@ -265,6 +267,72 @@ def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset roo
             out.print(f"  [{colour}]{f.severity}[/] {f.rule}  {f.site}: {f.message}", highlight=False,
                       soft_wrap=True)
     raise typer.Exit(1 if failed else 0)
+
+
+def _size(s: str) -> tuple[int, int]:
+    try:
+        w, h = (int(x) for x in s.lower().split("x"))
+    except ValueError:
+        raise InputError(None, f"--size expects WxH, got {s!r}") from None
+    if not (8 <= w <= 8192 and 8 <= h <= 8192):
+        raise InputError(None, f"--size must be between 8x8 and 8192x8192, got {s}")
+    return w, h
+
+
+@app.command()
+def preview(asset: Path = typer.Argument(..., help="asset root layer, usdz or folder"),
+            output: Path = typer.Option(..., "-o", "--output", help="PNG (or .gif with --turntable)"),
+            size: str = typer.Option("512x512", help="WxH"),
+            shells: Optional[int] = typer.Option(None, help="shells drawn (default: fur:shellCount)"),
+            no_fins: bool = typer.Option(False, "--no-fins", help="draw no fins"),
+            fur_length: Optional[float] = typer.Option(None, help="override fur:length (stage units)"),
+            turntable: int = typer.Option(0, help="N frames around the asset: a GIF, or NAME_###.png frames"),
+            azimuth: float = typer.Option(35.0, help="camera azimuth, degrees"),
+            elevation: float = typer.Option(15.0, help="camera elevation, degrees"),
+            lod: bool = typer.Option(False, "--lod", help="pick the shell count from the fur's size on screen")):
+    """Render an asset headless with its own shell and fin shaders (scene-linear, OCIO sRGB display)."""
+    from .preview.gl import RenderOptions
+    from .preview.render import Renderer, display_transform, write_gif, write_png
+    try:
+        wh = _size(size)
+        if fur_length is not None and not (fur_length >= 0 and fur_length < float("inf")):
+            raise InputError(None, f"--fur-length must be a finite number >= 0, got {fur_length}")
+        if shells is not None and shells < 1:
+            raise InputError(None, f"--shells must be >= 1, got {shells}")
+        r = Renderer(asset)
+        opts = RenderOptions(shells=shells, fins=not no_fins, fur_length=fur_length, lod=lod)
+        written = []
+        if turntable > 0:
+            frames = [display_transform(r.render(r.default_camera(azimuth + 360.0 * i / turntable, elevation), wh, opts))
+                      for i in range(turntable)]
+            if output.suffix.lower() == ".gif" and write_gif(output, frames):
+                written.append(output)
+            else:
+                for i, f in enumerate(frames):
+                    p = output.with_name(f"{output.stem}_{i:03d}.png")
+                    write_png(p, f)
+                    written.append(p)
+        else:
+            write_png(output, display_transform(r.render(r.default_camera(azimuth, elevation), wh, opts)))
+            written.append(output)
+        err = r.gl_error()
+        r.release()
+        if err != "GL_NO_ERROR":
+            raise RuntimeError(f"OpenGL reported {err}")
+    except Exception as e:  # noqa: BLE001 - the CLI boundary
+        fail(e)
+    out.print("wrote " + ", ".join(str(p) for p in written[:4]) + (" ..." if len(written) > 4 else ""))
+
+
+@app.command()
+def view(asset: Path = typer.Argument(..., help="asset root layer, usdz or folder"),
+         size: str = typer.Option("960x720", help="window size WxH")):
+    """Open a window: drag to orbit, scroll to zoom; Up/Down fur length, +/- shells, F fins, Esc quits."""
+    try:
+        from .preview.window import run_window
+        run_window(asset, _size(size))
+    except Exception as e:  # noqa: BLE001 - the CLI boundary
+        fail(e)
 
 
 def main() -> None:

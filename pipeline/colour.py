@@ -119,13 +119,20 @@ def load_albedo(path: str | Path | None, data: bytes | None = None, colour_space
     dens = np.ones(rgb.shape[:2], np.float32)
     if density_map is not None:
         d, _ = _read(Path(density_map))
-        rr = (np.arange(rgb.shape[0]) * d.shape[0] // rgb.shape[0])
-        cc = (np.arange(rgb.shape[1]) * d.shape[1] // rgb.shape[1])
-        dens = np.clip(d[rr][:, cc, 0], 0.0, 1.0)
-        if not np.isfinite(dens).all():
+        if not np.isfinite(d).all():
             raise InputError(density_map, "the density map has NaN or Inf pixels")
+        # both at the finer of the two resolutions (nearest), so neither loses its edges
+        H, W = max(rgb.shape[0], d.shape[0]), max(rgb.shape[1], d.shape[1])
+        rgb = _nearest(rgb, H, W)
+        dens = np.clip(_nearest(d, H, W)[..., 0], 0.0, 1.0)
     rgba = np.concatenate([rgb, dens[..., None]], -1).astype(np.float32)
     return Albedo(rgba, resolve_space(config(), target), src_name)
+
+
+def _nearest(img: np.ndarray, H: int, W: int) -> np.ndarray:
+    rr = np.arange(H) * img.shape[0] // H
+    cc = np.arange(W) * img.shape[1] // W
+    return img[rr][:, cc]
 
 
 def write_albedo(path: Path, albedo: Albedo) -> None:

@@ -275,8 +275,8 @@ def test_density_map_and_constant_colour(tmp_path):
     buf.set_pixels(oiio.ROI(), d)
     buf.write(str(tmp_path / "dens.exr"))
     a = load_albedo(None, density_map=tmp_path / "dens.exr", constant=(1.0, 1.0, 1.0))
-    assert a.rgba.shape == (4, 4, 4)
-    assert (a.rgba[:, :2, 3] == 0).all() and (a.rgba[:, 2:, 3] == 1).all()
+    assert a.rgba.shape == (8, 8, 4)          # the finer of albedo (4x4 constant) and density (8x8)
+    assert (a.rgba[:, :4, 3] == 0).all() and (a.rgba[:, 4:, 3] == 1).all()
     np.testing.assert_allclose(a.rgba[..., :3], 1.0, atol=1e-3)
     with pytest.raises(InputError, match="fur-color"):
         load_albedo(None, constant=(2.0, 0.0, 0.0))

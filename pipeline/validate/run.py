@@ -96,12 +96,15 @@ def all_validators():
     return usd, fur
 
 
-def list_rules() -> list[dict]:
+def list_rules(render: bool = False) -> list[dict]:
     usd, fur = all_validators()
     rows = [{"rule": v.GetMetadata().name, "doc": (v.GetMetadata().doc or "").strip().splitlines()[0]
              if v.GetMetadata().doc else "", "from": "furpipe" if v in fur else "usd"} for v in usd + fur]
     rows.append({"rule": LAYERS_RULE, "doc": "Every layer the asset uses (sublayers, references, payloads) parses.",
                  "from": "furpipe"})
+    if render:
+        from ..preview.checks import RENDER_RULES
+        rows += [{"rule": k, "doc": v, "from": "furpipe"} for k, v in RENDER_RULES.items()]
     return rows
 
 
@@ -147,8 +150,9 @@ def open_stage(path: Path):
     return stage
 
 
-def validate_asset(path: str | Path) -> AssetReport:
-    """Validate one asset with USD's validators and furpipe's rules."""
+def validate_asset(path: str | Path, render_dir: Path | None = None) -> AssetReport:
+    """Validate one asset with USD's validators and furpipe's rules (and, with render_dir, the
+    render checks, whose views and contact sheet go to render_dir/NAME/)."""
     from pxr import UsdValidation as V
 
     from .rules import asset_root
@@ -182,6 +186,14 @@ def validate_asset(path: str | Path) -> AssetReport:
             rep.findings.append(Finding(rid, sev, _site(e), e.GetMessage()))
     CACHE.clear()
     RUN.clear()
+    if render_dir is not None:
+        from ..preview.checks import RENDER_RULES, render_checks
+        t0 = time.perf_counter()
+        found, images = render_checks(root, Path(render_dir) / root.stem)
+        rep.timings["render checks"] = time.perf_counter() - t0
+        rep.findings += found
+        rep.rules += list(RENDER_RULES)
+        rep.extra["images"] = [str(p) for p in images]
     rep.findings.sort(key=lambda f: (f.rule, f.site, f.message))
     return rep
 

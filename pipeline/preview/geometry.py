@@ -1,0 +1,107 @@
+"""CPU side of the preview: GPU vertex layout, tangent frames and fin quads, all vectorized.
+
+These are derived from the asset cheaply, so the asset does not store them.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..params import TOL
+
+
+def gpu_vertices(faces: np.ndarray, st_indices: np.ndarray):
+    """One GPU vertex per distinct (point, st index) pair, so st seams split but points do not.
+
+    Returns
+    -------
+    vert_point : (v,) int64, the point of each GPU vertex
+    vert_st : (v,) int64, its st index
+    tris : (m, 3) uint32, triangles over GPU vertices
+    """
+    key = faces.astype(np.int64).reshape(-1) * (int(st_indices.max()) + 1 if st_indices.size else 1) \
+        + st_indices.astype(np.int64).reshape(-1)
+    uk, inv = np.unique(key, return_inverse=True)
+    corner = np.zeros(len(uk), np.int64)
+    corner[inv] = np.arange(len(key))
+    vert_point = faces.reshape(-1)[corner].astype(np.int64)
+    vert_st = st_indices.reshape(-1)[corner].astype(np.int64)
+    return vert_point, vert_st, inv.reshape(-1, 3).astype(np.uint32)
+
+
+def face_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(m, 3) unit face normals; (0, 0, 0) for zero-area faces."""
+    p = points[faces]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    ln = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.divide(n, ln, out=np.zeros_like(n), where=ln > TOL.tiny)
+
+
+def tangent_frames(points, faces, st, st_indices, normals, vert_point, tris) -> np.ndarray:
+    """(v, 4) float32 per-GPU-vertex tangent T (from st's s) and handedness w.
+
+    T and B accumulate per GPU vertex from each triangle's dP/ds and dP/dt; T is made
+    orthogonal to the smooth normal; w = sign(dot(cross(N, T), B)) is -1 on mirrored st
+    islands. A vertex whose st has no gradient (degenerate st) gets any unit T orthogonal to N.
+    """
+    nv = len(vert_point)
+    p = points[faces]
+    t = st[st_indices]
+    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    d1, d2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
+    r = np.divide(1.0, det, out=np.zeros_like(det), where=np.abs(det) > TOL.uv_zero_area)
+    sdir = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * r[:, None]
+    tdir = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * r[:, None]
+    idx = (tris.astype(np.int64)[:, :, None] * 3 + np.arange(3)).reshape(-1)
+    T = np.bincount(idx, weights=np.repeat(sdir[:, None, :], 3, 1).reshape(-1), minlength=3 * nv).reshape(nv, 3)
+    B = np.bincount(idx, weights=np.repeat(tdir[:, None, :], 3, 1).reshape(-1), minlength=3 * nv).reshape(nv, 3)
+    N = normals[vert_point]
+    T = T - N * np.einsum("ij,ij->i", N, T)[:, None]
+    ln = np.linalg.norm(T, axis=1)
+    bad = ~(ln > TOL.tiny * 1e10) | ~np.isfinite(ln)
+    # fallback: any direction orthogonal to N
+    ax = np.where(np.abs(N[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
+    alt = np.cross(N, ax)
+    T = np.where(bad[:, None], alt, T)
+    T /= np.maximum(np.linalg.norm(T, axis=1, keepdims=True), TOL.tiny)
+    w = np.where(np.einsum("ij,ij->i", np.cross(N, T), B) < 0, -1.0, 1.0)
+    return np.concatenate([T, w[:, None]], 1).astype(np.float32)
+
+
+def fin_quads(points, normals, faces, fin_edges, fin_faces, fin_st, fin_dudv, fin_tiling):
+    """Vertex arrays of the fin quads: 4 vertices and 2 triangles per fin.
+
+    Returns dict of float32 arrays (4e, k): position, normal, edge_normal, edge_dir, fin_uv,
+    albedo_st, dudv; and 'index' (6e,) uint32.
+    """
+    e = len(fin_edges)
+    fn = face_normals(points, faces)
+    f0 = fn[fin_faces[:, 0]]
+    f1 = np.where((fin_faces[:, 1] >= 0)[:, None], fn[np.maximum(fin_faces[:, 1], 0)], 0.0)
+    en = f0 + f1
+    ln = np.linalg.norm(en, axis=1, keepdims=True)
+    en = np.where(ln > 1e-12, en / np.maximum(ln, 1e-300), f0)
+    a, b = fin_edges[:, 0], fin_edges[:, 1]
+    d = points[b] - points[a]
+    length = np.linalg.norm(d, axis=1)
+    ed = np.divide(d, length[:, None], out=np.zeros_like(d), where=length[:, None] > 0)
+    u1 = length * fin_tiling
+    # vertex order per fin: (a, v0), (b, v0), (b, v1), (a, v1)
+    pt = np.stack([a, b, b, a], 1).reshape(-1)
+    uv = np.stack([np.zeros(e), u1, u1, np.zeros(e)], 1).reshape(-1)
+    vv = np.tile([0.0, 0.0, 1.0, 1.0], e)
+    st = fin_st.reshape(e, 2, 2)
+    ast = np.stack([st[:, 0], st[:, 1], st[:, 1], st[:, 0]], 1).reshape(-1, 2)
+    rep = lambda x: np.repeat(x, 4, axis=0)  # noqa: E731
+    base = (np.arange(e, dtype=np.uint32) * 4)[:, None]
+    index = (base + np.array([0, 1, 2, 0, 2, 3], np.uint32)).reshape(-1)
+    return {
+        "point": pt,
+        "normal": normals[pt].astype(np.float32),
+        "edge_normal": rep(en).astype(np.float32),
+        "edge_dir": rep(ed).astype(np.float32),
+        "fin_uv": np.stack([uv, vv], 1).astype(np.float32),
+        "albedo_st": ast.astype(np.float32),
+        "dudv": rep(fin_dudv).astype(np.float32),
+        "index": index,
+    }

@@ -1,0 +1,90 @@
+"""The render index: render prims with dirty bits, synced from the scene delegate.
+
+A render prim pulls only what its dirty bits name: a new fur length is a uniform, new points
+re-upload the point buffers and nothing else. The render delegate supplies the `upload_*` and
+`set_*` methods (moderngl, or the null delegate that records them).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..normals import vertex_normals
+from .geometry import fin_quads, gpu_vertices, tangent_frames
+from .scene import DirtyBits
+
+
+class FurMeshPrim:
+    """CPU side of one fur mesh; a render delegate subclasses it for its GPU resources."""
+
+    def __init__(self, path: str):
+        self.path = path
+        self.topo = None
+        self.fins = None
+        self.params = None
+        self.points = None
+        self.transform = np.eye(4)
+
+    def sync(self, scene, bits: DirtyBits) -> None:
+        if bits & DirtyBits.TOPOLOGY:
+            self.topo = scene.get_topology(self.path)
+            vp, vs, tris = gpu_vertices(self.topo["faces"], self.topo["st_indices"])
+            self.vert_point, self.vert_st, self.tris = vp, vs, tris
+            self.upload_topology(self.topo["st"][vs].astype(np.float32), tris)
+            bits |= DirtyBits.POINTS | DirtyBits.FINS
+        if bits & DirtyBits.FINS:
+            self.fins = scene.get_fins(self.path)
+        if bits & DirtyBits.POINTS:
+            self.points = scene.get_points(self.path)
+            t = self.topo
+            self.normals = vertex_normals(self.points, t["faces"])
+            tan = tangent_frames(self.points, t["faces"], t["st"], t["st_indices"], self.normals,
+                                 self.vert_point, self.tris)
+            self.upload_points(self.points[self.vert_point].astype(np.float32),
+                               self.normals[self.vert_point].astype(np.float32), tan)
+        if bits & (DirtyBits.POINTS | DirtyBits.FINS):
+            f, t = self.fins, self.topo
+            q = fin_quads(self.points, self.normals, t["faces"], f["edges"], f["faces"], f["st"], f["dudv"], f["tiling"])
+            if bits & DirtyBits.FINS:
+                self.upload_fins({k: q[k] for k in ("fin_uv", "albedo_st", "dudv", "index")})
+            self.upload_fin_points({"position": self.points[q["point"]].astype(np.float32),
+                                    **{k: q[k] for k in ("normal", "edge_normal", "edge_dir")}})
+        if bits & DirtyBits.FUR_PARAMS:
+            self.params = scene.get_fur_params(self.path)
+            self.set_params(self.params)
+        if bits & DirtyBits.TEXTURES:
+            self.upload_textures(scene.get_textures(self.path))
+        if bits & DirtyBits.TRANSFORM:
+            self.transform = scene.get_transform(self.path)
+            self.set_transform(self.transform)
+
+    # -- what a render delegate provides ---------------------------------------------------
+    def upload_topology(self, st, tris): raise NotImplementedError
+    def upload_points(self, positions, normals, tangents): raise NotImplementedError
+    def upload_fins(self, static): raise NotImplementedError
+    def upload_fin_points(self, arrays): raise NotImplementedError
+    def upload_textures(self, textures): raise NotImplementedError
+    def set_params(self, params): raise NotImplementedError
+    def set_transform(self, m): raise NotImplementedError
+
+
+class RenderIndex:
+    """Holds render prims and their dirty bits; sync() updates the dirty ones only."""
+
+    def __init__(self, scene, delegate):
+        self.scene = scene
+        self.delegate = delegate
+        self.prims = {p: delegate.create_rprim(p) for p in scene.fur_meshes()}
+        self.dirty = {p: DirtyBits.ALL for p in self.prims}
+
+    def mark_dirty(self, path: str, bits: DirtyBits) -> None:
+        self.dirty[path] = self.dirty.get(path, DirtyBits.CLEAN) | bits
+
+    def sync(self) -> None:
+        for path, bits in self.scene.take_dirty().items():
+            if path in self.prims:
+                self.mark_dirty(path, bits)
+        for path, bits in self.dirty.items():
+            if bits:
+                self.prims[path].sync(self.scene, bits)
+        self.dirty = {p: DirtyBits.CLEAN for p in self.prims}
+        self.delegate.commit_resources()

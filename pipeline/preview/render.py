@@ -1,0 +1,156 @@
+"""Headless rendering of an asset: scene delegate -> render index -> moderngl delegate -> image."""
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from .camera import Camera, frame_bounds
+from .gl import ModernGLRenderDelegate, RenderOptions
+from .index import RenderIndex
+from .scene import UsdSceneDelegate
+
+BACKGROUND = (0.045, 0.05, 0.06)       # scene-linear, behind the asset
+
+
+def headless_context():
+    """A standalone OpenGL 3.3 context over EGL (Mesa's llvmpipe where there is no GPU)."""
+    import moderngl
+    try:
+        return moderngl.create_standalone_context(require=330, backend="egl")
+    except Exception as e:  # noqa: BLE001 - many backends, many exception types
+        raise RuntimeError(f"no headless OpenGL (EGL) available: {e}. On Debian: apt-get install "
+                           "libegl1 libegl-mesa0 libgl1-mesa-dri") from None
+
+
+class Renderer:
+    """Everything needed to draw one asset: stage, scene delegate, render index, GL delegate."""
+
+    def __init__(self, asset: str | Path, ctx=None):
+        from ..validate.run import open_stage, resolve_asset
+        self.root = resolve_asset(asset)
+        self.stage = open_stage(self.root)
+        self.scene = UsdSceneDelegate(self.stage)
+        if not self.scene.fur_meshes():
+            raise InputError(self.root, "no Mesh with FurAPI to draw")
+        self.ctx = ctx or headless_context()
+        self.delegate = ModernGLRenderDelegate(self.ctx)
+        self.index = RenderIndex(self.scene, self.delegate)
+        self.index.sync()
+        self._fbo = {}
+
+    @property
+    def up_axis(self) -> str:
+        from pxr import UsdGeom
+        return str(UsdGeom.GetStageUpAxis(self.stage))
+
+    def bounds(self, with_fur: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        los, his = [], []
+        for p in self.index.prims.values():
+            w = p.points @ p.transform[:3, :3].T + p.transform[:3, 3]
+            pad = p.params["length"] if with_fur else 0.0
+            los.append(w.min(axis=0) - pad)
+            his.append(w.max(axis=0) + pad)
+        return np.min(los, axis=0), np.max(his, axis=0)
+
+    def default_camera(self, azimuth: float = 35.0, elevation: float = 15.0) -> Camera:
+        lo, hi = self.bounds()
+        return frame_bounds(lo, hi, self.up_axis, azimuth, elevation)
+
+    def _framebuffer(self, size):
+        if size not in self._fbo:
+            ctx = self.ctx
+            self._fbo[size] = ctx.framebuffer(color_attachments=[ctx.texture(size, 4, dtype="f4")],
+                                              depth_attachment=ctx.depth_texture(size))
+        return self._fbo[size]
+
+    def render(self, camera: Camera, size=(512, 512), opts: RenderOptions = RenderOptions(),
+               background=BACKGROUND) -> np.ndarray:
+        """(H, W, 4) float32 scene-linear premultiplied RGBA, picture order (row 0 = top).
+
+        The background is composited in; alpha keeps the asset's coverage.
+        """
+        self.index.sync()
+        fbo = self._framebuffer(tuple(size))
+        fbo.use()
+        self.ctx.viewport = (0, 0, *size)
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        self.last_drawn = self.delegate.render(camera, size, opts)
+        self.ctx.finish()
+        img = np.frombuffer(fbo.color_attachments[0].read(), np.float32).reshape(size[1], size[0], 4)[::-1].copy()
+        if background is not None:
+            bg = np.asarray(background, np.float32)
+            img[..., :3] += bg * (1.0 - img[..., 3:4])
+        return img
+
+    def gl_error(self) -> str:
+        return self.ctx.error
+
+    def release(self):
+        for f in self._fbo.values():
+            f.release()
+        self.delegate.release()
+
+
+def display_transform(img: np.ndarray, working: str = "ACEScg") -> np.ndarray:
+    """Scene-linear RGB to sRGB display values in [0, 1] with OCIO's default sRGB view."""
+    import PyOpenColorIO as OCIO
+
+    from ..colour import config, resolve_space
+    cfg = config()
+    display = "sRGB - Display" if "sRGB - Display" in cfg.getDisplays() else cfg.getDefaultDisplay()
+    t = OCIO.DisplayViewTransform(src=resolve_space(cfg, working), display=display,
+                                  view=cfg.getDefaultView(display))
+    proc = cfg.getProcessor(t).getDefaultCPUProcessor()
+    rgb = np.ascontiguousarray(np.nan_to_num(img[..., :3], nan=0.0, posinf=0.0, neginf=0.0), np.float32).copy()
+    flat = rgb.reshape(-1, 3)
+    proc.apply(OCIO.PackedImageDesc(flat, flat.shape[0], 1, 3))
+    return np.clip(rgb, 0.0, 1.0)
+
+
+def write_png(path: Path, rgb01: np.ndarray) -> None:
+    import OpenImageIO as oiio
+    img = (np.clip(rgb01, 0, 1) * 255 + 0.5).astype(np.uint8)
+    buf = oiio.ImageBuf(oiio.ImageSpec(img.shape[1], img.shape[0], img.shape[2], oiio.UINT8))
+    buf.set_pixels(oiio.ROI(), np.ascontiguousarray(img))
+    if not buf.write(str(path)):
+        raise OSError(f"{path}: cannot write ({buf.geterror()})")
+
+
+def write_gif(path: Path, frames: list[np.ndarray], fps: float = 12.0) -> bool:
+    """Animated GIF through OIIO (one subimage per frame). False when OIIO cannot write GIFs."""
+    import OpenImageIO as oiio
+    out = oiio.ImageOutput.create(str(path))
+    if out is None or not out.supports("multiimage"):
+        return False
+    specs = []
+    for f in frames:
+        s = oiio.ImageSpec(f.shape[1], f.shape[0], 3, oiio.UINT8)
+        s.attribute("FramesPerSecond", oiio.TypeRational, [int(round(fps)), 1])
+        s.attribute("oiio:LoopCount", 0)
+        specs.append(s)
+    if not out.open(str(path), specs):
+        return False
+    for i, f in enumerate(frames):
+        if i:
+            out.open(str(path), specs[i], "AppendSubimage")
+        out.write_image((np.clip(f, 0, 1) * 255 + 0.5).astype(np.uint8))
+    out.close()
+    return True
+
+
+def contact_sheet(images: list[np.ndarray], cols: int = 3) -> np.ndarray:
+    """Tile display images (H, W, 3) in a grid (all the same size)."""
+    h, w, c = images[0].shape
+    rows = (len(images) + cols - 1) // cols
+    sheet = np.zeros((rows * h, cols * w, c), np.float32)
+    for i, im in enumerate(images):
+        r, k = divmod(i, cols)
+        sheet[r * h:(r + 1) * h, k * w:(k + 1) * w] = im
+    return sheet
+
+
+def with_shells(opts: RenderOptions, n: int | None) -> RenderOptions:
+    return replace(opts, shells=n)

@@ -1,0 +1,74 @@
+#version 330 core
+// Shells: one instanced draw, gl_InstanceID = drawn layer. Each vertex moves along its smooth
+// normal by fur:length * (k + 1) / N (the fur length is a uniform: growing fur costs nothing).
+
+#include "common.glsl"
+
+#if defined VERTEX_SHADER
+uniform mat4 u_view_proj;
+uniform mat4 u_model;
+uniform float u_fur_length;
+uniform int u_shells;          // layers drawn (LOD may draw fewer than the texture has)
+uniform int u_layers;          // layers in the texture
+in vec3 in_position;
+in vec3 in_normal;
+in vec4 in_tangent;            // xyz: T from st's s; w: +1 or -1, B = w * cross(N, T) (mirrored st)
+in vec2 in_texcoord_0;
+out vec2 v_st;
+out vec3 v_t;
+out vec3 v_b;
+out vec3 v_n;
+out vec3 v_world;
+flat out float v_layer;
+flat out float v_height;
+void main() {
+    float h = float(gl_InstanceID + 1) / float(max(u_shells, 1));
+    // the texture layer whose height is nearest this shell's
+    v_layer = clamp(floor(h * float(u_layers) + 0.5) - 1.0, 0.0, float(u_layers - 1));
+    v_height = h;
+    vec3 n = safe_normalize(mat3(u_model) * in_normal, vec3(0.0, 0.0, 1.0));
+    vec3 t = safe_normalize(mat3(u_model) * in_tangent.xyz, vec3(1.0, 0.0, 0.0));
+    v_n = n;
+    v_t = t;
+    v_b = (in_tangent.w < 0.0 ? -1.0 : 1.0) * cross(n, t);
+    v_st = in_texcoord_0;
+    vec4 world = u_model * vec4(in_position, 1.0);
+    world.xyz += n * (u_fur_length * h);
+    v_world = world.xyz;
+    gl_Position = u_view_proj * world;
+}
+#elif defined FRAGMENT_SHADER
+uniform sampler2DArray u_shell_a;   // dir.x dir.y dir.z opacity
+uniform sampler2DArray u_shell_b;   // src.s src.t thinning coverage
+uniform sampler2D u_albedo;         // rgb scene-linear, a = density
+uniform float u_tiling;
+uniform float u_density;
+uniform float u_spec_exp;
+uniform vec3 u_eye;                 // camera position, same space as v_world
+in vec2 v_st;
+in vec3 v_t;
+in vec3 v_b;
+in vec3 v_n;
+in vec3 v_world;
+flat in float v_layer;
+flat in float v_height;
+out vec4 f_color;
+void main() {
+    vec3 tile = vec3(v_st * u_tiling, v_layer);
+    vec4 a = texture(u_shell_a, tile);
+    vec4 b = texture(u_shell_b, tile);
+    // colour sourcing: every hair takes its root's albedo over its whole length
+    vec4 alb = texture(u_albedo, v_st + b.xy / max(u_tiling, 1e-6));
+    float density = alb.a * u_density;
+    if (b.z > density || a.w < 0.004) discard;
+    vec3 n = safe_normalize(v_n, vec3(0.0, 0.0, 1.0));
+    vec3 t = safe_normalize(v_t - n * dot(n, v_t), vec3(1.0, 0.0, 0.0));
+    vec3 bb = safe_normalize(v_b, cross(n, t));
+    vec3 hair = safe_normalize(t * a.x + bb * a.y + n * a.z, n);
+    vec3 v = safe_normalize(u_eye - v_world, n);
+    float occlusion = mix(0.35, 1.0, v_height);      // deep in the fur is darker
+    vec3 c = shade_strand(alb.rgb, hair, v, u_spec_exp, occlusion);
+    float alpha = clamp(a.w, 0.0, 1.0);
+    f_color = vec4(c * alpha, alpha);               // premultiplied
+}
+#endif

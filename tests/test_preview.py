@@ -1,0 +1,277 @@
+"""The preview renderer: real OpenGL (Mesa llvmpipe over EGL), golden images, properties, contract."""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import grid
+
+from furpipe.convert import ConvertOptions, convert
+from furpipe.meshdata import MeshData
+from furpipe.shapes import torus, write_obj
+
+ROOT = Path(__file__).resolve().parents[1]
+REF = ROOT / "tests" / "ref"
+SMALL = {"hairs": 4000, "resolution": 64, "shells": 8, "fin_width": 64, "fin_height": 16}
+
+
+def have_gl() -> bool:
+    try:
+        from furpipe.preview.render import headless_context
+        headless_context().release()
+        return True
+    except Exception:  # noqa: BLE001
+        return False
+
+
+pytestmark = pytest.mark.skipif(not have_gl(), reason="no headless OpenGL (EGL) here")
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    from furpipe.preview.render import headless_context
+    c = headless_context()
+    assert c.error == "GL_NO_ERROR"
+    yield c
+    assert c.error == "GL_NO_ERROR"
+    c.release()
+
+
+@pytest.fixture(scope="module")
+def assets(tmp_path_factory):
+    out = tmp_path_factory.mktemp("assets")
+    t = torus(32, 16, name="torus")
+    write_obj(t, out / "torus.obj")
+    convert(out / "torus.obj", out, ConvertOptions(preset="long", overrides=SMALL, fur_color=(0.7, 0.5, 0.3)))
+    convert(ROOT / "samples" / "spot" / "spot_triangulated.obj", out,
+            ConvertOptions(name="spot", preset="long", overrides=dict(SMALL, resolution=128)))
+    return out
+
+
+def renderer(ctx, asset):
+    from furpipe.preview.render import Renderer
+    return Renderer(asset, ctx=ctx)
+
+
+def compare_ref(name: str, img: np.ndarray):
+    """OIIO testsuite thresholds: fail if more than 2% of values differ by more than 0.004, or
+    any by more than 0.012 (a one-level difference of 8-bit values is 0.0039)."""
+    import OpenImageIO as oiio
+
+    from furpipe.preview.render import write_png
+    ref = REF / f"{name}.png"
+    if os.environ.get("FURPIPE_UPDATE_REFS"):
+        write_png(ref, img)
+    assert ref.is_file(), f"missing {ref}: run once with FURPIPE_UPDATE_REFS=1 and commit it"
+    want = oiio.ImageBuf(str(ref)).get_pixels(oiio.FLOAT)[..., :3]
+    got = (np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8) / 255.0
+    d = np.abs(got - want)
+    assert (d > 0.004).mean() <= 0.02, f"{name}: {(d > 0.004).mean():.2%} of values differ by > 0.004"
+    assert d.max() <= 0.012 + 1e-6, f"{name}: a value differs by {d.max():.4f} (> 0.012)"
+
+
+@pytest.mark.parametrize("name,az", [("torus", 20.0), ("spot", 150.0)])
+def test_golden_images(ctx, assets, name, az):
+    from furpipe.preview.render import display_transform
+    r = renderer(ctx, assets / name)
+    img = r.render(r.default_camera(azimuth=az, elevation=20.0), (192, 192))
+    compare_ref(f"{name}_az{int(az)}", display_transform(img))
+
+
+def test_properties_fur_beyond_skin_no_nan_fins_at_silhouettes(ctx, assets):
+    from furpipe.preview.gl import RenderOptions
+    r = renderer(ctx, assets / "spot")
+    cam = r.default_camera(azimuth=90.0)
+    full = r.render(cam, (200, 200), background=None)
+    skin = r.render(cam, (200, 200), RenderOptions(fur=False), background=None)
+    nofin = r.render(cam, (200, 200), RenderOptions(fins=False), background=None)
+    assert np.isfinite(full).all() and ctx.error == "GL_NO_ERROR"
+    outside = skin[..., 3] < 0.5
+    assert (full[..., 3][outside] > 0.05).sum() > 100            # fur stands out of the silhouette
+    gain = np.clip(full[..., 3] - nofin[..., 3], 0, None)[outside]
+    assert gain.sum() > 5.0                                       # fins add coverage there
+    inside = skin[..., 3] > 0.5
+    assert np.abs(full[..., 3] - nofin[..., 3])[inside].mean() < 0.02  # fins fade out facing the viewer
+    assert r.last_drawn and set(r.last_drawn.values()) == {8}
+
+
+def test_each_hair_keeps_its_root_colour():
+    """CPU mirror of the shell shader's lookup: albedo st = st + src / tiling is one point per hair."""
+    from furpipe.furtex import HairParams, synthesize
+    tex = synthesize(HairParams(hairs=1500, resolution=64, shells=8, slant=45.0, curl_radius=0.01, curl_turns=1.0))
+    tiling = 3.0
+    R = 64
+    i, j = np.meshgrid(np.arange(R), np.arange(R), indexing="ij")
+    tile_st = np.stack([(j + 0.5) / R, 1 - (i + 0.5) / R], -1)
+    lookups = {}
+    for k in range(8):
+        lay = tex.raw_shells[k]
+        cov = lay[..., 7] > 0
+        st = tile_st[cov] / tiling                       # a surface point in the first tile
+        alb = st + lay[..., 4:6][cov] / tiling           # the shader's albedo coordinate
+        hair = np.rint((1 - lay[..., 6][cov]) * (1500 - 1)).astype(int)
+        for h, a in zip(hair[:200], alb[:200]):          # a sample of hairs per layer
+            lookups.setdefault(h, []).append(a)
+    spread = [np.ptp(np.mod(np.array(v) * tiling + 0.5, 1.0), axis=0).max() for v in lookups.values() if len(v) > 1]
+    assert len(spread) > 50 and max(spread) < 1.0 / R      # within a texel of the tile: one colour
+
+
+@pytest.fixture(scope="module")
+def plane(tmp_path_factory):
+    import OpenImageIO as oiio
+    out = tmp_path_factory.mktemp("plane")
+    p, f, st = grid(24)
+    write_obj(MeshData(p, f, st, f, name="plane", up_axis="Z"), out / "plane.obj")
+    d = np.ones((64, 64, 1), np.float32)
+    d[:, :32] = 0.0                                      # left half of the picture (s < 0.5) bald
+    buf = oiio.ImageBuf(oiio.ImageSpec(64, 64, 1, oiio.FLOAT))
+    buf.set_pixels(oiio.ROI(), d)
+    buf.write(str(out / "density.exr"))
+    convert(out / "plane.obj", out, ConvertOptions(overrides=dict(SMALL, hairs=3000, root_radius=0.006),
+                                                  density_map=str(out / "density.exr"), up_axis="Z",
+                                                  fur_color=(0.8, 0.8, 0.8), tile_size=0.25))
+    return out / "plane"
+
+
+def test_density_zero_is_bald_and_half_halves_the_hairs(ctx, plane):
+    from pxr import Usd
+
+    from furpipe.preview.camera import Camera
+    from furpipe.preview.gl import RenderOptions
+    r = renderer(ctx, plane)
+    cam = Camera(np.array([0.5, 0.5, 2.0]), np.array([0.5, 0.5, 0.0]), np.array([0.0, 1.0, 0.0]), 30.0, 0.1, 10)
+    one = RenderOptions(shells=1, fins=False)
+    skin = r.render(cam, (128, 128), RenderOptions(fur=False), background=None)
+    full = r.render(cam, (128, 128), one, background=None)
+    fur = np.abs(full[..., :3] - skin[..., :3]).sum(-1) > 0.01
+    left, right = fur[24:104, 24:60], fur[24:104, 68:104]
+    assert left.mean() < 0.002 and right.mean() > 0.15
+    prim = [p for p in r.stage.Traverse() if p.GetTypeName() == "Mesh"][0]
+    prim.GetAttribute("fur:density").Set(0.5)             # a uniform: re-synced by its dirty bit
+    half = r.render(cam, (128, 128), one, background=None)
+    fur_h = np.abs(half[..., :3] - skin[..., :3]).sum(-1) > 0.01
+    ratio = fur_h[24:104, 68:104].mean() / right.mean()
+    assert 0.3 < ratio < 0.7, ratio
+    del Usd
+
+
+def test_far_from_origin_renders_like_near(ctx, tmp_path):
+    from furpipe.preview.camera import frame_bounds
+    t = torus(24, 12, name="t")
+    write_obj(t, tmp_path / "near.obj")
+    write_obj(t.with_(points=t.points + 1e6), tmp_path / "far.obj")
+    imgs = []
+    for nm, off in (("near", 0.0), ("far", 1e6)):
+        convert(tmp_path / f"{nm}.obj", tmp_path, ConvertOptions(overrides=SMALL, fur_color=(0.6, 0.5, 0.4)))
+        r = renderer(ctx, tmp_path / nm)
+        lo, hi = t.points.min(0) + off, t.points.max(0) + off
+        imgs.append(r.render(frame_bounds(lo, hi, "Z"), (96, 96)))
+    assert np.abs(imgs[0] - imgs[1]).mean() < 0.01
+
+
+def test_dirty_bits_contract_with_the_null_delegate(tmp_path):
+    from pxr import Gf, Sdf, Usd
+
+    from furpipe.preview.index import RenderIndex
+    from furpipe.preview.null import NullRenderDelegate
+    from furpipe.preview.scene import UsdSceneDelegate
+    shutil.copytree(ROOT / "samples" / "good" / "torus", tmp_path / "torus")
+    stage = Usd.Stage.Open(str(tmp_path / "torus" / "torus.usda"))
+    scene = UsdSceneDelegate(stage)
+    d = NullRenderDelegate()
+    index = RenderIndex(scene, d)
+    index.sync()
+    first = {w for _, w, _ in d.log}
+    assert {"upload_topology", "upload_points", "upload_fins", "upload_fin_points", "upload_textures",
+            "set_params", "set_transform", "commit_resources"} <= first
+    mesh = stage.GetPrimAtPath(scene.fur_meshes()[0])
+
+    def step(change):
+        d.log.clear()
+        change()
+        index.sync()
+        return [w for _, w, _ in d.log if w != "commit_resources"]
+
+    assert step(lambda: mesh.GetAttribute("fur:length").Set(0.5)) == ["set_params"]
+    pts = mesh.GetAttribute("points").Get()
+    moved = [Gf.Vec3f(p[0], p[1], p[2] * 1.1) for p in pts]
+    assert step(lambda: mesh.GetAttribute("points").Set(moved)) == ["upload_points", "upload_fin_points"]
+    assert step(lambda: mesh.GetAttribute("xformOpOrder").Set(["xformOp:translate"]) or
+                mesh.CreateAttribute("xformOp:translate", Sdf.ValueTypeNames.Double3).Set((1, 2, 3))) \
+        .count("set_transform") >= 1
+    assert step(lambda: None) == []                          # nothing changed: nothing synced
+    assert "upload_textures" in step(lambda: mesh.GetAttribute("fur:albedoTexture").Set(Sdf.AssetPath("./textures/albedo.exr")))
+
+
+def test_fur_length_is_a_uniform_in_the_gl_delegate(ctx, assets):
+    r = renderer(ctx, assets / "torus")
+    prim = next(iter(r.index.prims.values()))
+    ids = {k: b.glo for k, b in prim.buf.items()}
+    cam = r.default_camera()
+    a = r.render(cam, (96, 96))
+    stage_prim = r.stage.GetPrimAtPath(prim.path)
+    stage_prim.GetAttribute("fur:length").Set(prim.params["length"] * 3)
+    b = r.render(cam, (96, 96))
+    assert {k: bb.glo for k, bb in prim.buf.items()} == ids        # no buffer replaced
+    assert np.abs(a - b).mean() > 1e-3                              # and the fur grew
+
+
+def test_preview_cli_png_and_turntable(tmp_path, assets):
+    r = subprocess.run([sys.executable, "-m", "furpipe", "preview", str(assets / "torus"), "-o", str(tmp_path / "t.png"),
+                        "--size", "64x48", "--shells", "4"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    import OpenImageIO as oiio
+    spec = oiio.ImageInput.open(str(tmp_path / "t.png")).spec()
+    assert (spec.width, spec.height) == (64, 48)
+    r = subprocess.run([sys.executable, "-m", "furpipe", "preview", str(assets / "torus"), "-o", str(tmp_path / "t.gif"),
+                        "--size", "48x48", "--turntable", "3"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "t.gif").is_file() or len(list(tmp_path.glob("t_*.png"))) == 3
+    bad = subprocess.run([sys.executable, "-m", "furpipe", "preview", str(assets / "torus"), "-o", str(tmp_path / "x.png"),
+                          "--size", "big"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "--size" in bad.stderr
+
+
+def test_view_without_display_says_so(assets):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    r = subprocess.run([sys.executable, "-m", "furpipe", "view", str(assets / "torus")], capture_output=True,
+                       text=True, env=env)
+    assert r.returncode == 2 and "display" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="xvfb-run not installed")
+def test_view_in_a_real_window(assets):
+    code = (f"from furpipe.preview.window import run_window; "
+            f"print('frames', run_window({str(assets / 'torus')!r}, (160, 120), max_frames=3))")
+    r = subprocess.run(["xvfb-run", "-a", sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "frames 3" in r.stdout
+
+
+def test_validate_render_adds_checks_and_views(tmp_path, assets):
+    import json
+    r = subprocess.run([sys.executable, "-m", "furpipe", "validate", "--render", "--render-dir", str(tmp_path / "views"),
+                        "--json", str(tmp_path / "r.json"), "--junit", str(tmp_path / "r.xml"), str(assets / "spot")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    data = json.loads((tmp_path / "r.json").read_text())["assets"][0]
+    assert "furpipe:RenderFurBeyondSkin" in data["rules"] and data["findings"] == []
+    assert all(Path(p).is_file() for p in data["images"]) and len(data["images"]) == 4
+    assert "furpipe:RenderFinite" in (tmp_path / "r.xml").read_text()
+
+
+def test_render_check_finds_missing_fur(tmp_path, assets, ctx):
+    from furpipe.validate.run import validate_asset
+    shutil.copytree(assets / "torus", tmp_path / "torus")
+    from pxr import Sdf
+    layer = Sdf.Layer.FindOrOpen(str(tmp_path / "torus" / "fur.usda"))
+    prim = layer.rootPrims[0].nameChildren[0]
+    Sdf.AttributeSpec(prim, "fur:density", Sdf.ValueTypeNames.Float).default = 0.0   # bald everywhere
+    layer.Save()
+    rep = validate_asset(tmp_path / "torus", render_dir=tmp_path / "v")
+    assert "furpipe:RenderFurBeyondSkin" in {f.rule for f in rep.findings}
