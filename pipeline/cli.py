@@ -238,7 +238,8 @@ def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset roo
              json_out: Optional[Path] = typer.Option(None, "--json", help="write findings as JSON"),
              junit: Optional[Path] = typer.Option(None, "--junit", help="write JUnit XML (a case per rule)"),
              render: bool = typer.Option(False, "--render", help="also render views and check them"),
-             render_dir: Path = typer.Option(Path("furpipe-render"), help="where --render writes views")):
+             render_dir: Path = typer.Option(Path("furpipe-render"), help="where --render writes views"),
+             html: Optional[Path] = typer.Option(None, "--html", help="write a self-contained review page")):
     """Validate fur assets with USD's validators and furpipe's rules: exit 0 clean, 1 on errors."""
     from .validate.run import junit_xml, list_rules, validate_asset, write_json
     try:
@@ -253,6 +254,9 @@ def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset roo
             write_json(reports, json_out, strict)
         if junit:
             junit.write_text(junit_xml(reports, strict))
+        if html:
+            from .report import write_validate_html
+            write_validate_html([r.as_dict() for r in reports], html)
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
     failed = False
@@ -333,6 +337,73 @@ def view(asset: Path = typer.Argument(..., help="asset root layer, usdz or folde
         run_window(asset, _size(size))
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
+
+
+batch_app = typer.Typer(no_args_is_help=True, help="Convert or validate many assets (locally or on Dask).")
+app.add_typer(batch_app, name="batch")
+
+
+def _run_batch(kind, source, output, jobs, scheduler, json_out, junit, render=False, html=None, timeout=None):
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .batch import run_batch, summary, tasks_from, write_reports
+    try:
+        tasks = tasks_from(source, kind)
+        if not tasks:
+            raise InputError(source, f"nothing to {kind} here")
+        if jobs is not None and jobs < 1:
+            raise InputError(None, f"--jobs must be >= 1, got {jobs}")
+        with Progress(TextColumn(f"{kind}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                      TextColumn("{task.description}"), console=err) as prog:
+            bar = prog.add_task("", total=len(tasks))
+
+            def tick(r):
+                prog.update(bar, advance=1, description=f"{r.name}: {r.status}")
+            results = run_batch(tasks, output, jobs, scheduler, render, progress=tick, timeout=timeout)
+        write_reports(results, json_out, junit)
+        if html:
+            from .report import write_batch_html
+            write_batch_html(results, html, output)
+    except Exception as e:  # noqa: BLE001 - the CLI boundary
+        fail(e)
+    t = Table(title=f"batch {kind}: {source} -> {output}", title_justify="left")
+    for c in ("asset", "status", "seconds", "message"):
+        t.add_column(c)
+    for r in results:
+        colour = {"done": "green", "skipped": "cyan", "failed": "red"}[r.status]
+        t.add_row(r.name, f"[{colour}]{r.status}[/]", f"{r.seconds:.2f}", r.message[:120])
+    out.print(t)
+    s = summary(results)
+    out.print(f"done {s['done']}, skipped {s['skipped']}, failed {s['failed']}")
+    raise typer.Exit(1 if s["failed"] else 0)
+
+
+@batch_app.command("convert")
+def batch_convert(source: Path = typer.Argument(..., help="manifest (.toml/.csv/.jsonl) or a folder of meshes"),
+                  output: Path = typer.Option(..., "-o", "--output", help="output folder (one asset per input)"),
+                  jobs: Optional[int] = typer.Option(None, help="local worker processes (default: all cores)"),
+                  scheduler: Optional[str] = typer.Option(None, help="Dask scheduler address, e.g. tcp://host:8786"),
+                  json_out: Optional[Path] = typer.Option(None, "--json", help="batch report as JSON"),
+                  junit: Optional[Path] = typer.Option(None, "--junit", help="batch report as JUnit XML"),
+                  html: Optional[Path] = typer.Option(None, "--html", help="batch review page"),
+                  task_timeout: Optional[float] = typer.Option(None, help="seconds one asset may take")):
+    """Convert every input; skips assets whose inputs and options have not changed."""
+    _run_batch("convert", source, output, jobs, scheduler, json_out, junit, html=html, timeout=task_timeout)
+
+
+@batch_app.command("validate")
+def batch_validate(source: Path = typer.Argument(..., help="manifest or a folder of assets"),
+                   output: Path = typer.Option(..., "-o", "--output", help="folder for stamps, reports and renders"),
+                   jobs: Optional[int] = typer.Option(None, help="local worker processes"),
+                   scheduler: Optional[str] = typer.Option(None, help="Dask scheduler address"),
+                   render: bool = typer.Option(False, "--render", help="also run the render checks"),
+                   json_out: Optional[Path] = typer.Option(None, "--json"),
+                   junit: Optional[Path] = typer.Option(None, "--junit"),
+                   html: Optional[Path] = typer.Option(None, "--html", help="batch review page"),
+                   task_timeout: Optional[float] = typer.Option(None, help="seconds one asset may take")):
+    """Validate every asset; skips assets whose files have not changed since they last passed."""
+    _run_batch("validate", source, output, jobs, scheduler, json_out, junit, render=render, html=html,
+               timeout=task_timeout)
 
 
 def main() -> None:

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import socket
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -28,12 +29,18 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def _host() -> str:
+    return "".join(c if c.isalnum() else "_" for c in socket.gethostname())[:40] or "host"
+
+
 def remove_stale(target: Path) -> list[Path]:
-    """Remove temporary folders a killed run left beside `target` (their process is gone)."""
+    """Remove temporary folders a killed run on this host left beside `target` (their process
+    is gone). Another host's temporaries are left alone: its processes cannot be checked here."""
     gone = []
-    for p in target.parent.glob(f".{target.name}.tmp-*"):
+    prefix = f".{target.name}.tmp-{_host()}-"
+    for p in target.parent.glob(prefix + "*"):
         try:
-            pid = int(p.name[len(f".{target.name}.tmp-"):].split("-", 1)[0])
+            pid = int(p.name[len(prefix):].split("-", 1)[0])
         except ValueError:
             continue
         if pid != os.getpid() and not _alive(pid):
@@ -55,7 +62,7 @@ def staged_dir(target: Path, replace_whole: bool = False):
     target = check_output_dir(Path(target))
     target.parent.mkdir(parents=True, exist_ok=True)
     remove_stale(target)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-{os.getpid()}-", dir=target.parent))
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-{_host()}-{os.getpid()}-", dir=target.parent))
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(tmp, 0o777 & ~umask)     # mkdtemp makes 0700; the result is an ordinary folder

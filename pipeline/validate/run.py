@@ -184,6 +184,7 @@ def validate_asset(path: str | Path, render_dir: Path | None = None) -> AssetRep
             v = e.GetValidator()
             rid = v.GetMetadata().name if v else str(e.GetName())
             rep.findings.append(Finding(rid, sev, _site(e), e.GetMessage()))
+    rep.extra["figures"] = _figures(stage)
     CACHE.clear()
     RUN.clear()
     if render_dir is not None:
@@ -196,6 +197,30 @@ def validate_asset(path: str | Path, render_dir: Path | None = None) -> AssetRep
         rep.extra["images"] = [str(p) for p in images]
     rep.findings.sort(key=lambda f: (f.rule, f.site, f.message))
     return rep
+
+
+def _figures(stage) -> dict:
+    """Key figures of an asset for reports: faces, fins, shells, texture sizes."""
+    from pxr import UsdGeom
+    faces = fins = 0
+    shells, sizes = None, {}
+    for p in stage.Traverse():
+        if not p.IsA(UsdGeom.Mesh) or "FurAPI" not in p.GetAppliedSchemas():
+            continue
+        faces += len(UsdGeom.Mesh(p).GetFaceVertexCountsAttr().Get() or [])
+        fe = p.GetAttribute("fur:finEdges")
+        fins += len(fe.Get() or []) if fe else 0
+        sc = p.GetAttribute("fur:shellCount")
+        shells = sc.Get() if sc else shells
+        for n in ("fur:shellTexture", "fur:finTexture", "fur:albedoTexture"):
+            a = p.GetAttribute(n)
+            v = a.Get() if a else None
+            if v is not None and v.resolvedPath:
+                t = CACHE.get(v.resolvedPath)
+                if t.ok and t.parts:
+                    h, w = t.parts[0][2].shape[:2]
+                    sizes[n.split(":")[1]] = f"{w}x{h}" + (f" x {len(t.parts)}" if len(t.parts) > 1 else "")
+    return {"faces": faces, "fins": fins, "shell count": shells, **sizes}
 
 
 def _run_guarded(vals, stage, rep: AssetReport) -> list:
