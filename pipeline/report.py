@@ -138,7 +138,8 @@ def _asset_section(a: dict, anchor: str) -> str:
 
 
 def _page(title: str, body: str, data: dict) -> str:
-    blob = e(json.dumps(data, default=str))
+    # script content is not entity-decoded: keep the JSON raw, only break "</" so it cannot close the tag
+    blob = json.dumps(data, default=str).replace("</", "<\\/")
     return (f'<!doctype html>\n<html lang="en"><head><meta charset="utf-8">'
             f'<meta name="viewport" content="width=device-width, initial-scale=1">'
             f'<title>{e(title)}</title><style>{CSS}</style></head><body><main>'

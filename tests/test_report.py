@@ -1,0 +1,114 @@
+"""The HTML review page, in a real headless browser (Debian's chromium driven by Playwright)."""
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+playwright = pytest.importorskip("playwright.sync_api")
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no chromium here (.ci/run installs it)")
+ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+        "--disable-component-update", "--disable-sync"]
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with playwright.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield b
+        b.close()
+
+
+def open_page(browser, path: Path, **ctx):
+    context = browser.new_context(offline=True, **ctx)
+    page = context.new_page()
+    errors, remote = [], []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.route("**/*", lambda route: (remote.append(route.request.url), route.abort())
+               if not route.request.url.startswith(("file:", "data:")) else route.continue_())
+    page.goto(path.resolve().as_uri())
+    page.wait_for_load_state("load")
+    return context, page, errors, remote
+
+
+@pytest.fixture(scope="module")
+def validate_page(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("report")
+    assets = [ROOT / "samples" / "good" / "torus", ROOT / "samples" / "bad" / "wrong_fin_face",
+              ROOT / "samples" / "bad" / "truncated_shells"]
+    r = subprocess.run([sys.executable, "-m", "furpipe", "validate", "--render", "--render-dir", str(tmp / "views"),
+                        "--html", str(tmp / "r.html"), "--json", str(tmp / "r.json"), *map(str, assets)],
+                       capture_output=True, text=True)
+    assert r.returncode == 1, r.stdout + r.stderr
+    return tmp / "r.html", json.loads((tmp / "r.json").read_text())
+
+
+def test_validate_page_offline_every_finding_every_image(browser, validate_page):
+    html, data = validate_page
+    context, page, errors, remote = open_page(browser, html)
+    n_findings = sum(len(a["findings"]) for a in data["assets"])
+    assert n_findings > 0 and page.locator("tr.finding").count() == n_findings
+    for a in data["assets"]:
+        for f in a["findings"]:
+            assert page.get_by_text(f["message"], exact=True).count() >= 1
+    widths = page.evaluate("Array.from(document.images).map(i => [i.naturalWidth, i.alt])")
+    assert widths and all(w > 0 and alt for w, alt in widths)
+    assert page.locator("h1").count() == 1 and page.locator("h2").count() == len(data["assets"])
+    embedded = json.loads(page.locator("#report-data").text_content())
+    assert embedded["assets"] == data["assets"]                   # the page and the JSON agree
+    assert errors == [] and remote == []
+    context.close()
+
+
+def test_light_dark_and_phone(browser, validate_page):
+    html, _ = validate_page
+    bgs = []
+    for scheme in ("light", "dark"):
+        context, page, errors, _ = open_page(browser, html, color_scheme=scheme)
+        bgs.append(page.evaluate("getComputedStyle(document.body).backgroundColor"))
+        context.close()
+    assert bgs[0] != bgs[1]
+    context, page, errors, _ = open_page(browser, html, viewport={"width": 390, "height": 844}, is_mobile=True)
+    assert page.evaluate("document.documentElement.scrollWidth <= window.innerWidth + 1")
+    assert errors == []
+    context.close()
+
+
+def test_batch_page_table_sorts_and_links(browser, tmp_path):
+    src = tmp_path / "in"
+    src.mkdir()
+    from furpipe.shapes import torus, write_obj
+    for i, n in enumerate((8, 20, 12)):
+        write_obj(torus(2 * n, n), src / f"ring{i}.obj")
+    (src / "broken.obj").write_text("v 0 0 0\nf 1 2 3\n")
+    r = subprocess.run([sys.executable, "-m", "furpipe", "batch", "convert", str(src), "-o", str(tmp_path / "out"),
+                        "--jobs", "2", "--html", str(tmp_path / "b.html")],
+                       capture_output=True, text=True)
+    assert r.returncode == 1, r.stdout + r.stderr
+    context, page, errors, remote = open_page(browser, tmp_path / "b.html")
+    rows = page.locator("table.sortable tbody tr")
+    assert rows.count() == 4
+
+    def column(i):
+        return [rows.nth(k).locator("td").nth(i).inner_text() for k in range(rows.count())]
+    page.get_by_role("button", name="seconds").click()
+    secs = [float(x) for x in column(3)]
+    assert secs == sorted(secs)
+    page.get_by_role("button", name="seconds").click()
+    assert [float(x) for x in column(3)] == sorted(secs, reverse=True)
+    page.get_by_role("button", name="asset").click()
+    assert column(0) == sorted(column(0))
+    link = page.locator("table.sortable a").first
+    target = link.get_attribute("href")
+    link.click()
+    assert page.locator(target).is_visible()
+    assert page.get_by_text("does not", exact=False).count() or page.locator("td.failed").count() == 1
+    assert errors == [] and remote == []
+    context.close()
