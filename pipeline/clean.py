@@ -274,6 +274,12 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
     if mesh.has_st:
         st_idx = mesh.st_indices[src_face]
         st_idx[flipped] = st_idx[flipped][:, ::-1]
+    # each cleaned point's source point (corner order survives pymeshlab): animation follows it
+    source = np.zeros(len(out_pts), np.int64)
+    source[out_faces.reshape(-1)] = mesh.faces[src_face].reshape(-1)
+    extra = {**mesh.extra, "vertex_source": source}
+    if "vertex_source" in mesh.extra:
+        extra["vertex_source"] = np.asarray(mesh.extra["vertex_source"])[source]
     out = mesh.with_(points=out_pts + centre, faces=oriented, st=mesh.st if mesh.has_st else None,
-                     st_indices=st_idx, normals=None)
+                     st_indices=st_idx, normals=None, extra=extra)
     return out, rep

@@ -157,6 +157,18 @@ def _convert_summary(rep) -> None:
     out.print(f"root layer: {rep.root_layer}" + (f"\nusdz: {rep.usdz}" if rep.usdz else ""))
 
 
+def _vec3(s: Optional[str], flag: str) -> tuple:
+    if s is None:
+        return (0.0, 0.0, 0.0)
+    try:
+        v = tuple(float(x) for x in s.replace(",", " ").split())
+    except ValueError:
+        raise InputError(None, f"{flag} needs three numbers, got {s!r}") from None
+    if len(v) != 3:
+        raise InputError(None, f"{flag} needs three numbers, got {s!r}")
+    return v
+
+
 def _parse_colour(s: Optional[str]):
     if s is None:
         return None
@@ -190,6 +202,12 @@ def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OF
             usdz: bool = typer.Option(False, "--usdz", help="also package NAME.usdz"),
             prims: Optional[str] = typer.Option(None, help="USD input: regex on prim paths to give fur"),
             drop_bald_fins: bool = typer.Option(False, help="drop fins whose both ends have density 0"),
+            gravity: Optional[str] = typer.Option(None, help="fur:gravity 'x y z' (world; length = bend at the tip, radians)"),
+            wind: Optional[str] = typer.Option(None, help="fur:wind 'x y z' (world; like gravity)"),
+            gustiness: float = typer.Option(0.0, help="fur:windGustiness, 0..1"),
+            wind_frequency: float = typer.Option(1.0, help="fur:windFrequency, gusts per second"),
+            stiffness_map: Optional[Path] = typer.Option(None, help="greyscale image: 1 = stiff hair (primvars:fur:stiffness)"),
+            no_animation: bool = typer.Option(False, "--no-animation", help="drop skinned/deforming animation"),
             json_out: Optional[Path] = typer.Option(None, "--json", help="write the report as JSON here")):
     """Convert a mesh into a fur-ready USD asset."""
     from .convert import ConvertOptions
@@ -202,7 +220,11 @@ def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OF
                               density_map=str(density_map) if density_map else None,
                               fur_color=_parse_colour(fur_color), up_axis=up_axis,
                               meters_per_unit=meters_per_unit, usdz=usdz, prims=prims,
-                              drop_bald_fins=drop_bald_fins, density=density)
+                              drop_bald_fins=drop_bald_fins, density=density,
+                              gravity=_vec3(gravity, "--gravity"), wind=_vec3(wind, "--wind"),
+                              wind_gustiness=gustiness, wind_frequency=wind_frequency,
+                              stiffness_map=str(stiffness_map) if stiffness_map else None,
+                              animation=not no_animation)
         prog, tick, done = _stage_progress()
         with prog:
             rep = run_convert(input, output, opts, progress=tick)
@@ -293,7 +315,9 @@ def preview(asset: Path = typer.Argument(..., help="asset root layer, usdz or fo
             turntable: int = typer.Option(0, help="N frames around the asset: a GIF, or NAME_###.png frames"),
             azimuth: float = typer.Option(35.0, help="camera azimuth, degrees"),
             elevation: float = typer.Option(15.0, help="camera elevation, degrees"),
-            lod: bool = typer.Option(False, "--lod", help="pick the shell count from the fur's size on screen")):
+            lod: bool = typer.Option(False, "--lod", help="pick the shell count from the fur's size on screen"),
+            time: Optional[str] = typer.Option(None, "--time", help="time code T, or A:B for a sequence (GIF or frames)"),
+            fps: float = typer.Option(12.0, help="frames per second of a --time A:B sequence")):
     """Render an asset headless with its own shell and fin shaders (scene-linear, OCIO sRGB display)."""
     from .preview.gl import RenderOptions
     from .preview.render import Renderer, display_transform, write_gif, write_png
@@ -306,7 +330,24 @@ def preview(asset: Path = typer.Argument(..., help="asset root layer, usdz or fo
         r = Renderer(asset)
         opts = RenderOptions(shells=shells, fins=not no_fins, fur_length=fur_length, lod=lod)
         written = []
-        if turntable > 0:
+        times = _times(time, fps, r.scene.time_range()) if time else None
+        if times is not None and len(times) == 1:
+            r.set_time(times[0])
+            times = None
+        if times is not None:
+            cam = r.default_camera(azimuth, elevation)
+            frames = []
+            for tc in times:
+                r.set_time(tc)
+                frames.append(display_transform(r.render(cam, wh, opts)))
+            if output.suffix.lower() == ".gif" and write_gif(output, frames, fps):
+                written.append(output)
+            else:
+                for i, f in enumerate(frames):
+                    p = output.with_name(f"{output.stem}_{i:03d}.png")
+                    write_png(p, f)
+                    written.append(p)
+        elif turntable > 0:
             frames = [display_transform(r.render(r.default_camera(azimuth + 360.0 * i / turntable, elevation), wh, opts))
                       for i in range(turntable)]
             if output.suffix.lower() == ".gif" and write_gif(output, frames):
@@ -326,6 +367,24 @@ def preview(asset: Path = typer.Argument(..., help="asset root layer, usdz or fo
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
     out.print("wrote " + ", ".join(str(p) for p in written[:4]) + (" ..." if len(written) > 4 else ""))
+
+
+def _times(spec: str, fps: float, stage_range) -> list[float]:
+    """Time codes for --time: 'T' or 'A:B' stepped at the stage's rate / fps."""
+    start, end, tps = stage_range
+    try:
+        parts = [float(x) for x in spec.split(":")]
+    except ValueError:
+        raise InputError(None, f"--time expects T or A:B (time codes), got {spec!r}") from None
+    if len(parts) == 1:
+        return parts
+    if len(parts) != 2 or not parts[1] >= parts[0] or not fps > 0:
+        raise InputError(None, f"--time expects A:B with A <= B and --fps > 0, got {spec!r}, {fps}")
+    step = tps / fps
+    n = int((parts[1] - parts[0]) / step + 1e-9) + 1
+    if n > 2000:
+        raise InputError(None, f"--time {spec} at {fps} fps is {n} frames; the limit is 2000")
+    return [parts[0] + i * step for i in range(n)]
 
 
 @app.command()

@@ -43,6 +43,12 @@ class ConvertOptions:
     drop_bald_fins: bool = False
     density: float = 1.0
     specular_exponent: float = 40.0
+    gravity: tuple = (0.0, 0.0, 0.0)       # motion (schemas/README.md): world-space bends, radians
+    wind: tuple = (0.0, 0.0, 0.0)
+    wind_gustiness: float = 0.0
+    wind_frequency: float = 1.0
+    stiffness_map: str | None = None        # greyscale image: 1 = stiff (sampled at each point's st)
+    animation: bool = True                  # carry skinned/deforming animation as time samples
 
 
 @dataclass
@@ -120,7 +126,13 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
         while nm in used or nm == "Looks":
             nm += "_"
         used.add(nm)
-        items.append(AssetMesh(g, a, nm))
+        samples = m.extra.get("points_samples") if opts.animation else None
+        if samples is not None and "vertex_source" in g.mesh.extra:
+            samples = (samples[0], samples[1][:, g.mesh.extra["vertex_source"]])
+        if samples is not None and samples[1].shape[1:] != g.mesh.points.shape:
+            samples = None
+        stiff = _stiffness(g.mesh, opts.stiffness_map) if opts.stiffness_map else None
+        items.append(AssetMesh(g, a, nm, samples, stiff))
         mesh_info.append({"name": nm, "source": m.source, "points": g.mesh.n_points, "faces": g.mesh.n_faces,
                           "fins": g.fins.count, "tiling": g.tiling, "fin_tiling": g.fin_tiling,
                           "uv": g.uv_report.as_dict(), "cleaning": g.clean_report.as_dict(),
@@ -138,8 +150,13 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
     tick("usd")
     t0 = time.perf_counter()
     with staged_dir(final, replace_whole=True) as tmp:
+        from .motion import check_motion_values
+        bad = check_motion_values(opts.gravity, opts.wind, opts.wind_gustiness, opts.wind_frequency)
+        if bad:
+            raise InputError(None, "; ".join(bad))
         info = write_asset(tmp, name, items, tex,
-                           FurValues(fur_length, params.shells, opts.density, opts.specular_exponent),
+                           FurValues(fur_length, params.shells, opts.density, opts.specular_exponent,
+                                     tuple(opts.gravity), tuple(opts.wind), opts.wind_gustiness, opts.wind_frequency),
                            up, mpu, provenance)
         usdz = None
         if opts.usdz:
@@ -151,6 +168,20 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
                          {"shells": list(tex.shells.shape), "fins": list(tex.fins.shape),
                           "fur_length": fur_length, "tile_size": tile, "preset": opts.preset},
                          t, files)
+
+
+def _stiffness(mesh, path) -> np.ndarray:
+    """(n,) stiffness per point from a greyscale map, sampled (nearest) at each point's st."""
+    from .colour import _read
+    img, _ = _read(Path(path))
+    if not np.isfinite(img).all():
+        raise InputError(path, "the stiffness map has NaN or Inf pixels")
+    h, w = img.shape[:2]
+    st = np.zeros((mesh.n_points, 2))
+    st[mesh.faces.reshape(-1)] = mesh.st[mesh.st_indices.reshape(-1)]     # one corner's st per point
+    col = np.clip((st[:, 0] * w).astype(np.int64), 0, w - 1)
+    row = np.clip(((1 - st[:, 1]) * h).astype(np.int64), 0, h - 1)
+    return np.clip(img[row, col, 0], 0.0, 1.0)
 
 
 def bundled_sample() -> Path:

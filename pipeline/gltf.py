@@ -108,7 +108,96 @@ def _node_matrix(node) -> np.ndarray:
     return m
 
 
-def read_gltf(path: Path) -> list[dict]:
+def _quat_slerp(q0, q1, t):
+    """Spherical interpolation of unit quaternions (x, y, z, w), shortest way."""
+    d = float(np.dot(q0, q1))
+    if d < 0:
+        q1, d = -q1, -d
+    if d > 0.9995:
+        q = q0 + t * (q1 - q0)
+    else:
+        th = np.arccos(np.clip(d, -1.0, 1.0))
+        q = (np.sin((1 - t) * th) * q0 + np.sin(t * th) * q1) / np.sin(th)
+    n = np.linalg.norm(q)
+    return q / n if n > 0 else np.array([0, 0, 0, 1.0])
+
+
+def _sample(times, values, t, path, interp):
+    """Value of one animation channel at time t (LINEAR/STEP; CUBICSPLINE uses its value points)."""
+    if interp == "CUBICSPLINE":
+        values = values.reshape(len(times), 3, -1)[:, 1]
+    if t <= times[0]:
+        return values[0]
+    if t >= times[-1]:
+        return values[-1]
+    i = int(np.searchsorted(times, t, side="right") - 1)
+    if interp == "STEP":
+        return values[i]
+    u = (t - times[i]) / max(times[i + 1] - times[i], 1e-12)
+    if path == "rotation":
+        return _quat_slerp(values[i], values[i + 1], u)
+    return values[i] * (1 - u) + values[i + 1] * u
+
+
+def _bake_skin(gltf, buffers, path, node_index, prim, pts_bind, fps: float, animation: int):
+    """Skinned positions over one animation: (times (T,) seconds, points (T, n, 3) world)."""
+    nodes = gltf["nodes"]
+    skin = gltf["skins"][nodes[node_index]["skin"]]
+    anims = gltf.get("animations", [])
+    if not anims or "JOINTS_0" not in prim["attributes"] or "WEIGHTS_0" not in prim["attributes"]:
+        return None
+    anim = anims[min(animation, len(anims) - 1)]
+    joints = skin["joints"]
+    ibm = (_accessor(gltf, buffers, skin["inverseBindMatrices"], path).reshape(-1, 4, 4).transpose(0, 2, 1)
+           if "inverseBindMatrices" in skin else np.repeat(np.eye(4)[None], len(joints), 0))
+    jidx = _accessor(gltf, buffers, prim["attributes"]["JOINTS_0"], path).astype(np.int64)
+    w = _accessor(gltf, buffers, prim["attributes"]["WEIGHTS_0"], path).astype(np.float64)
+    w = w / np.maximum(w.sum(axis=1, keepdims=True), 1e-12)
+    if jidx.max() >= len(joints):
+        raise InputError(path, "skin joint index out of range")
+    parent = {c: i for i, n in enumerate(nodes) for c in n.get("children", [])}
+    chans = []
+    for ch in anim["channels"]:
+        smp = anim["samplers"][ch["sampler"]]
+        tgt = ch["target"]
+        if "node" not in tgt or tgt["path"] not in ("translation", "rotation", "scale"):
+            continue
+        tin = _accessor(gltf, buffers, smp["input"], path).reshape(-1).astype(np.float64)
+        vout = _accessor(gltf, buffers, smp["output"], path).astype(np.float64)
+        chans.append((tgt["node"], tgt["path"], tin, vout.reshape(len(tin) * (3 if smp.get("interpolation") == "CUBICSPLINE" else 1), -1),
+                      smp.get("interpolation", "LINEAR")))
+    if not chans:
+        return None
+    t0 = min(c[2][0] for c in chans)
+    t1 = max(c[2][-1] for c in chans)
+    times = np.arange(t0, t1 + 0.5 / fps, 1.0 / fps)
+    out = np.empty((len(times), len(pts_bind), 3))
+    ph = np.concatenate([pts_bind, np.ones((len(pts_bind), 1))], 1)
+    for ti, t in enumerate(times):   # per frame (tens), each vectorized over joints and vertices
+        trs = {}
+        for node, pth, tin, vout, interp in chans:
+            trs.setdefault(node, {})[pth] = _sample(tin, vout, t, pth, interp)
+        cache = {}
+
+        def world(i):
+            if i in cache:
+                return cache[i]
+            nd = dict(nodes[i])
+            for k, v in trs.get(i, {}).items():
+                nd[k] = list(v)
+                nd.pop("matrix", None)
+            m = _node_matrix(nd)
+            if i in parent:
+                m = world(parent[i]) @ m
+            cache[i] = m
+            return m
+        J = np.stack([world(j) for j in joints]) @ ibm                  # (nj, 4, 4)
+        M = np.einsum("vk,vkij->vij", w, J[jidx])                       # (n, 4, 4)
+        out[ti] = np.einsum("vij,vj->vi", M, ph)[:, :3]
+    return times - times[0], out
+
+
+def read_gltf(path: Path, fps: float = 24.0, animation: int = 0) -> list[dict]:
     """Each triangle primitive of each mesh node, in world space.
 
     Returns a list of dicts: name, points (n, 3) float64, faces (m, 3) int64, st (n, 2) or None
@@ -117,6 +206,8 @@ def read_gltf(path: Path) -> list[dict]:
     """
     gltf, buffers = _load(path)
     nodes = gltf.get("nodes", [])
+    if not isinstance(nodes, list):
+        raise InputError(path, "'nodes' must be a list")
     scene = gltf.get("scenes", [{}])[gltf.get("scene", 0)] if gltf.get("scenes") else {"nodes": list(range(len(nodes)))}
     out: list[dict] = []
     stack = [(i, np.eye(4)) for i in scene.get("nodes", [])]
@@ -146,9 +237,16 @@ def read_gltf(path: Path) -> list[dict]:
             if idx.size % 3:
                 raise InputError(path, f"mesh {node['mesh']} primitive {pi}: index count {idx.size} is not a multiple of 3")
             faces = idx.reshape(-1, 3)
-            pts = pts @ world[:3, :3].T + world[:3, 3]
-            if np.linalg.det(world[:3, :3]) < 0:
-                faces = faces[:, ::-1].copy()
+            samples = None
+            if "skin" in node:
+                # skinned: glTF ignores the mesh node's transform; the skin places the vertices
+                samples = _bake_skin(gltf, buffers, path, ni, prim, pts, fps, animation)
+                if samples is not None:
+                    pts = samples[1][0].copy()       # the first frame is the rest pose
+            else:
+                pts = pts @ world[:3, :3].T + world[:3, 3]
+                if np.linalg.det(world[:3, :3]) < 0:
+                    faces = faces[:, ::-1].copy()
             st = None
             if "TEXCOORD_0" in attrs:
                 uv = _accessor(gltf, buffers, attrs["TEXCOORD_0"], path).astype(np.float64)
@@ -157,7 +255,7 @@ def read_gltf(path: Path) -> list[dict]:
             if "NORMAL" in attrs:
                 normals = _accessor(gltf, buffers, attrs["NORMAL"], path).astype(np.float64)
             out.append(dict(name=mesh.get("name") or node.get("name") or f"mesh{node['mesh']}",
-                            points=pts, faces=faces, st=st, normals=normals,
+                            points=pts, faces=faces, st=st, normals=normals, samples=samples,
                             texture=_base_colour(gltf, buffers, prim, path)))
     return out
 

@@ -105,6 +105,8 @@ def _from_gltf(p: Path) -> list[MeshData]:
     for d in read_gltf(p):
         st = d["st"]
         extra: dict = {"notes": []}
+        if d.get("samples") is not None:
+            extra["points_samples"] = d["samples"]        # (times in seconds, (T, n, 3))
         albedo = None
         tex = d["texture"]
         if tex and "uri" in tex:

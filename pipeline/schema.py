@@ -60,7 +60,7 @@ def fallbacks() -> dict:
     out = {}
     for name in defn.GetPropertyNames():
         v = defn.GetAttributeFallbackValue(name)
-        out[str(name)] = v
+        out[str(name)] = v if v is None or isinstance(v, (int, float)) else None   # scalars only
     return out
 
 

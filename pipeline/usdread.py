@@ -73,7 +73,11 @@ def read_usd_meshes(path: Path, prims: str | None = None) -> list[MeshData]:
         if pat and not pat.search(ppath):
             continue
         mesh = UsdGeom.Mesh(prim)
-        pts = np.array(mesh.GetPointsAttr().Get() or [], dtype=np.float64).reshape(-1, 3)
+        pattr = mesh.GetPointsAttr()
+        times = pattr.GetTimeSamples()
+        t0 = Usd.TimeCode(times[0]) if times else Usd.TimeCode.Default()
+        got = pattr.Get(t0)
+        pts = np.array(got if got is not None else [], dtype=np.float64).reshape(-1, 3)
         counts = np.array(mesh.GetFaceVertexCountsAttr().Get() or [], dtype=np.int64)
         idx = np.array(mesh.GetFaceVertexIndicesAttr().Get() or [], dtype=np.int64)
         if counts.sum() != idx.size:
@@ -83,8 +87,24 @@ def read_usd_meshes(path: Path, prims: str | None = None) -> list[MeshData]:
         if mesh.GetOrientationAttr().Get() == UsdGeom.Tokens.leftHanded:
             corners = corners[:, ::-1]
         faces = idx[corners]
+        cache.SetTime(t0)
         xf = np.array(cache.GetLocalToWorldTransform(prim), dtype=np.float64)  # row-vector convention
         pts_w = pts @ xf[:3, :3] + xf[3, :3]
+        samples = None
+        if len(times) > 1:
+            # a deforming mesh: every sample, in world space (transforms sampled too), seconds from the first
+            frames = []
+            for t in times:
+                v = np.array(pattr.Get(Usd.TimeCode(t)), np.float64).reshape(-1, 3)
+                if v.shape != pts.shape:
+                    frames = None
+                    break
+                cache.SetTime(Usd.TimeCode(t))
+                x = np.array(cache.GetLocalToWorldTransform(prim), np.float64)
+                frames.append(v @ x[:3, :3] + x[3, :3])
+            if frames is not None:
+                tps = stage.GetTimeCodesPerSecond()
+                samples = ((np.asarray(times) - times[0]) / tps, np.stack(frames))
         if np.linalg.det(xf[:3, :3]) < 0:
             corners, faces = corners[:, ::-1], faces[:, ::-1]
         st = st_idx = None
@@ -110,5 +130,6 @@ def read_usd_meshes(path: Path, prims: str | None = None) -> list[MeshData]:
                             name=prim.GetName(), source=f"{path}:{ppath}",
                             up_axis=str(up), meters_per_unit=float(mpu),
                             extra={"notes": [], "prim_path": ppath, "usd_layer": str(path),
-                                   "face_vertex_counts": counts}))
+                                   "face_vertex_counts": counts,
+                                   **({"points_samples": samples} if samples is not None else {})}))
     return out

@@ -24,6 +24,12 @@ class FurValues:
     shell_count: int
     density: float = 1.0
     specular_exponent: float = 40.0
+    gravity: tuple = (0.0, 0.0, 0.0)       # motion additions: see schemas/README.md
+    wind: tuple = (0.0, 0.0, 0.0)
+    wind_gustiness: float = 0.0
+    wind_frequency: float = 1.0
+
+FPS = 24.0      # time codes per second of assets with baked animation
 
 
 @dataclass(frozen=True)
@@ -31,6 +37,8 @@ class AssetMesh:
     geometry: GeometryResult
     albedo: Albedo
     name: str
+    points_samples: tuple | None = None     # (times (T,) seconds, points (T, n, 3)) of a deforming mesh
+    stiffness: np.ndarray | None = None     # (n,) primvars:fur:stiffness
 
 
 @dataclass
@@ -53,7 +61,7 @@ def _local_origin(points: np.ndarray) -> np.ndarray | None:
 
 
 def _define_mesh(stage, path: str, am: AssetMesh, albedo_file: str, looks: str):
-    from pxr import Gf, Sdf, UsdGeom, UsdShade, Vt
+    from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
     g = am.geometry
     m = g.mesh
     mesh = UsdGeom.Mesh.Define(stage, path)
@@ -64,6 +72,17 @@ def _define_mesh(stage, path: str, am: AssetMesh, albedo_file: str, looks: str):
     mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(m.n_faces, 3, np.int32)))
     mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(m.faces.reshape(-1).astype(np.int32)))
     mesh.CreateExtentAttr(Vt.Vec3fArray.FromNumpy(np.stack([p32.min(axis=0), p32.max(axis=0)])))
+    if am.points_samples is not None:
+        times, frames = am.points_samples
+        ext = mesh.GetExtentAttr()
+        for t, fr in zip(times, frames):   # one write per frame (tens), each a whole array
+            q = (fr - origin if origin is not None else fr).astype(np.float32)
+            tc = Usd.TimeCode(round(float(t) * FPS, 6))
+            mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(q), tc)
+            ext.Set(Vt.Vec3fArray.FromNumpy(np.stack([q.min(axis=0), q.max(axis=0)])), tc)
+    if am.stiffness is not None:
+        sp = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("fur:stiffness", Sdf.ValueTypeNames.FloatArray, UsdGeom.Tokens.vertex)
+        sp.Set(Vt.FloatArray.FromNumpy(am.stiffness.astype(np.float32)))
     mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)   # polygonal: fur sits on these triangles
     if origin is not None:
         mesh.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*map(float, origin)))
@@ -114,6 +133,11 @@ def _author_fur(prim, am: AssetMesh, fur: FurValues, albedo_file: str, fb: dict)
     put("fur:finTiling", T.Float, float(g.fin_tiling))
     put("fur:density", T.Float, float(fur.density))
     put("fur:specularExponent", T.Float, float(fur.specular_exponent))
+    put("fur:windGustiness", T.Float, float(fur.wind_gustiness))
+    put("fur:windFrequency", T.Float, float(fur.wind_frequency))
+    for name, vec in (("fur:gravity", fur.gravity), ("fur:wind", fur.wind)):
+        if any(float(x) != 0.0 for x in vec):       # (0, 0, 0) is the fallback: still
+            prim.CreateAttribute(name, T.Vector3f, custom=False).Set(tuple(float(x) for x in vec))
     for name, path in (("fur:shellTexture", "./textures/shells.exr"), ("fur:finTexture", "./textures/fins.exr")):
         prim.CreateAttribute(name, T.Asset, custom=False).Set(Sdf.AssetPath(path))
     alb = prim.CreateAttribute("fur:albedoTexture", T.Asset, custom=False)
@@ -175,6 +199,11 @@ def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextur
 
     stage.SetEditTarget(Usd.EditTarget(root))
     root.defaultPrim = name
+    anim = [am.points_samples[0] for am in meshes if am.points_samples is not None]
+    if anim:
+        stage.SetTimeCodesPerSecond(FPS)
+        stage.SetStartTimeCode(0.0)
+        stage.SetEndTimeCode(round(max(float(t[-1]) for t in anim) * FPS, 6))
     Usd.ModelAPI(stage.DefinePrim(f"/{name}", "Xform")).SetKind(Kind.Tokens.component)
     del top
     for layer in (geo, furl, root):

@@ -33,3 +33,42 @@ vec3 shade_strand(vec3 albedo, vec3 t, vec3 v, float exponent, float occlusion) 
     vec3 spec = 0.08 * (u_key_color * k.y + u_fill_color * f.y);
     return (diffuse + spec) * occlusion;
 }
+
+// Motion: gravity and wind bend each hair along an arc (Isidoro & Mitchell's "animate the fur by
+// perturbing the normals"). The same function places shells and fins, so fins stay attached.
+// The CPU mirror is furpipe.motion.fur_offset (tests compare the two).
+uniform vec3 u_gravity;       // world; |g| = bend angle (radians) at the tip of a hair across it
+uniform vec3 u_wind;          // world; likewise, before gusts
+uniform float u_gust;         // 0 steady .. 1 gusts from calm to twice the wind
+uniform float u_wind_freq;    // gusts per second
+uniform float u_wind_scale;   // 1 / gust wavelength, per stage unit (object space)
+uniform float u_time;         // seconds
+
+const float MAX_BEND = 1.5;   // radians at the tip: hairs never fold past 86 degrees
+
+// Offset from a hair's root to its point at height h (0 root .. 1 tip): arc length len * h.
+vec3 fur_offset(vec3 n, float h, float len, vec3 object_pos, float stiffness) {
+    float phase = 6.2831853 * (u_wind_freq * u_time + dot(object_pos, vec3(0.37, 0.71, 0.53)) * u_wind_scale);
+    vec3 b = u_gravity + u_wind * (1.0 + u_gust * sin(phase));
+    b *= clamp(1.0 - stiffness, 0.0, 1.0);
+    vec3 bp = b - n * dot(b, n);                 // only the part across the hair bends it
+    float lb = length(bp);
+    float k = min(lb, MAX_BEND);
+    vec3 t = lb > 1e-8 ? bp / lb : vec3(0.0);
+    float kh = k * h;
+    // a = sin(kh) / k, c = (1 - cos(kh)) / k; their series near k = 0 (no division by ~0)
+    float a = k < 1e-3 ? h - k * k * h * h * h / 6.0 : sin(kh) / k;
+    float c = k < 1e-3 ? 0.5 * k * h * h : (1.0 - cos(kh)) / k;
+    return len * (n * a + t * c);
+}
+
+// The hair's direction at height h on that arc (for the tangent frame of bent shells).
+vec3 fur_bend_dir(vec3 n, float h, vec3 object_pos, float stiffness) {
+    float phase = 6.2831853 * (u_wind_freq * u_time + dot(object_pos, vec3(0.37, 0.71, 0.53)) * u_wind_scale);
+    vec3 b = (u_gravity + u_wind * (1.0 + u_gust * sin(phase))) * clamp(1.0 - stiffness, 0.0, 1.0);
+    vec3 bp = b - n * dot(b, n);
+    float lb = length(bp);
+    float kh = min(lb, MAX_BEND) * h;
+    vec3 t = lb > 1e-8 ? bp / lb : vec3(0.0);
+    return n * cos(kh) + t * sin(kh);
+}

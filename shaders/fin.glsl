@@ -17,6 +17,7 @@ in vec3 in_edge_dir;            // unit, along the edge, the fin's x axis
 in vec2 in_fin_uv;              // u: fin-texture units along the edge; v: 0 root, 1 tip
 in vec2 in_albedo_st;           // finSt at this end
 in vec2 in_dudv;                // finAlbedoDuDv
+in float in_stiffness;          // primvars:fur:stiffness at this end (0 where none)
 out vec2 v_uv;
 out vec2 v_albedo_st;
 out vec2 v_dudv;
@@ -27,7 +28,8 @@ out float v_fade;
 void main() {
     vec3 n = safe_normalize(mat3(u_model) * in_normal, vec3(0.0, 0.0, 1.0));
     vec4 world = u_model * vec4(in_position, 1.0);
-    world.xyz += n * (u_fur_length * in_fin_uv.y);
+    // the same bend as the shells, so the fin's top edge is the outermost shell's
+    world.xyz += fur_offset(n, in_fin_uv.y, u_fur_length, in_position, in_stiffness);
     vec3 en = safe_normalize(mat3(u_model) * in_edge_normal, n);
     vec3 v = safe_normalize(u_eye - world.xyz, en);
     float s = abs(dot(en, v));
@@ -36,7 +38,7 @@ void main() {
     v_albedo_st = in_albedo_st;
     v_dudv = in_dudv;
     v_x = safe_normalize(mat3(u_model) * in_edge_dir, vec3(1.0, 0.0, 0.0));
-    v_y = n;
+    v_y = safe_normalize(fur_bend_dir(n, 0.5, in_position, in_stiffness), n);
     v_world = world.xyz;
     gl_Position = u_view_proj * world;
 }

@@ -14,6 +14,7 @@ in vec3 in_position;
 in vec3 in_normal;
 in vec4 in_tangent;            // xyz: T from st's s; w: +1 or -1, B = w * cross(N, T) (mirrored st)
 in vec2 in_texcoord_0;
+in float in_stiffness;         // primvars:fur:stiffness (0 where the asset has none)
 out vec2 v_st;
 out vec3 v_t;
 out vec3 v_b;
@@ -26,14 +27,16 @@ void main() {
     // the texture layer whose height is nearest this shell's
     v_layer = clamp(floor(h * float(u_layers) + 0.5) - 1.0, 0.0, float(u_layers - 1));
     v_height = h;
-    vec3 n = safe_normalize(mat3(u_model) * in_normal, vec3(0.0, 0.0, 1.0));
+    vec3 n0 = safe_normalize(mat3(u_model) * in_normal, vec3(0.0, 0.0, 1.0));
+    // a bent hair's frame follows its arc: N becomes the bend direction at this height
+    vec3 n = safe_normalize(fur_bend_dir(n0, h, in_position, in_stiffness), n0);
     vec3 t = safe_normalize(mat3(u_model) * in_tangent.xyz, vec3(1.0, 0.0, 0.0));
     v_n = n;
     v_t = t;
-    v_b = (in_tangent.w < 0.0 ? -1.0 : 1.0) * cross(n, t);
+    v_b = (in_tangent.w < 0.0 ? -1.0 : 1.0) * cross(n, safe_normalize(t - n * dot(n, t), t));
     v_st = in_texcoord_0;
     vec4 world = u_model * vec4(in_position, 1.0);
-    world.xyz += n * (u_fur_length * h);
+    world.xyz += fur_offset(n0, h, u_fur_length, in_position, in_stiffness);
     v_world = world.xyz;
     gl_Position = u_view_proj * world;
 }

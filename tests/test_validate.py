@@ -85,10 +85,11 @@ def test_list_rules_matches_baseline():
 def test_rules_registered_with_keyword():
     from pxr import UsdValidation
 
+    from furpipe.validate.rules import RULES
     from furpipe.validate.run import register_rules
     register_rules()
     names = {m.name for m in UsdValidation.ValidationRegistry().GetValidatorMetadataForKeyword("furpipe")}
-    assert len(names) == 16 and "furpipe:FinDuDvFormula" in names
+    assert names == {r.name for r in RULES} and len(names) == 17 and "furpipe:MotionParams" in names
 
 
 def test_absolute_texture_path_is_a_finding(tmp_path):

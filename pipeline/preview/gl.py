@@ -67,10 +67,11 @@ class GLFurMesh(FurMeshPrim):
         self._buffer("index", tris.astype(np.uint32))
         self.n_index = tris.size
 
-    def upload_points(self, positions, normals, tangents):
+    def upload_points(self, positions, normals, tangents, stiffness):
         self._buffer("position", positions)
         self._buffer("normal", normals)
         self._buffer("tangent", tangents)
+        self._buffer("stiffness", stiffness)
 
     def upload_fins(self, static):
         for k in ("fin_uv", "albedo_st", "dudv"):
@@ -79,7 +80,7 @@ class GLFurMesh(FurMeshPrim):
         self.n_fin_index = static["index"].size
 
     def upload_fin_points(self, arrays):
-        for k in ("position", "normal", "edge_normal", "edge_dir"):
+        for k in ("position", "normal", "edge_normal", "edge_dir", "stiffness"):
             self._buffer("fin_" + k, arrays[k].astype(np.float32))
 
     def upload_textures(self, t):
@@ -126,13 +127,15 @@ class GLFurMesh(FurMeshPrim):
             (b["st"], "2f", "in_texcoord_0")], b["index"], index_element_size=4)
         self.vao["shell"] = self.ctx.vertex_array(d.prog["shell"], [
             (b["position"], "3f", "in_position"), (b["normal"], "3f", "in_normal"),
-            (b["tangent"], "4f", "in_tangent"), (b["st"], "2f", "in_texcoord_0")], b["index"], index_element_size=4)
+            (b["tangent"], "4f", "in_tangent"), (b["st"], "2f", "in_texcoord_0"),
+            (b["stiffness"], "1f", "in_stiffness")], b["index"], index_element_size=4)
         if "fin_index" in b and self.n_fin_index:
             self.vao["fin"] = self.ctx.vertex_array(d.prog["fin"], [
                 (b["fin_position"], "3f", "in_position"), (b["fin_normal"], "3f", "in_normal"),
                 (b["fin_edge_normal"], "3f", "in_edge_normal"), (b["fin_edge_dir"], "3f", "in_edge_dir"),
                 (b["fin_fin_uv"], "2f", "in_fin_uv"), (b["fin_albedo_st"], "2f", "in_albedo_st"),
-                (b["fin_dudv"], "2f", "in_dudv")], b["fin_index"], index_element_size=4)
+                (b["fin_dudv"], "2f", "in_dudv"), (b["fin_stiffness"], "1f", "in_stiffness")],
+                b["fin_index"], index_element_size=4)
         return self.vao
 
     def release(self):
@@ -196,8 +199,20 @@ class ModernGLRenderDelegate:
         px = length / (2 * dist * np.tan(np.radians(camera.fov_y) / 2)) * size[1]
         return int(np.clip(np.ceil(px / opts.lod_pixels_per_shell), 2, full))
 
-    def render(self, camera, size, opts: RenderOptions = RenderOptions()) -> dict:
-        """Draw every prim into the bound framebuffer. Returns {path: shells drawn}."""
+    def _motion(self, p, time: float) -> dict:
+        """Motion uniforms; values the validator would flag (NaN, Inf) become 'still' here, so
+        a bad asset shows unmoving fur, never NaN pixels."""
+        q = p.params
+        vec = lambda v: np.nan_to_num(np.asarray(v, np.float32), nan=0.0, posinf=0.0, neginf=0.0)  # noqa: E731
+        num = lambda v, d: float(v) if np.isfinite(v) else d  # noqa: E731
+        return {"u_gravity": vec(q.get("gravity", (0, 0, 0))), "u_wind": vec(q.get("wind", (0, 0, 0))),
+                "u_gust": float(np.clip(num(q.get("gustiness", 0.0), 0.0), 0, 1)),
+                "u_wind_freq": num(q.get("wind_frequency", 1.0), 1.0),
+                "u_wind_scale": float(getattr(p, "wind_scale", 1.0)), "u_time": num(time, 0.0)}
+
+    def render(self, camera, size, opts: RenderOptions = RenderOptions(), time: float = 0.0) -> dict:
+        """Draw every prim into the bound framebuffer at `time` (seconds, for wind gusts).
+        Returns {path: shells drawn}."""
         ctx = self.ctx
         w, h = size
         vp = camera.projection(w / h) @ camera.view_rotation()
@@ -226,7 +241,8 @@ class ModernGLRenderDelegate:
                 n = self.shells_for(p, camera, size, opts)
                 drawn[p.path] = n
                 prog = self.prog["shell"]
-                for k, v in {**common, "u_model": p._model, "u_fur_length": float(length), "u_shells": n,
+                for k, v in {**common, **self._motion(p, time), "u_model": p._model,
+                             "u_fur_length": float(length), "u_shells": n,
                              "u_layers": p.layers, "u_tiling": float(p.params["tiling"]),
                              "u_density": float(p.params["density"]),
                              "u_spec_exp": float(p.params["specular_exponent"])}.items():
@@ -246,8 +262,8 @@ class ModernGLRenderDelegate:
                         continue
                     length = opts.fur_length if opts.fur_length is not None else p.params["length"]
                     prog = self.prog["fin"]
-                    for k, v in {**common, "u_model": p._model, "u_fur_length": float(length),
-                                 "u_fade": np.array(opts.fin_fade, np.float32),
+                    for k, v in {**common, **self._motion(p, time), "u_model": p._model,
+                                 "u_fur_length": float(length), "u_fade": np.array(opts.fin_fade, np.float32),
                                  "u_density": float(p.params["density"]),
                                  "u_spec_exp": float(p.params["specular_exponent"])}.items():
                         _set(prog, k, v)

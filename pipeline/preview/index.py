@@ -13,6 +13,13 @@ from .geometry import fin_quads, gpu_vertices, tangent_frames
 from .scene import DirtyBits
 
 
+def vertex_normals_offset(normals: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """normalize(normal + offset), keeping the normal where the sum vanishes."""
+    s = normals + offset
+    ln = np.linalg.norm(s, axis=1, keepdims=True)
+    return np.where(ln > 1e-12, s / np.maximum(ln, 1e-300), normals)
+
+
 class FurMeshPrim:
     """CPU side of one fur mesh; a render delegate subclasses it for its GPU resources."""
 
@@ -37,16 +44,27 @@ class FurMeshPrim:
             self.points = scene.get_points(self.path)
             t = self.topo
             self.normals = vertex_normals(self.points, t["faces"])
+            off = scene.get_vertex_primvar(self.path, "fur:normalOffset", 3)
+            if off is not None and off.shape == self.normals.shape and np.isfinite(off).all():
+                # vertex tweening: the extrusion direction is normalize(normal + offset)
+                self.normals = vertex_normals_offset(self.normals, off)
+            stiff = scene.get_vertex_primvar(self.path, "fur:stiffness", 1)
+            self.stiffness = (np.clip(np.nan_to_num(stiff), 0, 1) if stiff is not None and len(stiff) == len(self.points)
+                              else np.zeros(len(self.points)))
+            lo, hi = self.points.min(axis=0), self.points.max(axis=0)
+            self.wind_scale = 2.0 / max(float(np.linalg.norm(hi - lo)), 1e-9)   # ~2 gusts across the object
             tan = tangent_frames(self.points, t["faces"], t["st"], t["st_indices"], self.normals,
                                  self.vert_point, self.tris)
             self.upload_points(self.points[self.vert_point].astype(np.float32),
-                               self.normals[self.vert_point].astype(np.float32), tan)
+                               self.normals[self.vert_point].astype(np.float32), tan,
+                               self.stiffness[self.vert_point].astype(np.float32))
         if bits & (DirtyBits.POINTS | DirtyBits.FINS):
             f, t = self.fins, self.topo
             q = fin_quads(self.points, self.normals, t["faces"], f["edges"], f["faces"], f["st"], f["dudv"], f["tiling"])
             if bits & DirtyBits.FINS:
                 self.upload_fins({k: q[k] for k in ("fin_uv", "albedo_st", "dudv", "index")})
             self.upload_fin_points({"position": self.points[q["point"]].astype(np.float32),
+                                    "stiffness": self.stiffness[q["point"]].astype(np.float32),
                                     **{k: q[k] for k in ("normal", "edge_normal", "edge_dir")}})
         if bits & DirtyBits.FUR_PARAMS:
             self.params = scene.get_fur_params(self.path)
@@ -59,7 +77,7 @@ class FurMeshPrim:
 
     # -- what a render delegate provides ---------------------------------------------------
     def upload_topology(self, st, tris): raise NotImplementedError
-    def upload_points(self, positions, normals, tangents): raise NotImplementedError
+    def upload_points(self, positions, normals, tangents, stiffness): raise NotImplementedError
     def upload_fins(self, static): raise NotImplementedError
     def upload_fin_points(self, arrays): raise NotImplementedError
     def upload_textures(self, textures): raise NotImplementedError

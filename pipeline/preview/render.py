@@ -77,13 +77,17 @@ class Renderer:
         fbo.use()
         self.ctx.viewport = (0, 0, *size)
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-        self.last_drawn = self.delegate.render(camera, size, opts)
+        self.last_drawn = self.delegate.render(camera, size, opts, self.scene.time_seconds())
         self.ctx.finish()
         img = np.frombuffer(fbo.color_attachments[0].read(), np.float32).reshape(size[1], size[0], 4)[::-1].copy()
         if background is not None:
             bg = np.asarray(background, np.float32)
             img[..., :3] += bg * (1.0 - img[..., 3:4])
         return img
+
+    def set_time(self, time_code: float) -> None:
+        """Move the stage's time: animated points, tweened normals and motion follow."""
+        self.scene.set_time(time_code)
 
     def gl_error(self) -> str:
         return self.ctx.error

@@ -34,7 +34,11 @@ PROPERTY_BITS = {
     "fur:albedoTexture": DirtyBits.TEXTURES,
     "fur:finTiling": DirtyBits.FINS, "fur:finEdges": DirtyBits.FINS, "fur:finFaces": DirtyBits.FINS,
     "fur:finSt": DirtyBits.FINS, "fur:finAlbedoDuDv": DirtyBits.FINS,
+    "fur:gravity": DirtyBits.FUR_PARAMS, "fur:wind": DirtyBits.FUR_PARAMS,
+    "fur:windGustiness": DirtyBits.FUR_PARAMS, "fur:windFrequency": DirtyBits.FUR_PARAMS,
+    "primvars:fur:stiffness": DirtyBits.POINTS, "primvars:fur:normalOffset": DirtyBits.POINTS,
 }
+MOTION_ATTRS = ("fur:gravity", "fur:wind", "fur:windGustiness", "fur:windFrequency")
 
 
 def property_bits(name: str) -> DirtyBits:
@@ -110,12 +114,24 @@ class UsdSceneDelegate:
         return d
 
     def set_time(self, time) -> None:
-        """Move to another time: prims whose points are animated get POINTS dirty."""
-        from pxr import UsdGeom
-        self.time = time
+        """Move to another time code: prims with animated points, tweened normals or animated
+        motion attributes get the matching dirty bits."""
+        from pxr import Usd
+        self.time = Usd.TimeCode(time)
         for path in self.fur_meshes():
-            if UsdGeom.Mesh(self.stage.GetPrimAtPath(path)).GetPointsAttr().ValueMightBeTimeVarying():
-                self._mark(path, DirtyBits.POINTS)
+            p = self._prim(path)
+            for name in ("points", "primvars:fur:normalOffset", "primvars:fur:stiffness", *MOTION_ATTRS):
+                a = p.GetAttribute(name)
+                if a and a.ValueMightBeTimeVarying():
+                    self._mark(path, property_bits(name))
+
+    def time_seconds(self) -> float:
+        t = self.time.GetValue() if not self.time.IsDefault() else self.stage.GetStartTimeCode()
+        return float(t) / max(self.stage.GetTimeCodesPerSecond(), 1e-9)
+
+    def time_range(self) -> tuple[float, float, float]:
+        """(start, end, time codes per second) of the stage."""
+        return (self.stage.GetStartTimeCode(), self.stage.GetEndTimeCode(), self.stage.GetTimeCodesPerSecond())
 
     # -- queries --------------------------------------------------------------------------
     def fur_meshes(self) -> list[str]:
@@ -135,6 +151,15 @@ class UsdSceneDelegate:
         from pxr import UsdGeom
         m = UsdGeom.Xformable(self._prim(path)).ComputeLocalToWorldTransform(self.time)
         return np.array(m, np.float64).T
+
+    def get_vertex_primvar(self, path: str, name: str, width: int):
+        """A vertex-interpolated primvar as (n,) or (n, width) float64, or None."""
+        from pxr import UsdGeom
+        pv = UsdGeom.PrimvarsAPI(self._prim(path)).GetPrimvar(name)
+        if not pv or not pv.HasValue():
+            return None
+        v = np.asarray(pv.ComputeFlattened(self.time), np.float64)
+        return v.reshape(-1, width) if width > 1 else v.reshape(-1)
 
     def get_topology(self, path: str) -> dict:
         from pxr import UsdGeom
@@ -157,7 +182,9 @@ class UsdSceneDelegate:
         return {"length": float(g("fur:length", 0.02)), "shell_count": int(g("fur:shellCount", 16)),
                 "tiling": float(g("fur:tiling", 8.0)), "density": float(p.GetAttribute("fur:density").Get(self.time)
                                                                          if p.GetAttribute("fur:density") else 1.0),
-                "specular_exponent": float(g("fur:specularExponent", 40.0))}
+                "specular_exponent": float(g("fur:specularExponent", 40.0)),
+                "gravity": tuple(g("fur:gravity", (0, 0, 0))), "wind": tuple(g("fur:wind", (0, 0, 0))),
+                "gustiness": float(g("fur:windGustiness", 0.0)), "wind_frequency": float(g("fur:windFrequency", 1.0))}
 
     def get_fins(self, path: str) -> dict:
         p = self._prim(path)

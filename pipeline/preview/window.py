@@ -74,6 +74,8 @@ def run_window(asset, size=(960, 720), max_frames: int | None = None) -> int:
         glfw.set_mouse_button_callback(win, on_button)
         glfw.set_cursor_pos_callback(win, on_move)
         glfw.set_scroll_callback(win, on_scroll)
+        start, end, tps = r.scene.time_range()
+        animated = end > start
         frames = 0
         while not glfw.window_should_close(win) and (max_frames is None or frames < max_frames):
             w, h = glfw.get_framebuffer_size(win)
@@ -82,7 +84,11 @@ def run_window(asset, size=(960, 720), max_frames: int | None = None) -> int:
             ctx.clear(0.045, 0.05, 0.06, 1.0, depth=1.0)
             opts = replace(state["opts"], fur_length=state["length"], shells=state["shells"])
             r.index.sync()
-            r.delegate.render(state["cam"], (max(w, 1), max(h, 1)), opts)
+            if animated:   # play the stage's time range in real time
+                tc = start + ((glfw.get_time() * tps) % max(end - start, 1e-9))
+                r.set_time(tc)
+                r.index.sync()
+            r.delegate.render(state["cam"], (max(w, 1), max(h, 1)), opts, r.scene.time_seconds())
             glfw.set_window_title(win, f"furpipe view  length {state['length']:.4g}  shells {state['shells']}  "
                                        f"fins {'on' if opts.fins else 'off'}")
             glfw.swap_buffers(win)

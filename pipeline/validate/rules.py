@@ -361,6 +361,23 @@ def extrusion_normals(prim):
     return []
 
 
+@rule("MotionParams")
+def motion_params(prim):
+    """Motion attributes are finite, gustiness in 0..1, frequency >= 0, stiffness in 0..1."""
+    from pxr import UsdGeom
+
+    from ..motion import check_motion_values
+    if prim.GetTypeName() != "Mesh":
+        return []
+    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar("fur:stiffness")
+    stiff = pv.Get() if pv and pv.HasValue() else None
+    g, w = _get(prim, "fur:gravity"), _get(prim, "fur:wind")
+    msgs = check_motion_values(None if g is None else tuple(g), None if w is None else tuple(w),
+                               _get(prim, "fur:windGustiness"), _get(prim, "fur:windFrequency"),
+                               None if stiff is None else np.asarray(stiff))
+    return [(f"{prim.GetPath()}: {m}", prim.GetPath()) for m in msgs]
+
+
 @rule("AssetPathInsidePackage", kind="layer")
 def asset_path_inside_package(layer):
     """Every asset path in the asset's layers is relative and stays inside the asset's folder."""

@@ -183,9 +183,20 @@ def _mutations():
     def broken_layer(a):
         (a / "fur.usda").write_text("#usda 1.0\n(\n  this is not usda {{{\n")
 
+    def negative_stiffness(a):
+        from pxr import Usd, UsdGeom
+        stage = Usd.Stage.Open(str(a / f"{a.name}.usda"))
+        mesh = [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)][0]
+        stage.SetEditTarget(Usd.EditTarget(Sdf.Layer.FindOrOpen(str(a / "fur.usda"))))
+        n = len(mesh.GetAttribute("points").Get())
+        s_ = np.full(n, 0.3, np.float32)
+        s_[2] = -0.5
+        UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("fur:stiffness", Sdf.ValueTypeNames.FloatArray,
+                                                UsdGeom.Tokens.vertex).Set(Vt.FloatArray.FromNumpy(s_))
+        stage.GetEditTarget().GetLayer().Save()
+
     f32 = Sdf.ValueTypeNames.Float
     i32 = Sdf.ValueTypeNames.Int
-    del Gf
     return {
         "api_on_xform": ("furpipe:FurApiOnMesh", api_on_xform),
         "missing_fin_tiling": ("furpipe:AttributesPresent", lambda a: _set_attr(a, "fur:finTiling", None)),
@@ -206,6 +217,9 @@ def _mutations():
         "missing_texture": ("usdUtilsValidators:MissingReferenceValidator", missing_texture),
         "no_up_axis": ("usdGeomValidators:StageMetadataChecker", no_up_axis),
         "broken_layer": ("furpipe:LayersParse", broken_layer),
+        "nan_wind": ("furpipe:MotionParams", lambda a: _set_attr(a, "fur:wind", Gf.Vec3f(float("nan"), 0, 0),
+                                                                Sdf.ValueTypeNames.Vector3f)),
+        "negative_stiffness": ("furpipe:MotionParams", negative_stiffness),
     }
 
 
