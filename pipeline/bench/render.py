@@ -89,15 +89,51 @@ def main(argv=None) -> None:
                 ts.append(time.perf_counter() - t0)
             return float(np.median(ts[2:]))
         tu, tc = timed(uniform), timed(cpu)
+        cpu_only = []
+        for i in range(a.frames + 2):
+            t0 = time.perf_counter()
+            cpu(i)
+            r.ctx.finish()
+            cpu_only.append(time.perf_counter() - t0)
+        cpu_only = float(np.median(cpu_only[2:]))
         verts = len(prim.vert_point)
         print(f"\n## Fur length animated every frame ({n} shells, {verts} vertices per shell)\n")
         print("| method | ms / frame |\n|---|---|")
         print(f"| vertex-shader extrusion (fur:length is a uniform) | {1000 * tu:.1f} |")
         print(f"| CPU re-extrusion of {n} shells + upload ({n * verts * 12 / 2**20:.1f} MiB/frame) | {1000 * tc:.1f} |")
         print(f"| ratio CPU / uniform | {tc / tu:.2f}x |")
+        print(f"| the CPU path's extrusion + upload alone | {1000 * cpu_only:.1f} |")
         print("\nThe CPU path draws the same instanced shells after its upload, so the ratio isolates what"
               " extrusion on the CPU adds per frame.")
         r.release()
+
+        # animation against the static frame: wind (uniforms only), and a skinned Fox (points per frame)
+        from pxr import Gf
+        r = Renderer(asset)
+        cam = r.default_camera(azimuth=150.0)
+        static = _median_frame(r, cam, size, RenderOptions(), a.frames)
+        mesh = [q for q in r.stage.Traverse() if q.GetTypeName() == "Mesh"][0]
+        mesh.GetAttribute("fur:wind").Set(Gf.Vec3f(0.6, 0.0, 0.3))
+        mesh.GetAttribute("fur:windGustiness").Set(0.8)
+        windy = _median_frame(r, cam, size, RenderOptions(), a.frames)
+        r.release()
+        rows = [("static (spot)", static, 1.0), ("wind and gusts (spot, uniforms only)", windy, windy / static)]
+        fox = Path(__file__).resolve().parents[2].parent / "shared" / "meshes" / "Fox.glb"
+        if fox.is_file():
+            rep = convert(fox, tmp, ConvertOptions(preset="long"))
+            r = Renderer(rep.asset)
+            cam = r.default_camera(azimuth=60.0)
+            start, end, _ = r.scene.time_range()
+            fstatic = _median_frame(r, cam, size, RenderOptions(), a.frames)
+            tcs = np.linspace(start, end, a.frames + 2)
+            fanim = _median_frame(r, cam, size, RenderOptions(), a.frames, per_frame=lambda i: r.set_time(tcs[i]))
+            r.release()
+            rows += [("static (Fox, frame 0)", fstatic, 1.0),
+                     ("skinned Fox playing (points, normals, tangents, fins re-uploaded per frame)", fanim, fanim / fstatic)]
+        print(f"\n## Animation: per-frame cost against the static frame ({size[0]}x{size[1]})\n")
+        print("| case | ms / frame | ratio to its static frame |\n|---|---|---|")
+        for label, t, ratio in rows:
+            print(f"| {label} | {1000 * t:.1f} | {ratio:.2f}x |")
 
 
 if __name__ == "__main__":
