@@ -88,6 +88,9 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
         return r
 
     meshes = timed("ingest", load, src, opts.prims)
+    from .limits import check_memory
+    check_memory(sum(m.n_faces for m in meshes), preset(opts.preset, dict(opts.overrides),
+                                                        [Path(p) for p in opts.preset_files]))
     gp = GeometryParams(clean=opts.clean, tile_size=opts.tile_size, force_xatlas=opts.force_xatlas)
     # one tile size for the whole asset, so the fur has one world scale on every mesh
     if gp.tile_size is None:

@@ -60,6 +60,9 @@ def staged_dir(target: Path, replace_whole: bool = False):
     is removed and `target` is untouched.
     """
     target = check_output_dir(Path(target))
+    if target.is_symlink():
+        raise InputError(target, "is a symbolic link; furpipe writes only real folders it owns "
+                                 "(remove the link or choose another output)")
     target.parent.mkdir(parents=True, exist_ok=True)
     remove_stale(target)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-{_host()}-{os.getpid()}-", dir=target.parent))

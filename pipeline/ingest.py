@@ -39,7 +39,14 @@ def load(path: str | Path, prims: str | None = None) -> list[MeshData]:
         raise InputError(p, "no such file")
     if not p.is_file():
         raise InputError(p, "not a file")
+    if p.is_symlink() and not p.resolve().is_file():
+        raise InputError(p, "is a link to something that is not a file")
     ext = p.suffix.lower()
+    from .limits import check_mesh_file, check_usdz
+    if ext in MESH_EXTS:
+        check_mesh_file(p)
+    if ext == ".usdz":
+        check_usdz(p)
     if ext == ".obj":
         meshes = [_from_obj(p)]
     elif ext in (".gltf", ".glb"):
@@ -54,6 +61,13 @@ def load(path: str | Path, prims: str | None = None) -> list[MeshData]:
                             f"{', '.join(sorted(MESH_EXTS | USD_EXTS))})")
     if not meshes:
         raise InputError(p, "contains no triangle mesh")
+    from .limits import Limits
+    lim = Limits.from_env()
+    for m in meshes:   # USD and formats without a header count are checked here, once read
+        if m.n_faces > lim.max_faces or m.n_points > lim.max_points:
+            raise InputError(p, f"{m.n_faces:,} faces / {m.n_points:,} points is over the limits of "
+                                f"{lim.max_faces:,} / {lim.max_points:,} (raise them with FURPIPE_MAX_FACES, "
+                                "FURPIPE_MAX_POINTS)")
     return meshes
 
 

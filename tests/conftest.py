@@ -55,3 +55,15 @@ def uv_sphere(nu: int = 24, nv: int = 12, r: float = 1.0):
         faces.append([bot, idx(nv - 2, j + 1), idx(nv - 2, j)])
         sti.append([sid(nv, j), sid(nv - 1, j + 1), sid(nv - 1, j)])
     return pts.astype(np.float64), np.array(faces, np.int64), st.astype(np.float64), np.array(sti, np.int64)
+
+
+# Hypothesis: the default profile searches properly; CI (CI=true) runs a short, deterministic one.
+try:
+    from hypothesis import HealthCheck, settings
+
+    settings.register_profile("default", max_examples=100, deadline=None)
+    settings.register_profile("ci", max_examples=20, deadline=None, derandomize=True,
+                              suppress_health_check=[HealthCheck.too_slow])
+    settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "default"))
+except ImportError:  # pragma: no cover
+    pass

@@ -138,6 +138,9 @@ def _site(err) -> str:
 
 def open_stage(path: Path):
     from pxr import Sdf, Tf, Usd
+    if Path(path).suffix.lower() == ".usdz":
+        from ..limits import check_usdz
+        check_usdz(Path(path))
     try:
         if Sdf.Layer.FindOrOpen(str(path)) is None:
             raise InputError(path, "not a USD layer USD can read")
