@@ -52,6 +52,18 @@ def _st_primvar(mesh):
     return pv
 
 
+def _bake_skel(stage) -> None:
+    """UsdSkel input: bake skinning into time-sampled points, in the stage's session layer only
+    (the input files are never written). The meshes then read as deforming meshes."""
+    from pxr import Usd, UsdSkel
+    roots = [p for p in stage.Traverse() if p.IsA(UsdSkel.Root)]
+    if not roots:
+        return
+    stage.SetEditTarget(Usd.EditTarget(stage.GetSessionLayer()))
+    for r in roots:
+        UsdSkel.BakeSkinning(Usd.PrimRange(r))
+
+
 def read_usd_meshes(path: Path, prims: str | None = None) -> list[MeshData]:
     from pxr import Tf, Usd, UsdGeom
     try:
@@ -61,6 +73,7 @@ def read_usd_meshes(path: Path, prims: str | None = None) -> list[MeshData]:
     if stage is None:
         raise InputError(path, "not a readable USD layer")
     root = stage.GetDefaultPrim() or stage.GetPseudoRoot()
+    _bake_skel(stage)
     up = UsdGeom.GetStageUpAxis(stage)
     mpu = UsdGeom.GetStageMetersPerUnit(stage)
     pat = re.compile(prims) if prims else None
@@ -91,10 +104,16 @@ def read_usd_meshes(path: Path, prims: str | None = None) -> list[MeshData]:
         xf = np.array(cache.GetLocalToWorldTransform(prim), dtype=np.float64)  # row-vector convention
         pts_w = pts @ xf[:3, :3] + xf[3, :3]
         samples = None
-        if len(times) > 1:
-            # a deforming mesh: every sample, in world space (transforms sampled too), seconds from the first
+        # a deforming or moving mesh: its points' samples and its (ancestors') transforms'
+        all_times = set(times)
+        q = prim
+        while q and not q.IsPseudoRoot():
+            if q.IsA(UsdGeom.Xformable):
+                all_times |= set(UsdGeom.Xformable(q).GetTimeSamples())
+            q = q.GetParent()
+        if len(all_times) > 1:
             frames = []
-            for t in times:
+            for t in sorted(all_times):
                 v = np.array(pattr.Get(Usd.TimeCode(t)), np.float64).reshape(-1, 3)
                 if v.shape != pts.shape:
                     frames = None
@@ -103,10 +122,8 @@ def read_usd_meshes(path: Path, prims: str | None = None) -> list[MeshData]:
                 x = np.array(cache.GetLocalToWorldTransform(prim), np.float64)
                 frames.append(v @ x[:3, :3] + x[3, :3])
             if frames is not None:
-                tps = stage.GetTimeCodesPerSecond()
-                samples = ((np.asarray(times) - times[0]) / tps, np.stack(frames))
-        if np.linalg.det(xf[:3, :3]) < 0:
-            corners, faces = corners[:, ::-1], faces[:, ::-1]
+                ts = np.array(sorted(all_times), np.float64)
+                samples = ((ts - ts[0]) / stage.GetTimeCodesPerSecond(), np.stack(frames))
         st = st_idx = None
         pv = _st_primvar(mesh)
         if pv is not None:

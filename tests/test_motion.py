@@ -285,3 +285,49 @@ def test_preview_time_sequence_cli(tmp_path):
     while inp.seek_subimage(n, 0):
         n += 1
     assert n == 5
+
+
+def test_usdskel_input_is_baked_to_time_samples(tmp_path):
+    """A one-bone UsdSkel rig bending a bar: the asset carries the skinned points as time samples."""
+    from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
+    t = torus(16, 8)
+    stage = Usd.Stage.CreateNew(str(tmp_path / "rig.usda"))
+    UsdGeom.SetStageUpAxis(stage, "Z")
+    stage.SetStartTimeCode(0)
+    stage.SetEndTimeCode(4)
+    root = UsdSkel.Root.Define(stage, "/Rig")
+    stage.SetDefaultPrim(root.GetPrim())
+    skel = UsdSkel.Skeleton.Define(stage, "/Rig/Skel")
+    skel.CreateJointsAttr(["root"])
+    skel.CreateBindTransformsAttr([Gf.Matrix4d(1)])
+    skel.CreateRestTransformsAttr([Gf.Matrix4d(1)])
+    anim = UsdSkel.Animation.Define(stage, "/Rig/Skel/Anim")
+    anim.CreateJointsAttr(["root"])
+    for f in range(5):
+        anim.CreateTranslationsAttr().Set([Gf.Vec3f(0.2 * f, 0, 0)], f)
+        anim.CreateRotationsAttr().Set([Gf.Quatf(1, 0, 0, 0)], f)
+        anim.CreateScalesAttr().Set([Gf.Vec3h(1, 1, 1)], f)
+    UsdSkel.BindingAPI.Apply(skel.GetPrim()).CreateAnimationSourceRel().SetTargets([anim.GetPath()])
+    mesh = UsdGeom.Mesh.Define(stage, "/Rig/Body")
+    mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(t.points.astype(np.float32)))
+    mesh.CreateFaceVertexCountsAttr([3] * t.n_faces)
+    mesh.CreateFaceVertexIndicesAttr(t.faces.reshape(-1).tolist())
+    pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, "faceVarying")
+    pv.Set(Vt.Vec2fArray.FromNumpy(t.st.astype(np.float32)))
+    pv.SetIndices(Vt.IntArray.FromNumpy(t.st_indices.reshape(-1).astype(np.int32)))
+    b = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
+    b.CreateSkeletonRel().SetTargets([skel.GetPath()])
+    b.CreateJointIndicesPrimvar(True, 1).Set([0])
+    b.CreateJointWeightsPrimvar(True, 1).Set([1.0])
+    b.CreateGeomBindTransformAttr(Gf.Matrix4d(1))
+    stage.Save()
+    before = (tmp_path / "rig.usda").read_text()
+    rep = convert(tmp_path / "rig.usda", tmp_path / "out", ConvertOptions(overrides=SMALL))
+    assert (tmp_path / "rig.usda").read_text() == before            # the input is untouched
+    out = Usd.Stage.Open(str(rep.root_layer))
+    m = [p for p in out.Traverse() if p.GetTypeName() == "Mesh"][0]
+    samples = m.GetAttribute("points").GetTimeSamples()
+    assert len(samples) == 5
+    p0 = np.array(m.GetAttribute("points").Get(samples[0]))
+    p4 = np.array(m.GetAttribute("points").Get(samples[-1]))
+    np.testing.assert_allclose((p4 - p0).mean(axis=0), [0.8, 0, 0], atol=1e-4)
