@@ -142,6 +142,7 @@ def write_albedo(path: Path, albedo: Albedo) -> None:
     spec = oiio.ImageSpec(W, H, 4, oiio.HALF)
     spec.channelnames = ("R", "G", "B", "A")
     spec.attribute("compression", "zip")
+    spec.attribute("DateTime", "")      # OIIO stamps the time unless told not to: same input, same bytes
     spec.attribute("oiio:ColorSpace", albedo.colour_space)
     spec.attribute("oiio:UnassociatedAlpha", 1)
     out = oiio.ImageOutput.create(str(path))

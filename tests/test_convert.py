@@ -156,8 +156,10 @@ def test_usdz_opens_and_passes_validators(tmp_path):
 
 
 def test_same_input_gives_same_bytes(tmp_path):
+    import time
     src = shared("hand_lowres.obj")
     a = convert(src, tmp_path / "a", FAST)
+    time.sleep(1.1)                     # a timestamp anywhere in a file would now differ
     b = convert(src, tmp_path / "b", FAST)
     assert a.files == b.files
     for f in a.files:

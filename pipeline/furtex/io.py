@@ -18,6 +18,7 @@ def _spec(w: int, h: int, channels, name: str | None, fmt):
     spec = oiio.ImageSpec(w, h, len(channels), fmt)
     spec.channelnames = tuple(channels)
     spec.attribute("compression", "zip")
+    spec.attribute("DateTime", "")      # OIIO stamps the time unless told not to: same input, same bytes
     if name:
         spec.attribute("name", name)
     return spec
@@ -130,7 +131,9 @@ def contact_sheet(layers: np.ndarray, fins: np.ndarray, path: Path, max_layers: 
     rows.append(tiles(f, fci))
     sheet = np.clip(np.concatenate(rows, axis=0), 0, 1)
     img = (sheet * 255 + 0.5).astype(np.uint8)
-    buf = oiio.ImageBuf(oiio.ImageSpec(img.shape[1], img.shape[0], 3, oiio.UINT8))
+    spec = oiio.ImageSpec(img.shape[1], img.shape[0], 3, oiio.UINT8)
+    spec.attribute("DateTime", "")
+    buf = oiio.ImageBuf(spec)
     buf.set_pixels(oiio.ROI(), img)
     if not buf.write(str(path)):
         raise OSError(f"{path}: cannot write ({buf.geterror()})")
