@@ -72,14 +72,16 @@ def _read(path: Path) -> tuple[np.ndarray, str]:
     cfg.attribute("oiio:UnassociatedAlpha", 1)
     inp = oiio.ImageInput.open(str(path), cfg)
     if inp is None:
-        raise InputError(path, f"cannot read the image ({oiio.geterror().strip() or 'unknown format'})")
+        from .errors import oiio_error
+        raise InputError(path, f"cannot read the image ({oiio_error('unknown format')})")
     try:
         spec = inp.spec()
         if spec.width * spec.height > 16384 * 16384:
             raise InputError(path, f"image of {spec.width}x{spec.height} is over the 16384^2 limit")
         px = inp.read_image(oiio.FLOAT)
         if px is None:
-            raise InputError(path, f"cannot read the pixels ({inp.geterror() or oiio.geterror()})")
+            from .errors import oiio_error
+            raise InputError(path, f"cannot read the pixels ({oiio_error()})")
         fmt = str(spec.format)
     finally:
         inp.close()

@@ -198,6 +198,16 @@ def _bake_skin(gltf, buffers, path, node_index, prim, pts_bind, fps: float, anim
 
 
 def read_gltf(path: Path, fps: float = 24.0, animation: int = 0) -> list[dict]:
+    """See _read_gltf; a file whose structure breaks the format's rules is bad input."""
+    try:
+        return _read_gltf(path, fps, animation)
+    except InputError:
+        raise
+    except (KeyError, IndexError, TypeError, ValueError, AttributeError, OverflowError, struct.error) as e:
+        raise InputError(path, f"malformed glTF ({type(e).__name__}: {str(e)[:120]})") from None
+
+
+def _read_gltf(path: Path, fps: float = 24.0, animation: int = 0) -> list[dict]:
     """Each triangle primitive of each mesh node, in world space.
 
     Returns a list of dicts: name, points (n, 3) float64, faces (m, 3) int64, st (n, 2) or None

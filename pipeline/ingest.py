@@ -156,20 +156,71 @@ def _header_counts(p: Path) -> tuple[int | None, int | None]:
     return None, None
 
 
+_MESHLAB_CHILD = """
+import sys, numpy as np, pymeshlab
+ms = pymeshlab.MeshSet()
+try:
+    ms.load_new_mesh(sys.argv[1])
+except pymeshlab.PyMeshLabException as e:
+    sys.stderr.write("PYMESHLAB: " + " ".join(str(e).split()))
+    sys.exit(3)
+m = ms.current_mesh()
+d = dict(v=m.vertex_matrix(), f=m.face_matrix())
+if m.has_wedge_tex_coord():
+    d["w"] = m.wedge_tex_coord_matrix()
+elif m.has_vertex_tex_coord():
+    d["t"] = m.vertex_tex_coord_matrix()
+np.savez(sys.argv[2], **d)
+"""
+MESHLAB_TIMEOUT = 300      # seconds one PLY/STL/OFF read may take before it counts as a hang
+
+
+def _meshlab_arrays(p: Path) -> dict:
+    """pymeshlab's reader, in a child process: a malformed file can crash or hang pymeshlab
+    (found by fuzzing), and that must become a clear error here, not a dead furpipe."""
+    import subprocess
+    import sys
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "mesh.npz"
+        try:
+            r = subprocess.run([sys.executable, "-c", _MESHLAB_CHILD, str(p), str(out)], capture_output=True,
+                               text=True, errors="replace", timeout=MESHLAB_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            raise InputError(p, f"could not be read: the reader ran over {MESHLAB_TIMEOUT} s") from None
+        if r.returncode == 3 and "PYMESHLAB:" in r.stderr:
+            raise InputError(p, "could not be read: " + r.stderr.split("PYMESHLAB:", 1)[1].strip()[:300])
+        if r.returncode != 0 or not out.is_file():
+            raise InputError(p, f"could not be read: the mesh reader crashed on it (exit {r.returncode}); "
+                                "the file is malformed")
+        with np.load(out) as z:
+            return {k: z[k] for k in z.files}
+
+
+def _check_stl(p: Path) -> None:
+    """A binary STL's size is fixed by its triangle count; refuse one that disagrees."""
+    size = p.stat().st_size
+    with p.open("rb") as f:
+        head = f.read(84)
+    if head[:5].lower() == b"solid" and b"facet" in p.open("rb").read(4096):
+        return                                    # ASCII
+    if len(head) < 84:
+        raise InputError(p, "truncated STL (shorter than its 84-byte header)")
+    n = int(np.frombuffer(head[80:84], "<u4")[0])
+    if size != 84 + 50 * n:
+        raise InputError(p, f"not a valid binary STL: header says {n} triangles ({84 + 50 * n} bytes), "
+                            f"file has {size} bytes")
+
+
 def _from_meshlab(p: Path) -> MeshData:
-    import pymeshlab
     if p.stat().st_size == 0:
         raise InputError(p, "file is empty")
+    if p.suffix.lower() == ".stl":
+        _check_stl(p)
     nv_decl, nf_decl = _header_counts(p)
-    ms = pymeshlab.MeshSet()
-    try:
-        ms.load_new_mesh(str(p))
-    except pymeshlab.PyMeshLabException as e:
-        msg = " ".join(str(e).split())
-        raise InputError(p, f"could not be read: {msg}") from None
-    m = ms.current_mesh()
-    pts = np.ascontiguousarray(m.vertex_matrix(), dtype=np.float64)
-    faces = np.ascontiguousarray(m.face_matrix(), dtype=np.int64)
+    d = _meshlab_arrays(p)
+    pts = np.ascontiguousarray(d["v"], dtype=np.float64).reshape(-1, 3)
+    faces = np.ascontiguousarray(d["f"], dtype=np.int64).reshape(-1, 3)
     # pymeshlab drops bad records without a word: compare with what the header promised.
     if nv_decl is not None and p.suffix.lower() != ".stl" and len(pts) < nv_decl:
         raise InputError(p, f"{nv_decl - len(pts)} of {nv_decl} vertices could not be read "
@@ -178,10 +229,10 @@ def _from_meshlab(p: Path) -> MeshData:
         raise InputError(p, f"{nf_decl - faces.shape[0]} of {nf_decl} faces could not be read "
                             "(index out of range or malformed records)")
     st = st_idx = None
-    if m.has_wedge_tex_coord():
-        st, st_idx = corners_to_indexed(m.wedge_tex_coord_matrix(), faces.shape[0])
-    elif m.has_vertex_tex_coord():
-        st, st_idx = np.asarray(m.vertex_tex_coord_matrix(), np.float64), faces.copy()
+    if "w" in d:
+        st, st_idx = corners_to_indexed(d["w"], faces.shape[0])
+    elif "t" in d:
+        st, st_idx = np.asarray(d["t"], np.float64), faces.copy()
     albedo = _pair_texture(p) if st is not None else None
     return MeshData(points=pts, faces=faces, st=st, st_indices=st_idx, albedo=albedo,
                     name=safe_name(p.stem), source=str(p), up_axis="Y", meters_per_unit=0.01,

@@ -65,11 +65,22 @@ def _bake_skel(stage) -> None:
 
 
 def read_usd_meshes(path: Path, prims: str | None = None) -> list[MeshData]:
+    """Every selected Mesh prim as MeshData; data of the wrong type or shape is bad input."""
+    try:
+        return _read_usd_meshes(path, prims)
+    except InputError:
+        raise
+    except (TypeError, ValueError, IndexError, OverflowError) as e:
+        raise InputError(path, f"malformed mesh data ({type(e).__name__}: {str(e)[:120]})") from None
+
+
+def _read_usd_meshes(path: Path, prims: str | None = None) -> list[MeshData]:
     from pxr import Tf, Usd, UsdGeom
+    from .errors import safe_message
     try:
         stage = Usd.Stage.Open(str(path))
     except Tf.ErrorException as e:
-        raise InputError(path, f"not a readable USD layer ({str(e).strip().splitlines()[-1]})") from None
+        raise InputError(path, f"not a readable USD layer ({safe_message(e)})") from None
     if stage is None:
         raise InputError(path, "not a readable USD layer")
     root = stage.GetDefaultPrim() or stage.GetPseudoRoot()

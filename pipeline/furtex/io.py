@@ -67,7 +67,8 @@ def _read_part(inp, path, want) -> np.ndarray:
                                f"channel(s) {', '.join(missing)} (has {', '.join(names)})")
     px = inp.read_image(oiio.FLOAT)
     if px is None:
-        raise InputError(path, f"cannot read pixels ({inp.geterror() or oiio.geterror()})")
+        from ..errors import oiio_error
+        raise InputError(path, f"cannot read pixels ({oiio_error()})")
     px = np.asarray(px).reshape(spec.height, spec.width, spec.nchannels)
     return px[..., [names.index(c) for c in want]]
 
@@ -75,9 +76,10 @@ def _read_part(inp, path, want) -> np.ndarray:
 def read_shells(path: Path) -> np.ndarray:
     """(L, H, W, 8) float32 in SHELL_CHANNELS order, one layer per part."""
     import OpenImageIO as oiio
+    from ..errors import oiio_error
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
-        raise InputError(path, f"not a readable image ({oiio.geterror().strip()})")
+        raise InputError(path, f"not a readable image ({oiio_error()})")
     try:
         layers, k = [], 0
         while inp.seek_subimage(k, 0):
@@ -93,9 +95,10 @@ def read_shells(path: Path) -> np.ndarray:
 def read_fins(path: Path) -> np.ndarray:
     """(H, W, 7) float32 in FIN_CHANNELS order."""
     import OpenImageIO as oiio
+    from ..errors import oiio_error
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
-        raise InputError(path, f"not a readable image ({oiio.geterror().strip()})")
+        raise InputError(path, f"not a readable image ({oiio_error()})")
     try:
         return _read_part(inp, path, FIN_CHANNELS)
     finally:

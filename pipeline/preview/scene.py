@@ -55,7 +55,8 @@ def _read_image_parts(resolved: str) -> list[tuple[list[str], np.ndarray]]:
     def read(path):
         inp = oiio.ImageInput.open(path)
         if inp is None:
-            raise RuntimeError(f"cannot read texture {resolved}: {oiio.geterror().strip()}")
+            from ..errors import oiio_error
+            raise RuntimeError(f"cannot read texture {resolved}: {oiio_error()}")
         parts = []
         try:
             while inp.seek_subimage(len(parts), 0):

@@ -442,8 +442,8 @@ def broken_layers(root_layer) -> list[tuple[str, str]]:
             try:
                 sub = Sdf.Layer.FindOrOpen(full)
             except Tf.ErrorException as e:
-                msg = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
-                out.append((path, msg[-1].strip("'") if msg else "cannot be parsed"))
+                from ..errors import safe_message
+                out.append((path, safe_message(e, "cannot be parsed").strip("'")))
                 continue
             if sub is not None:
                 todo.append(sub)

@@ -146,8 +146,8 @@ def open_stage(path: Path):
             raise InputError(path, "not a USD layer USD can read")
         stage = Usd.Stage.Open(str(path))
     except Tf.ErrorException as e:
-        msg = str(e).strip().splitlines()
-        raise InputError(path, f"not a readable USD layer ({msg[-1] if msg else 'parse error'})") from None
+        from ..errors import safe_message
+        raise InputError(path, f"not a readable USD layer ({safe_message(e, 'parse error')})") from None
     if stage is None:
         raise InputError(path, "not a readable USD layer")
     return stage
@@ -238,9 +238,9 @@ def _run_guarded(vals, stage, rep: AssetReport) -> list:
         try:
             errs += list(V.ValidationContext([v]).Validate(stage))
         except Tf.ErrorException as e:
-            msg = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
+            from ..errors import safe_message
             rep.findings.append(Finding(v.GetMetadata().name, "error", "",
-                                        f"the validator could not run: {msg[-1] if msg else e}"))
+                                        f"the validator could not run: {safe_message(e)}"))
     return errs
 
 

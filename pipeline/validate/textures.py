@@ -60,9 +60,10 @@ def _read(resolved: str) -> TextureRead:
 
 
 def _read_file(path: str, label: str, oiio) -> TextureRead:
+    from ..errors import oiio_error
     inp = oiio.ImageInput.open(path)
     if inp is None:
-        return TextureRead(label, [], (oiio.geterror().strip().splitlines() or ["unreadable"])[-1])
+        return TextureRead(label, [], oiio_error("unreadable"))
     parts = []
     try:
         k = 0
@@ -70,13 +71,13 @@ def _read_file(path: str, label: str, oiio) -> TextureRead:
             spec = inp.spec()
             px = inp.read_image(oiio.FLOAT)
             if px is None:
-                return TextureRead(label, parts, f"part {k}: {(inp.geterror() or oiio.geterror()).strip()}")
+                return TextureRead(label, parts, f"part {k}: {oiio_error('cannot read the pixels')}")
             px = np.asarray(px, np.float32).reshape(spec.height, spec.width, spec.nchannels)
             parts.append((spec.getattribute("name") or "", list(spec.channelnames), px))
             k += 1
     finally:
         inp.close()
-    err = oiio.geterror()
+    err = oiio_error("")
     if err and not parts:
-        return TextureRead(label, [], err.strip())
+        return TextureRead(label, [], err)
     return TextureRead(label, parts)

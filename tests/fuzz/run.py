@@ -1,0 +1,38 @@
+"""Coverage-guided fuzzing of one target with atheris (pip install atheris).
+
+    python tests/fuzz/run.py TARGET [--seconds N] [--runs N]
+
+Starts from tests/fuzz/corpus/TARGET; a crash is written to tests/fuzz/crashes/TARGET/ (add it
+as a regression test: tests/test_fuzz_regressions.py replays every file there).
+"""
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("target")
+    ap.add_argument("--seconds", type=int, default=60)
+    ap.add_argument("--runs", type=int, default=0)
+    a = ap.parse_args()
+    import atheris
+    with atheris.instrument_imports():
+        import targets
+    fn = targets.TARGETS[a.target]
+    out = targets.crashes(a.target)
+    out.mkdir(parents=True, exist_ok=True)
+    work = Path(targets.TMP) / "corpus"
+    work.mkdir(exist_ok=True)
+    args = [sys.argv[0], str(work), str(targets.corpus(a.target)), f"-max_total_time={a.seconds}",
+            f"-artifact_prefix={out}/", "-rss_limit_mb=2048", "-timeout=30", "-print_final_stats=1"]
+    if a.runs:
+        args.append(f"-runs={a.runs}")
+    atheris.Setup(args, fn)
+    atheris.Fuzz()
+
+
+if __name__ == "__main__":
+    main()
