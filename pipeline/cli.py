@@ -157,9 +157,8 @@ def _convert_summary(rep) -> None:
     out.print(f"root layer: {rep.root_layer}" + (f"\nusdz: {rep.usdz}" if rep.usdz else ""))
 
 
-def _vec3(s: Optional[str], flag: str) -> tuple:
-    if s is None:
-        return (0.0, 0.0, 0.0)
+def _three(s: str, flag: str) -> tuple:
+    """'x y z' or 'x,y,z' as three floats, or the flag's clear error."""
     try:
         v = tuple(float(x) for x in s.replace(",", " ").split())
     except ValueError:
@@ -169,16 +168,12 @@ def _vec3(s: Optional[str], flag: str) -> tuple:
     return v
 
 
+def _vec3(s: Optional[str], flag: str) -> tuple:
+    return (0.0, 0.0, 0.0) if s is None else _three(s, flag)
+
+
 def _parse_colour(s: Optional[str]):
-    if s is None:
-        return None
-    try:
-        vals = tuple(float(x) for x in s.replace(",", " ").split())
-    except ValueError:
-        raise InputError(None, f"--fur-color needs three numbers, got {s!r}") from None
-    if len(vals) != 3:
-        raise InputError(None, f"--fur-color needs three numbers, got {s!r}")
-    return vals
+    return None if s is None else _three(s, "--fur-color")
 
 
 @app.command()

@@ -67,3 +67,33 @@ try:
     settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "default"))
 except ImportError:  # pragma: no cover
     pass
+
+
+def have_gl() -> bool:
+    """A headless OpenGL 3.3 context can be made here (Mesa's EGL, or a GPU's)."""
+    try:
+        from furpipe.preview.render import headless_context
+        headless_context().release()
+        return True
+    except Exception:  # noqa: BLE001
+        return False
+
+
+requires_gl = pytest.mark.skipif(not have_gl(), reason="no headless OpenGL (EGL) here")
+
+
+@pytest.fixture(scope="module")
+def gl_context():
+    from furpipe.preview.render import headless_context
+    c = headless_context()
+    yield c
+    c.release()
+
+
+@pytest.fixture
+def ctx(gl_context):
+    """The module's GL context, checked for errors before and after each test (as moderngl's own
+    tests do)."""
+    assert gl_context.error == "GL_NO_ERROR"
+    yield gl_context
+    assert gl_context.error == "GL_NO_ERROR"

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import shared
+from conftest import requires_gl, shared
 
 from furpipe.convert import ConvertOptions, convert
 from furpipe.motion import MotionParams, fur_offset
@@ -52,32 +52,7 @@ def test_stiff_hair_and_gravity_along_the_hair_stay_straight():
     assert off2[1][0] > 0.4
 
 
-def have_gl():
-    try:
-        from furpipe.preview.render import headless_context
-        headless_context().release()
-        return True
-    except Exception:  # noqa: BLE001
-        return False
-
-
-gl = pytest.mark.skipif(not have_gl(), reason="no headless OpenGL here")
-
-
-@pytest.fixture(scope="module")
-def _ctx():
-    from furpipe.preview.render import headless_context
-    c = headless_context()
-    yield c
-    c.release()
-
-
-@pytest.fixture
-def ctx(_ctx):
-    """The module's context, checked for GL errors before and after each test."""
-    assert _ctx.error == "GL_NO_ERROR"
-    yield _ctx
-    assert _ctx.error == "GL_NO_ERROR"
+gl = requires_gl
 
 
 def _capture(ctx, program_file, attrs, n_vertices, instances, uniforms):

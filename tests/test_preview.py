@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import grid
+from conftest import grid, requires_gl
 
 from furpipe.convert import ConvertOptions, convert
 from furpipe.meshdata import MeshData
@@ -20,26 +20,7 @@ REF = ROOT / "tests" / "ref"
 SMALL = {"hairs": 4000, "resolution": 64, "shells": 8, "fin_width": 64, "fin_height": 16}
 
 
-def have_gl() -> bool:
-    try:
-        from furpipe.preview.render import headless_context
-        headless_context().release()
-        return True
-    except Exception:  # noqa: BLE001
-        return False
-
-
-pytestmark = pytest.mark.skipif(not have_gl(), reason="no headless OpenGL (EGL) here")
-
-
-@pytest.fixture(scope="module")
-def ctx():
-    from furpipe.preview.render import headless_context
-    c = headless_context()
-    assert c.error == "GL_NO_ERROR"
-    yield c
-    assert c.error == "GL_NO_ERROR"
-    c.release()
+pytestmark = requires_gl
 
 
 @pytest.fixture(scope="module")

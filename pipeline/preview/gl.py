@@ -210,6 +210,12 @@ class ModernGLRenderDelegate:
                 "u_wind_freq": num(q.get("wind_frequency", 1.0), 1.0),
                 "u_wind_scale": float(getattr(p, "wind_scale", 1.0)), "u_time": num(time, 0.0)}
 
+    def _fur_uniforms(self, p, opts: RenderOptions, time: float, common: dict) -> dict:
+        """Uniforms the shell and fin programs share: they must place hairs identically."""
+        length = opts.fur_length if opts.fur_length is not None else p.params["length"]
+        return {**common, **self._motion(p, time), "u_model": p._model, "u_fur_length": float(length),
+                "u_density": float(p.params["density"]), "u_spec_exp": float(p.params["specular_exponent"])}
+
     def render(self, camera, size, opts: RenderOptions = RenderOptions(), time: float = 0.0) -> dict:
         """Draw every prim into the bound framebuffer at `time` (seconds, for wind gusts).
         Returns {path: shells drawn}."""
@@ -237,15 +243,11 @@ class ModernGLRenderDelegate:
             ctx.blend_func = ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA     # premultiplied
             ctx.depth_mask = False
             for p in self.prims:
-                length = opts.fur_length if opts.fur_length is not None else p.params["length"]
                 n = self.shells_for(p, camera, size, opts)
                 drawn[p.path] = n
                 prog = self.prog["shell"]
-                for k, v in {**common, **self._motion(p, time), "u_model": p._model,
-                             "u_fur_length": float(length), "u_shells": n,
-                             "u_layers": p.layers, "u_tiling": float(p.params["tiling"]),
-                             "u_density": float(p.params["density"]),
-                             "u_spec_exp": float(p.params["specular_exponent"])}.items():
+                for k, v in {**self._fur_uniforms(p, opts, time, common), "u_shells": n, "u_layers": p.layers,
+                             "u_tiling": float(p.params["tiling"])}.items():
                     _set(prog, k, v)
                 p.tex["shell_a"].use(1)
                 p.tex["shell_b"].use(2)
@@ -260,12 +262,9 @@ class ModernGLRenderDelegate:
                 for p in self.prims:
                     if "fin" not in p._vaos():
                         continue
-                    length = opts.fur_length if opts.fur_length is not None else p.params["length"]
                     prog = self.prog["fin"]
-                    for k, v in {**common, **self._motion(p, time), "u_model": p._model,
-                                 "u_fur_length": float(length), "u_fade": np.array(opts.fin_fade, np.float32),
-                                 "u_density": float(p.params["density"]),
-                                 "u_spec_exp": float(p.params["specular_exponent"])}.items():
+                    for k, v in {**self._fur_uniforms(p, opts, time, common),
+                                 "u_fade": np.array(opts.fin_fade, np.float32)}.items():
                         _set(prog, k, v)
                     p.tex["fin_a"].use(3)
                     p.tex["fin_b"].use(4)
