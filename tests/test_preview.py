@@ -120,8 +120,6 @@ def plane(tmp_path_factory):
 
 
 def test_density_zero_is_bald_and_half_halves_the_hairs(ctx, plane):
-    from pxr import Usd
-
     from furpipe.preview.camera import Camera
     from furpipe.preview.gl import RenderOptions
     r = renderer(ctx, plane)
@@ -138,7 +136,6 @@ def test_density_zero_is_bald_and_half_halves_the_hairs(ctx, plane):
     fur_h = np.abs(half[..., :3] - skin[..., :3]).sum(-1) > 0.01
     ratio = fur_h[24:104, 68:104].mean() / right.mean()
     assert 0.3 < ratio < 0.7, ratio
-    del Usd
 
 
 def test_far_from_origin_renders_like_near(ctx, tmp_path):

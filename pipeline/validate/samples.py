@@ -113,10 +113,8 @@ def _mutations():
 
     def wrong_fin_face(a):
         f = np.array(_get_attr(a, "fur:finFaces"))
-        e = np.array(_get_attr(a, "fur:finEdges"))
-        f[7, 0] = (f[7, 0] + 40) % len(f) if len(f) else 0
+        f[7, 0] = (f[7, 0] + 40) % len(f)        # a face that does not hold fin 7's edge
         _set_attr(a, "fur:finFaces", Vt.Vec2iArray.FromNumpy(f.astype(np.int32)))
-        del e
 
     def short_dudv(a):
         d = np.array(_get_attr(a, "fur:finAlbedoDuDv"))[:-1]
@@ -177,7 +175,7 @@ def _mutations():
 
     def no_up_axis(a):
         layer = Sdf.Layer.FindOrOpen(str(a / f"{a.name}.usda"))
-        layer.ClearInfo("upAxis") if False else layer.pseudoRoot.ClearInfo("upAxis")
+        layer.pseudoRoot.ClearInfo("upAxis")
         layer.Save()
 
     def broken_layer(a):
@@ -189,10 +187,10 @@ def _mutations():
         mesh = [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)][0]
         stage.SetEditTarget(Usd.EditTarget(Sdf.Layer.FindOrOpen(str(a / "fur.usda"))))
         n = len(mesh.GetAttribute("points").Get())
-        s_ = np.full(n, 0.3, np.float32)
-        s_[2] = -0.5
+        stiff = np.full(n, 0.3, np.float32)
+        stiff[2] = -0.5
         UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("fur:stiffness", Sdf.ValueTypeNames.FloatArray,
-                                                UsdGeom.Tokens.vertex).Set(Vt.FloatArray.FromNumpy(s_))
+                                                UsdGeom.Tokens.vertex).Set(Vt.FloatArray.FromNumpy(stiff))
         stage.GetEditTarget().GetLayer().Save()
 
     f32 = Sdf.ValueTypeNames.Float
