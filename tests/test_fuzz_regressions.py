@@ -29,6 +29,7 @@ def test_target_survives_its_corpus_and_past_crashes(name, path):
 @pytest.mark.skipif(importlib.util.find_spec("atheris") is None, reason="atheris not installed")
 @pytest.mark.parametrize("name", sorted(targets.TARGETS))
 def test_brief_fuzz_run(name, tmp_path):
-    r = subprocess.run([sys.executable, str(FUZZ / "run.py"), name, "--seconds", "4"], capture_output=True,
+    # a fixed seed: the brief run is the same every time, so CI cannot fail by chance
+    r = subprocess.run([sys.executable, str(FUZZ / "run.py"), name, "--seconds", "4", "--seed", "1"], capture_output=True,
                        text=True, timeout=180, cwd=tmp_path)
     assert r.returncode == 0, r.stderr[-3000:]

@@ -17,6 +17,7 @@ def main() -> None:
     ap.add_argument("target")
     ap.add_argument("--seconds", type=int, default=60)
     ap.add_argument("--runs", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=0, help="libFuzzer seed (0: from the clock)")
     a = ap.parse_args()
     import atheris
     with atheris.instrument_imports():
@@ -30,6 +31,8 @@ def main() -> None:
             f"-artifact_prefix={out}/", "-rss_limit_mb=2048", "-timeout=30", "-print_final_stats=1"]
     if a.runs:
         args.append(f"-runs={a.runs}")
+    if a.seed:
+        args.append(f"-seed={a.seed}")
     atheris.Setup(args, fn)
     atheris.Fuzz()
 
