@@ -1,0 +1,30 @@
+"""Image error for speed-against-error curves: RMSE in linear light and a perceptual measure.
+
+Both compare two renders of the same view, composited over the same background.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import gaussian_filter
+
+LUMA = np.array([0.2126, 0.7152, 0.0722])
+
+
+def rmse_linear(a: np.ndarray, b: np.ndarray) -> float:
+    """Root-mean-square difference of scene-linear RGB, (H, W, >=3) images."""
+    d = np.asarray(a, np.float64)[..., :3] - np.asarray(b, np.float64)[..., :3]
+    return float(np.sqrt(np.mean(d * d)))
+
+
+def dssim(a_disp: np.ndarray, b_disp: np.ndarray, sigma: float = 1.5) -> float:
+    """Structural dissimilarity (1 - SSIM) / 2 of display-encoded images in [0, 1]: 0 for equal
+    images, growing with visible differences (Wang et al. 2004, Gaussian window, on luminance)."""
+    x = np.asarray(a_disp, np.float64)[..., :3] @ LUMA
+    y = np.asarray(b_disp, np.float64)[..., :3] @ LUMA
+    c1, c2 = 0.01 ** 2, 0.03 ** 2
+    mx, my = gaussian_filter(x, sigma), gaussian_filter(y, sigma)
+    vx = gaussian_filter(x * x, sigma) - mx * mx
+    vy = gaussian_filter(y * y, sigma) - my * my
+    cxy = gaussian_filter(x * y, sigma) - mx * my
+    ssim = ((2 * mx * my + c1) * (2 * cxy + c2)) / ((mx * mx + my * my + c1) * (vx + vy + c2))
+    return float(np.clip((1.0 - ssim.mean()) / 2.0, 0.0, 1.0))

@@ -1,0 +1,226 @@
+"""Real strands: the ground truth that shells and fins approximate (Lengyel et al. 2001).
+
+The very hairs of the asset's fur tile (regenerated from the hair parameters the asset records)
+are grown on the surface: each hair's root is mapped through fur:tiling and st onto the triangle
+that holds it, and its curve follows that triangle's st gradients (dP/ds, dP/dt) and the smooth
+normal up to fur:length. They are drawn as camera-facing ribbons with the same Heidrich-Seidel
+lighting, albedo (at the root) and density test as the shells. Slow is fine: it is a reference.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..furtex.hairs import Hairs, centre_and_tangent, wrap_delta
+
+
+@dataclass(frozen=True)
+class Strands:
+    """k strands of s + 1 points each: points (k, s+1, 3), radius (k, s+1), root_st (k, 2),
+    thinning (k,), face (k,), bary (k, 3)."""
+
+    points: np.ndarray
+    radius: np.ndarray
+    root_st: np.ndarray
+    thinning: np.ndarray
+    face: np.ndarray
+    bary: np.ndarray
+    height: np.ndarray      # (k, s+1) height as a fraction of fur:length
+
+
+def locate(st_tri: np.ndarray, q: np.ndarray, cells: int | None = None):
+    """For each query point q (n, 2), the first triangle of st_tri (m, 3, 2) holding it.
+
+    A uniform grid over the st box buckets triangles by their bounding boxes, so each point is
+    tested against the few triangles of its cell. Returns (face (n,) int64, -1 where none;
+    barycentrics (n, 3)).
+    """
+    m = len(st_tri)
+    lo = np.minimum(st_tri.min(axis=(0, 1)), q.min(axis=0)) if len(q) else st_tri.min(axis=(0, 1))
+    hi = np.maximum(st_tri.max(axis=(0, 1)), q.max(axis=0)) if len(q) else st_tri.max(axis=(0, 1))
+    g = cells or int(np.clip(np.sqrt(m), 1, 2048))
+    span = np.maximum(hi - lo, 1e-12)
+    cell = lambda x: np.clip(((x - lo) / span * g).astype(np.int64), 0, g - 1)  # noqa: E731
+    c0, c1 = cell(st_tri.min(axis=1)), cell(st_tri.max(axis=1))
+    nx, ny = c1[:, 0] - c0[:, 0] + 1, c1[:, 1] - c0[:, 1] + 1
+    cnt = nx * ny
+    tri = np.repeat(np.arange(m), cnt)
+    k = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    cx = c0[tri, 0] + k % nx[tri]
+    cy = c0[tri, 1] + k // nx[tri]
+    key = cx * g + cy
+    order = np.argsort(key, kind="stable")
+    key, tri = key[order], tri[order]
+    qc = cell(q)
+    qk = qc[:, 0] * g + qc[:, 1]
+    start = np.searchsorted(key, qk, side="left")
+    stop = np.searchsorted(key, qk, side="right")
+    n_c = stop - start
+    qi = np.repeat(np.arange(len(q)), n_c)
+    j = np.arange(n_c.sum()) - np.repeat(np.cumsum(n_c) - n_c, n_c)
+    cand = tri[np.repeat(start, n_c) + j]
+    a, b, c = st_tri[cand, 0], st_tri[cand, 1], st_tri[cand, 2]
+    p = q[qi]
+    v0, v1, v2 = b - a, c - a, p - a
+    den = v0[:, 0] * v1[:, 1] - v1[:, 0] * v0[:, 1]
+    ok = np.abs(den) > 1e-20
+    sden = np.where(ok, den, 1.0)
+    w1 = (v2[:, 0] * v1[:, 1] - v1[:, 0] * v2[:, 1]) / sden
+    w2 = (v0[:, 0] * v2[:, 1] - v2[:, 0] * v0[:, 1]) / sden
+    w0 = 1 - w1 - w2
+    inside = ok & (w0 >= -1e-9) & (w1 >= -1e-9) & (w2 >= -1e-9)
+    face = np.full(len(q), -1, np.int64)
+    bary = np.zeros((len(q), 3))
+    hit = np.flatnonzero(inside)
+    # first hit per query (candidates are grouped by query, in triangle order)
+    first = hit[np.concatenate([[True], qi[hit][1:] != qi[hit][:-1]])] if hit.size else hit
+    face[qi[first]] = cand[first]
+    bary[qi[first]] = np.stack([w0[first], w1[first], w2[first]], 1)
+    return face, bary
+
+
+def grow(points, faces, st, st_indices, normals, hairs: Hairs, tiling: float, fur_length: float,
+         tile_size: float, segments: int = 8) -> Strands:
+    """Grow the tile's hairs on the surface (see the module docstring)."""
+    st_tri = st[st_indices]
+    lo, hi = st_tri.min(axis=(0, 1)), st_tri.max(axis=(0, 1))
+    i0, j0 = np.floor(lo * tiling).astype(int)
+    i1, j1 = np.ceil(hi * tiling).astype(int)
+    ii, jj = np.meshgrid(np.arange(i0, i1), np.arange(j0, j1), indexing="ij")
+    cells = np.stack([ii.ravel(), jj.ravel()], 1)
+    n = hairs.count
+    hid = np.tile(np.arange(n), len(cells))
+    tile_xy = np.repeat(cells, n, axis=0) + hairs.root[hid]
+    root_st = tile_xy / tiling
+    face, bary = locate(st_tri, root_st)
+    keep = face >= 0
+    hid, root_st, face, bary = hid[keep], root_st[keep], face[keep], bary[keep]
+    f = faces[face]
+    P = np.einsum("kc,kcd->kd", bary, points[f])
+    N = np.einsum("kc,kcd->kd", bary, normals[f])
+    N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+    # st gradients of each root's triangle: world offset per unit of s and of t
+    p = points[f]
+    t = st_tri[face]
+    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    d1, d2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
+    r = np.divide(1.0, det, out=np.zeros_like(det), where=np.abs(det) > 1e-20)
+    dPds = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * r[:, None]
+    dPdt = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * r[:, None]
+    # a sliver in st has huge gradients: clamp them to 4x the tile's world scale so such a
+    # triangle's hairs stay hair-sized (the shells' texture is as stretched there, but bounded)
+    scale = 4.0 * tile_size * tiling
+    for g in (dPds, dPdt):
+        ln = np.linalg.norm(g, axis=1, keepdims=True)
+        g *= np.minimum(1.0, scale / np.maximum(ln, 1e-300))
+    L = hairs.length[hid]
+    s = np.linspace(0.0, 1.0, segments + 1)
+    k = len(hid)
+    z = (L[:, None] * s[None, :]).reshape(-1)
+    h_rep = np.repeat(hid, segments + 1)
+    pos, _, rad = centre_and_tangent(hairs, z, h_rep)
+    off = wrap_delta(pos - hairs.root[h_rep]).reshape(k, segments + 1, 2) / tiling   # st units
+    pts = (P[:, None, :] + off[..., :1] * dPds[:, None, :] + off[..., 1:] * dPdt[:, None, :]
+           + N[:, None, :] * (z.reshape(k, segments + 1) * fur_length)[..., None])
+    return Strands(pts, rad.reshape(k, segments + 1) * tile_size, root_st, hairs.thinning[hid], face, bary,
+                   z.reshape(k, segments + 1))
+
+
+def ribbon_arrays(s: Strands):
+    """Vertex arrays of the ribbons: 2 vertices per strand point, 2 triangles per segment."""
+    k, m, _ = s.points.shape
+    tan = np.gradient(s.points, axis=1)
+    tan /= np.maximum(np.linalg.norm(tan, axis=2, keepdims=True), 1e-300)
+    rep = lambda a: np.repeat(a, 2, axis=1)  # noqa: E731
+    side = np.tile([-1.0, 1.0], (k, m))
+    base = (np.arange(k)[:, None] * (2 * m) + np.arange(m - 1)[None, :] * 2).reshape(-1)
+    quad = np.array([0, 1, 3, 0, 3, 2])
+    index = (base[:, None] + quad[None, :]).reshape(-1).astype(np.uint32)
+    st_ = np.repeat(s.root_st[:, None, :], 2 * m, axis=1)
+    th = np.repeat(s.thinning[:, None], 2 * m, axis=1)
+    return {"position": rep(s.points).reshape(-1, 3).astype(np.float32),
+            "tangent": rep(tan).reshape(-1, 3).astype(np.float32),
+            "side": side.reshape(-1).astype(np.float32),
+            "width": rep(s.radius).reshape(-1).astype(np.float32),
+            "albedo_st": st_.reshape(-1, 2).astype(np.float32),
+            "thinning": th.reshape(-1).astype(np.float32),
+            "height": rep(s.height).reshape(-1).astype(np.float32), "index": index}
+
+
+def asset_hairs(stage):
+    """The asset's fur tile hairs and tile size, from the parameters its root layer records."""
+    import json
+
+    from ..furtex.hairs import generate
+    from ..furtex.params import HairParams
+    data = json.loads(stage.GetRootLayer().customLayerData.get("furpipe", "{}"))
+    if "hair" not in data:
+        raise ValueError("the asset records no hair parameters (not written by furpipe convert)")
+    return generate(HairParams(**data["hair"])), float(data["tile_size"])
+
+
+class StrandRenderer:
+    """Draws reference strands of every fur mesh of a Renderer, after its bald skin."""
+
+    def __init__(self, renderer, segments: int = 8):
+        from .gl import program_sources, shader_source
+        self.r = renderer
+        ctx = renderer.ctx
+        ctx.includes["common.glsl"] = shader_source("common.glsl")
+        vs, fs = program_sources("strand.glsl")
+        self.prog = ctx.program(vertex_shader=vs, fragment_shader=fs)
+        hairs, tile = asset_hairs(renderer.stage)
+        self.vaos = []
+        self.count = 0
+        for prim in renderer.index.prims.values():
+            t = prim.topo
+            s = grow(prim.points, t["faces"], t["st"], t["st_indices"], prim.normals, hairs,
+                     prim.params["tiling"], prim.params["length"], tile, segments)
+            self.count += len(s.thinning)
+            a = ribbon_arrays(s)
+            bufs = [(ctx.buffer(a[k].tobytes()), f, "in_" + k) for k, f in
+                    (("position", "3f"), ("tangent", "3f"), ("side", "1f"), ("width", "1f"),
+                     ("albedo_st", "2f"), ("thinning", "1f"), ("height", "1f"))]
+            ibo = ctx.buffer(a["index"].tobytes())
+            self.vaos.append((prim, ctx.vertex_array(self.prog, [b for b in bufs if b[2] in self.prog], ibo,
+                                                     index_element_size=4)))
+
+    def render(self, camera, size, supersample: int = 2, background=None):
+        """(H, W, 4) scene-linear image of skin + strands, supersampled then box-filtered."""
+        from .gl import RenderOptions, _set
+        r = self.r
+        big = (size[0] * supersample, size[1] * supersample)
+        r.index.sync()
+        fbo = r._framebuffer(big)
+        fbo.use()
+        r.ctx.viewport = (0, 0, *big)
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        r.delegate.render(camera, big, RenderOptions(fur=False), r.scene.time_seconds())
+        ctx = r.ctx
+        ctx.enable(ctx.DEPTH_TEST)
+        ctx.disable(ctx.CULL_FACE)
+        ctx.depth_mask = True
+        w, h = big
+        vp = camera.projection(w / h) @ camera.view_rotation()
+        px = 2 * np.tan(np.radians(camera.fov_y) / 2) / h          # view-plane size of a pixel at distance 1
+        for prim, vao in self.vaos:
+            model = prim.transform.copy()
+            model[:3, 3] -= camera.eye
+            dist = np.linalg.norm(prim.points.mean(axis=0) + prim.transform[:3, 3] - camera.eye)
+            uni = {"u_view_proj": vp.T, "u_model": model.T, "u_eye": np.zeros(3, np.float32),
+                   "u_min_width": float(0.5 * px * dist), "u_density": float(prim.params["density"]),
+                   "u_spec_exp": float(prim.params["specular_exponent"]), "u_albedo": 0,
+                   **r.delegate.lights(camera)}
+            for k, v in uni.items():
+                _set(self.prog, k, v)
+            prim.tex["albedo"].use(0)
+            vao.render()
+        ctx.finish()
+        img = np.frombuffer(fbo.color_attachments[0].read(), np.float32).reshape(h, w, 4)[::-1]
+        img = img.reshape(size[1], supersample, size[0], supersample, 4).mean(axis=(1, 3))
+        if background is not None:
+            img = img.copy()
+            img[..., :3] += np.asarray(background, np.float32) * (1 - img[..., 3:4])
+        return img
