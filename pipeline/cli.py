@@ -393,6 +393,20 @@ def view(asset: Path = typer.Argument(..., help="asset root layer, usdz or folde
         fail(e)
 
 
+@app.command()
+def bench(quick: bool = typer.Option(False, "--quick", help="fewer views, one tile resolution (about 2 minutes)"),
+          output: Path = typer.Option(Path("docs/benchmarks"), "-o", "--output", help="report folder")):
+    """Speed against error: shells and fins against real strands, Pareto front, level of detail."""
+    try:
+        from .bench.report import run
+        path = run(output, quick)
+    except ImportError as e:
+        fail(InputError(None, f"furpipe bench needs the bench extra (pip install 'furpipe[bench]'): {e}"))
+    except Exception as e:  # noqa: BLE001 - the CLI boundary
+        fail(e)
+    out.print(f"wrote {path}")
+
+
 batch_app = typer.Typer(no_args_is_help=True, help="Convert or validate many assets (locally or on Dask).")
 app.add_typer(batch_app, name="batch")
 
