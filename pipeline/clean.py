@@ -125,8 +125,9 @@ def orient_coherently(faces: np.ndarray, n_points: int, mp: _Manifold | None = N
     parent = np.arange(m)
     parent[has] = pred[has]
     val = np.zeros(m, np.int8)
-    w = np.asarray(g[np.flatnonzero(has), pred[has]]).reshape(-1)
-    val[has] = (np.round(w) == 2).astype(np.int8)
+    if has.any():   # (scipy returns a sparse matrix, not values, for an empty index: found by fuzzing)
+        w = np.asarray(g[np.flatnonzero(has), pred[has]]).reshape(-1)
+        val[has] = (np.round(w) == 2).astype(np.int8)
     par = parent
     for _ in range(int(np.ceil(np.log2(max(m, 2)))) + 1):
         val = val ^ val[par]
