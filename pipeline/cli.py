@@ -9,6 +9,7 @@ from typing import List, Optional
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from .errors import InputError
@@ -29,9 +30,9 @@ def fail(e: BaseException) -> None:
     if os.environ.get("FURPIPE_DEBUG"):
         raise e
     if isinstance(e, InputError):
-        err.print(f"[bold red]furpipe: error:[/] {e}", highlight=False, soft_wrap=True)
+        err.print(f"[bold red]furpipe: error:[/] {escape(str(e))}", highlight=False, soft_wrap=True)
         raise typer.Exit(2)
-    err.print(f"[bold red]furpipe: internal error:[/] {type(e).__name__}: {e}", highlight=False,
+    err.print(f"[bold red]furpipe: internal error:[/] {type(e).__name__}: {escape(str(e))}", highlight=False,
               soft_wrap=True)
     raise typer.Exit(1)
 
@@ -281,11 +282,11 @@ def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset roo
         bad = r.errors(strict)
         failed |= bool(bad)
         verdict = "[red]FAIL[/]" if bad else "[green]ok[/]"
-        out.print(f"{verdict} {r.asset}  ({len(r.findings)} finding(s), "
+        out.print(f"{verdict} {escape(r.asset)}  ({len(r.findings)} finding(s), "
                   f"{sum(r.timings.values()):.2f} s)", highlight=False)
         for f in r.findings:
             colour = {"error": "red", "warning": "yellow"}.get(f.severity, "white")
-            out.print(f"  [{colour}]{f.severity}[/] {f.rule}  {f.site}: {f.message}", highlight=False,
+            out.print(f"  [{colour}]{f.severity}[/] {f.rule}  {escape(f.site)}: {escape(f.message)}", highlight=False,
                       soft_wrap=True)
     raise typer.Exit(1 if failed else 0)
 
@@ -439,7 +440,7 @@ def _run_batch(kind, source, output, jobs, scheduler, json_out, junit, render=Fa
         t.add_column(c)
     for r in results:
         colour = {"done": "green", "skipped": "cyan", "failed": "red"}[r.status]
-        t.add_row(r.name, f"[{colour}]{r.status}[/]", f"{r.seconds:.2f}", r.message[:120])
+        t.add_row(r.name, f"[{colour}]{r.status}[/]", f"{r.seconds:.2f}", escape(r.message[:120]))
     out.print(t)
     s = summary(results)
     out.print(f"done {s['done']}, skipped {s['skipped']}, failed {s['failed']}")
