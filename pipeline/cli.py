@@ -38,11 +38,11 @@ def fail(e: BaseException) -> None:
 
 
 def _kv_table(title: str, rows) -> Table:
-    t = Table(title=title, show_header=False, title_justify="left")
+    t = Table(title=escape(title), show_header=False, title_justify="left")
     t.add_column("key", style="bold")
     t.add_column("value")
     for k, v in rows:
-        t.add_row(str(k), str(v))
+        t.add_row(escape(str(k)), escape(str(v)))
     return t
 
 
