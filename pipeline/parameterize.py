@@ -5,6 +5,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .errors import InputError
 from .meshdata import MeshData
 from .params import TOL
 from .topology import bbox_diagonal, face_areas_doubled
@@ -94,21 +95,57 @@ def st_quality(mesh: MeshData) -> tuple[UVReport, bool, str]:
     return rep, valid, reason
 
 
+_XATLAS_CHILD = """
+import sys, numpy as np, xatlas
+d = np.load(sys.argv[1])
+vmap, idx, uvs = xatlas.parametrize(d["p"], d["f"])
+np.savez(sys.argv[2], vmap=vmap, idx=idx, uvs=uvs)
+"""
+
+
+def xatlas_timeout() -> float:
+    """Seconds an unwrap may take (FURPIPE_XATLAS_TIMEOUT; default 900: skull's 100k faces take ~25)."""
+    import os
+    try:
+        return float(os.environ.get("FURPIPE_XATLAS_TIMEOUT", "900"))
+    except ValueError:
+        return 900.0
+
+
 def unwrap_xatlas(mesh: MeshData) -> MeshData:
     """xatlas unwrap written as face-varying st on the original topology (no points duplicated).
 
     xatlas works in float32, so points are recentred and scaled to a unit box first; st is
-    invariant to that similarity transform.
+    invariant to that similarity transform. It runs in a child process with a time limit:
+    fuzzing found meshes (one point 1e7 away from the rest) on which it spins in native code.
     """
-    import xatlas
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
     p = mesh.points
     c = (p.max(axis=0) + p.min(axis=0)) * 0.5
     s = max(bbox_diagonal(p), TOL.tiny)
     pos = ((p - c) / s).astype(np.float32)
-    vmap, idx, uvs = xatlas.parametrize(pos, mesh.faces.astype(np.uint32))
-    idx = idx.astype(np.int64)
+    with tempfile.TemporaryDirectory() as tmp:
+        src, dst = Path(tmp) / "in.npz", Path(tmp) / "out.npz"
+        np.savez(src, p=pos, f=mesh.faces.astype(np.uint32))
+        limit = xatlas_timeout()
+        try:
+            r = subprocess.run([sys.executable, "-c", _XATLAS_CHILD, str(src), str(dst)], capture_output=True,
+                               text=True, errors="replace", timeout=limit)
+        except subprocess.TimeoutExpired:
+            raise InputError(mesh.source, f"xatlas did not finish unwrapping in {limit:g} s (raise "
+                                          "FURPIPE_XATLAS_TIMEOUT, or give the mesh valid st)") from None
+        if r.returncode != 0 or not dst.is_file():
+            raise InputError(mesh.source, f"xatlas failed to unwrap this mesh (exit {r.returncode})")
+        with np.load(dst) as z:
+            vmap, idx, uvs = z["vmap"], z["idx"].astype(np.int64), z["uvs"]
     if idx.shape != mesh.faces.shape or not (vmap[idx] == mesh.faces).all():
         raise RuntimeError("xatlas changed the face list; cannot map its st to the original topology")
+    if not np.isfinite(uvs).all():
+        raise InputError(mesh.source, "xatlas could not unwrap this mesh (its st came back NaN): it may be "
+                                      "degenerate or span extreme scales (one point far from the rest?)")
     return mesh.with_(st=uvs.astype(np.float64), st_indices=idx)
 
 
