@@ -120,15 +120,18 @@ def _gltf_counts(p: Path):
         return None, None            # the reader reports a malformed file itself
     faces = points = 0
     acc = doc.get("accessors", []) if isinstance(doc, dict) else []
-    for mesh in doc.get("meshes", []) if isinstance(doc, dict) else []:
-        for prim in mesh.get("primitives", []):
+    acc = acc if isinstance(acc, list) else []
+    meshes = doc.get("meshes", []) if isinstance(doc, dict) else []
+    for mesh in meshes if isinstance(meshes, list) else []:
+        prims = mesh.get("primitives", []) if isinstance(mesh, dict) else []
+        for prim in prims if isinstance(prims, list) else []:
             try:
                 pos = acc[prim["attributes"]["POSITION"]]["count"]
                 idx = acc[prim["indices"]]["count"] if "indices" in prim else pos
-            except (KeyError, IndexError, TypeError):
-                continue
-            points += int(pos)
-            faces += int(idx) // 3
+                points += int(pos)
+                faces += int(idx) // 3
+            except (KeyError, IndexError, TypeError, ValueError, AttributeError):
+                continue          # malformed: the reader says what is wrong
     return faces, points
 
 
