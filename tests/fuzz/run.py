@@ -19,6 +19,9 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=0)
     ap.add_argument("--seed", type=int, default=0, help="libFuzzer seed (0: from the clock)")
     a = ap.parse_args()
+    import os
+    # only in the fuzzing process: under libFuzzer's 30 s timeout a slow unwrap is a clear error
+    os.environ.setdefault("FURPIPE_XATLAS_TIMEOUT", "15")
     import atheris
     with atheris.instrument_imports():
         # every module the targets reach, so coverage guides the search through furpipe's code

@@ -7,7 +7,6 @@ any other exception, a hang or a crash is a bug. Run one with
 from __future__ import annotations
 
 
-import os
 import tempfile
 from pathlib import Path
 
@@ -15,7 +14,6 @@ import furpipe  # noqa: F401 - registers the schema before anything builds USD's
 from furpipe.errors import InputError
 
 TMP = Path(tempfile.mkdtemp(prefix="furpipe-fuzz-"))
-os.environ.setdefault("FURPIPE_XATLAS_TIMEOUT", "15")     # below libFuzzer's 30 s: a hang is a clear error
 
 
 def _file(data: bytes, ext: str) -> Path:
