@@ -316,7 +316,7 @@ def preview(asset: Path = typer.Argument(..., help="asset root layer, usdz or fo
             fps: float = typer.Option(12.0, help="frames per second of a --time A:B sequence")):
     """Render an asset headless with its own shell and fin shaders (scene-linear, OCIO sRGB display)."""
     from .preview.gl import RenderOptions
-    from .preview.render import Renderer, display_transform, write_gif, write_png
+    from .preview.render import Renderer, display_transform, write_png
     try:
         wh = _size(size)
         if fur_length is not None and not (fur_length >= 0 and fur_length < float("inf")):
@@ -336,23 +336,11 @@ def preview(asset: Path = typer.Argument(..., help="asset root layer, usdz or fo
             for tc in times:
                 r.set_time(tc)
                 frames.append(display_transform(r.render(cam, wh, opts)))
-            if output.suffix.lower() == ".gif" and write_gif(output, frames, fps):
-                written.append(output)
-            else:
-                for i, f in enumerate(frames):
-                    p = output.with_name(f"{output.stem}_{i:03d}.png")
-                    write_png(p, f)
-                    written.append(p)
+            written += _write_frames(output, frames, fps)
         elif turntable > 0:
             frames = [display_transform(r.render(r.default_camera(azimuth + 360.0 * i / turntable, elevation), wh, opts))
                       for i in range(turntable)]
-            if output.suffix.lower() == ".gif" and write_gif(output, frames):
-                written.append(output)
-            else:
-                for i, f in enumerate(frames):
-                    p = output.with_name(f"{output.stem}_{i:03d}.png")
-                    write_png(p, f)
-                    written.append(p)
+            written += _write_frames(output, frames, 12.0)
         else:
             write_png(output, display_transform(r.render(r.default_camera(azimuth, elevation), wh, opts)))
             written.append(output)
@@ -363,6 +351,19 @@ def preview(asset: Path = typer.Argument(..., help="asset root layer, usdz or fo
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
     out.print("wrote " + ", ".join(str(p) for p in written[:4]) + (" ..." if len(written) > 4 else ""))
+
+
+def _write_frames(output: Path, frames, fps: float) -> list[Path]:
+    """A sequence as an animated GIF (output .gif, where OIIO writes GIFs) or NAME_###.png frames."""
+    from .preview.render import write_gif, write_png
+    if output.suffix.lower() == ".gif" and write_gif(output, frames, fps):
+        return [output]
+    paths = []
+    for i, f in enumerate(frames):
+        p = output.with_name(f"{output.stem}_{i:03d}.png")
+        write_png(p, f)
+        paths.append(p)
+    return paths
 
 
 def _times(spec: str, fps: float, stage_range) -> list[float]:
