@@ -74,8 +74,7 @@ class _Manifold:
 def _manifold_pairs(faces: np.ndarray, n_points: int, topo=None) -> _Manifold:
     edges, inv = topo if topo is not None else unique_edges(faces, n_points)
     cnt = np.bincount(inv, minlength=len(edges))
-    f = faces.reshape(-1)
-    start = f
+    start = faces.reshape(-1)          # the first point of directed edge 3f + c is corner c of face f
     rows = np.flatnonzero(cnt[inv] == 2)
     order = np.argsort(inv[rows], kind="stable")
     pair = rows[order].reshape(-1, 2)

@@ -33,12 +33,6 @@ def triangulate_polygons(counts: np.ndarray, indices: np.ndarray) -> tuple[np.nd
     return corners, poly_of_tri
 
 
-def directed_edges(faces: np.ndarray) -> np.ndarray:
-    """(3m, 2) int64: edge c of face f (corner c -> c+1) at row 3f + c."""
-    f = np.asarray(faces, dtype=np.int64)
-    return np.stack([f, np.roll(f, -1, axis=1)], axis=2).reshape(-1, 2)
-
-
 def unique_edges(faces: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarray]:
     """Unique undirected edges of a triangle mesh.
 
@@ -47,7 +41,7 @@ def unique_edges(faces: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarr
     edges : (e, 2) int64
         Sorted pairs (lo, hi), ordered by key lo * n + hi.
     inverse : (3m,) int64
-        Unique-edge index of each directed edge of `directed_edges(faces)`.
+        Unique-edge index of each directed edge; row 3f + c is face f's edge from corner c to c + 1.
     """
     f = np.asarray(faces, np.int64)
     a = f.reshape(-1)

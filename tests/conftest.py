@@ -32,7 +32,6 @@ def grid(k: int, with_st: bool = True):
 
 def uv_sphere(nu: int = 24, nv: int = 12, r: float = 1.0):
     """A closed UV sphere with a seam: points, faces, st (k, 2), st_indices (m, 3)."""
-    from furpipe.topology import triangulate_polygons  # noqa: F401 (import check)
     th = np.linspace(0, np.pi, nv + 1)[1:-1]
     ph = np.linspace(0, 2 * np.pi, nu, endpoint=False)
     T, P = np.meshgrid(th, ph, indexing="ij")

@@ -24,7 +24,7 @@ def _case(path: str, repeat: int) -> dict:
     from furpipe.fins import build_fins
     from furpipe.ingest import load
     from furpipe.normals import vertex_normals
-    from furpipe.parameterize import fur_tiling, parameterize
+    from furpipe.parameterize import parameterize
 
     runs = []
     for _ in range(repeat):

@@ -1,7 +1,6 @@
 """Headless rendering of an asset: scene delegate -> render index -> moderngl delegate -> image."""
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -156,7 +155,3 @@ def contact_sheet(images: list[np.ndarray], cols: int = 3) -> np.ndarray:
         r, k = divmod(i, cols)
         sheet[r * h:(r + 1) * h, k * w:(k + 1) * w] = im
     return sheet
-
-
-def with_shells(opts: RenderOptions, n: int | None) -> RenderOptions:
-    return replace(opts, shells=n)

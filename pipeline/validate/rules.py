@@ -462,7 +462,3 @@ def _layer_dependencies(layer) -> list[str]:
                 paths.extend(i.assetPath for i in lst.GetAddedOrExplicitItems() if i.assetPath)
     layer.Traverse(Sdf.Path.absoluteRootPath, visit)
     return paths
-
-
-def rule_names() -> list[str]:
-    return [r.name for r in RULES]

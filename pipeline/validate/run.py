@@ -156,8 +156,6 @@ def open_stage(path: Path):
 def validate_asset(path: str | Path, render_dir: Path | None = None) -> AssetReport:
     """Validate one asset with USD's validators and furpipe's rules (and, with render_dir, the
     render checks, whose views and contact sheet go to render_dir/NAME/)."""
-    from pxr import UsdValidation as V
-
     from .rules import asset_root
     root = resolve_asset(path)
     t0 = time.perf_counter()
