@@ -48,6 +48,8 @@ uniform float u_tiling;
 uniform float u_density;
 uniform float u_spec_exp;
 uniform vec3 u_eye;                 // camera position, same space as v_world
+uniform float u_slab;               // 2 h / (pi r): slab height over hair radius (0: off)
+uniform int u_shells;               // shells drawn
 in vec2 v_st;
 in vec3 v_t;
 in vec3 v_b;
@@ -71,7 +73,20 @@ void main() {
     vec3 v = safe_normalize(u_eye - v_world, n);
     float occlusion = mix(0.35, 1.0, v_height);      // deep in the fur is darker
     vec3 c = shade_strand(alb.rgb, hair, v, u_spec_exp, occlusion);
-    float alpha = clamp(a.w, 0.0, 1.0);
+    // Coverage: the texture holds each hair's cross-section in this slice, but the shell
+    // stands for a slab of height h = fur length / N. Seen along v, a hair piece of that slab
+    // (unit tangent t) covers 2 r h |t x v| / |t.n| of its side, and its cross-section only
+    // once for all N shells (they stack on the same hair). Over the shell's own projected
+    // area that is k = (u_slab |t x v| / |t.n| + |t.v| / N) / |n.v| cross-sections, with
+    // u_slab = 2 h / (pi r); optical depth scales by k (Beer-Lambert: 1 - (1 - a)^k). Both
+    // cosines are capped near grazing, where fins take over. u_slab = 0: the texture as is.
+    float ct = abs(dot(n, v));
+    float tv = abs(dot(hair, v));
+    float k = u_slab > 0.0
+        ? (u_slab * safe_sqrt(1.0 - tv * tv) / max(abs(dot(hair, n)), 0.2) + tv / float(max(u_shells, 1)))
+          / max(ct, 0.2)
+        : 1.0;
+    float alpha = 1.0 - pow(clamp(1.0 - a.w, 0.0, 1.0), k);
     f_color = vec4(c * alpha, alpha);               // premultiplied
 }
 #endif

@@ -1,6 +1,9 @@
 #version 330 core
-// Reference strands: camera-facing ribbons of the asset's real hairs, opaque, with the shells'
-// lighting, albedo (fetched at the hair's root) and density test.
+// Reference strands: camera-facing ribbons of the asset's real hairs, with the shells' lighting,
+// albedo (fetched at the hair's root) and density test. A hair thinner than u_min_width is
+// drawn that wide but covers only its true share of it: stochastic transparency (Enderton et
+// al. 2010), a seeded hash per fragment and strand, averaged by supersampling. Depth-tested and
+// opaque where kept, so no sorting is needed and coverage stays right in expectation.
 
 #include "common.glsl"
 
@@ -21,12 +24,15 @@ out vec3 v_world;
 out vec2 v_albedo_st;
 out float v_thinning;
 out float v_height;
+out float v_coverage;
 void main() {
     vec4 world = u_model * vec4(in_position, 1.0);
     vec3 t = safe_normalize(mat3(u_model) * in_tangent, vec3(0.0, 0.0, 1.0));
     vec3 v = safe_normalize(u_eye - world.xyz, vec3(0.0, 0.0, 1.0));
     vec3 side = safe_normalize(cross(t, v), vec3(1.0, 0.0, 0.0));
-    world.xyz += side * in_side * max(in_width, u_min_width);
+    float drawn = max(in_width, u_min_width);
+    world.xyz += side * in_side * drawn;
+    v_coverage = clamp(in_width / max(drawn, 1e-30), 0.0, 1.0);
     v_tangent = t;
     v_world = world.xyz;
     v_albedo_st = in_albedo_st;
@@ -44,10 +50,21 @@ in vec3 v_world;
 in vec2 v_albedo_st;
 in float v_thinning;
 in float v_height;
+in float v_coverage;
 out vec4 f_color;
+
+// PCG-style integer hash: the same pixel and primitive always give the same value.
+float hash01(uvec3 k) {
+    uint h = k.x * 747796405u + k.y * 2891336453u + k.z * 277803737u;
+    h = ((h >> ((h >> 28u) + 4u)) ^ h) * 277803737u;
+    h = (h >> 22u) ^ h;
+    return float(h) * (1.0 / 4294967296.0);
+}
+
 void main() {
     vec4 alb = texture(u_albedo, v_albedo_st);
     if (v_thinning > alb.a * u_density) discard;
+    if (hash01(uvec3(uvec2(gl_FragCoord.xy), uint(gl_PrimitiveID))) >= v_coverage) discard;
     vec3 t = safe_normalize(v_tangent, vec3(0.0, 0.0, 1.0));
     vec3 v = safe_normalize(u_eye - v_world, t);
     f_color = vec4(shade_strand(alb.rgb, t, v, u_spec_exp, mix(0.35, 1.0, clamp(v_height, 0.0, 1.0))), 1.0);

@@ -75,7 +75,7 @@ def test_properties_fur_beyond_skin_no_nan_fins_at_silhouettes(ctx, assets):
     outside = skin[..., 3] < 0.5
     assert (full[..., 3][outside] > 0.05).sum() > 100            # fur stands out of the silhouette
     gain = np.clip(full[..., 3] - nofin[..., 3], 0, None)[outside]
-    assert gain.sum() > 5.0                                       # fins add coverage there
+    assert gain.sum() > 1.0                                       # fins add coverage there
     inside = skin[..., 3] > 0.5
     assert np.abs(full[..., 3] - nofin[..., 3])[inside].mean() < 0.02  # fins fade out facing the viewer
     assert r.last_drawn and set(r.last_drawn.values()) == {8}

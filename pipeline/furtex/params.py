@@ -86,6 +86,13 @@ class HairParams:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    @property
+    def area_radius(self) -> float:
+        """Area-weighted mean hair radius over the length (tile widths): E[r^2] / E[r] for
+        r = root_radius (1 - tip_taper s), s uniform. What a shell's opacity correction needs."""
+        t = self.tip_taper
+        return self.root_radius * (1.0 - t + t * t / 3.0) / max(1.0 - t / 2.0, 1e-9)
+
     def with_overrides(self, overrides: dict) -> "HairParams":
         names = {f.name: f.type for f in fields(self)}
         unknown = sorted(set(overrides) - set(names))

@@ -105,3 +105,26 @@ def fin_quads(points, normals, faces, fin_edges, fin_faces, fin_st, fin_dudv, fi
         "dudv": rep(fin_dudv).astype(np.float32),
         "index": index,
     }
+
+
+def silhouette_fins(centre, edge_normal, half_length, model, eye, reach: float, fade_out: float) -> np.ndarray:
+    """Indices of the fins a frame can show: those whose edge is near the silhouette.
+
+    A fin is drawn where |dot(edge normal, view)| < fade_out (the fin shader's fade). The
+    shader tests each vertex; this tests the edge's centre, with a margin for how far the view
+    direction can turn across the fin (its half length plus the fur's reach, over the distance),
+    so no fin the shader would draw is dropped.
+
+    centre, edge_normal : (e, 3) float64, object space; half_length : (e,) float64;
+    model : (4, 4) float64 object to world; eye : (3,) world. Returns (k,) int64, ascending.
+    """
+    m3 = model[:3, :3]
+    wc = centre @ m3.T + model[:3, 3]
+    wn = edge_normal @ m3.T
+    wn /= np.maximum(np.linalg.norm(wn, axis=1, keepdims=True), 1e-300)
+    v = eye[None, :] - wc
+    d = np.linalg.norm(v, axis=1)
+    s = np.abs(np.einsum("ij,ij->i", wn, v)) / np.maximum(d, 1e-300)
+    scale = float(np.linalg.norm(m3, axis=0).max())
+    turn = (half_length * scale + reach) / np.maximum(d, 1e-300)
+    return np.flatnonzero((s < fade_out + 0.02 + turn) | ~(d > 1e-12))

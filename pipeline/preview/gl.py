@@ -12,6 +12,7 @@ from importlib import resources
 
 import numpy as np
 
+from .geometry import silhouette_fins
 from .index import FurMeshPrim
 
 def shader_source(name: str) -> str:
@@ -32,8 +33,12 @@ class RenderOptions:
     fur_length: float | None = None  # override fur:length (a uniform)
     fin_fade: tuple = (0.2, 0.45)    # |dot(edge normal, view)| where fins are full / gone
     skin_darken: float = 0.6
-    lod: bool = False
-    lod_pixels_per_shell: float = 1.0
+    lod: bool = False                # shells from the fur's projected length; fins only if it shows
+    lod_pixels_per_shell: float = 2.0
+    lod_min_shells: int = 4
+    lod_fin_pixels: float = 1.0      # LOD draws no fins where the fur projects shorter than this
+    oblique: bool = True             # shells' opacity follows the slab's projected hair area
+    fin_cull: bool = True            # draw only the fins near the silhouette (same image, less work)
 
 
 class GLFurMesh(FurMeshPrim):
@@ -186,6 +191,14 @@ class ModernGLRenderDelegate:
                 "u_fill_dir": d(0.7, 0.05, 0.45), "u_fill_color": np.array([0.45, 0.5, 0.6], np.float32),
                 "u_ambient": np.array([0.14, 0.14, 0.16], np.float32)}
 
+    def projected_fur_pixels(self, prim, camera, size, opts: RenderOptions) -> float:
+        """The fur length in pixels at the prim's centre (the LOD measure)."""
+        length = opts.fur_length if opts.fur_length is not None else prim.params["length"]
+        centre = prim.transform[:3, :3] @ prim.points.mean(axis=0) + prim.transform[:3, 3]
+        dist = max(float(np.linalg.norm(centre - camera.eye)), 1e-9)
+        px = abs(float(length)) / (2 * dist * np.tan(np.radians(camera.fov_y) / 2)) * size[1]
+        return px if np.isfinite(px) else 0.0
+
     def shells_for(self, prim, camera, size, opts: RenderOptions) -> int:
         """Drawn shell count: the option, or LOD from the fur's projected length in pixels."""
         full = min(prim.params["shell_count"], prim.layers)
@@ -193,11 +206,20 @@ class ModernGLRenderDelegate:
             return int(np.clip(opts.shells, 1, full))
         if not opts.lod:
             return full
+        px = self.projected_fur_pixels(prim, camera, size, opts)
+        n = np.ceil(px / max(opts.lod_pixels_per_shell, 1e-6))
+        return int(np.clip(n, min(max(opts.lod_min_shells, 1), full), full))
+
+    @staticmethod
+    def slab_ratio(prim, n: int, opts: RenderOptions) -> float:
+        """2 h / (pi r): a hair piece of the slab one shell stands for (height h = fur length / n,
+        radius r) seen at angle theta covers (1 + ratio tan theta) times its cross-section, the
+        disk the shell texture holds. 0 (no correction) where the hair radius is unknown."""
         length = opts.fur_length if opts.fur_length is not None else prim.params["length"]
-        centre = prim.transform[:3, :3] @ prim.points.mean(axis=0) + prim.transform[:3, 3]
-        dist = max(np.linalg.norm(centre - camera.eye), 1e-9)
-        px = length / (2 * dist * np.tan(np.radians(camera.fov_y) / 2)) * size[1]
-        return int(np.clip(np.ceil(px / opts.lod_pixels_per_shell), 2, full))
+        r = prim.params.get("hair_radius", 0.0)
+        if not (r > 0 and np.isfinite(length) and length > 0):
+            return 0.0
+        return float(min(2.0 * length / max(n, 1) / (np.pi * r), 1e4))
 
     def _motion(self, p, time: float) -> dict:
         """Motion uniforms; values the validator would flag (NaN, Inf) become 'still' here, so
@@ -247,7 +269,8 @@ class ModernGLRenderDelegate:
                 drawn[p.path] = n
                 prog = self.prog["shell"]
                 for k, v in {**self._fur_uniforms(p, opts, time, common), "u_shells": n, "u_layers": p.layers,
-                             "u_tiling": float(p.params["tiling"])}.items():
+                             "u_tiling": float(p.params["tiling"]),
+                             "u_slab": self.slab_ratio(p, n, opts) if opts.oblique else 0.0}.items():
                     _set(prog, k, v)
                 p.tex["shell_a"].use(1)
                 p.tex["shell_b"].use(2)
@@ -262,17 +285,30 @@ class ModernGLRenderDelegate:
                 for p in self.prims:
                     if "fin" not in p._vaos():
                         continue
+                    if opts.lod and self.projected_fur_pixels(p, camera, size, opts) < opts.lod_fin_pixels:
+                        p.fins_drawn = 0
+                        continue
                     prog = self.prog["fin"]
                     for k, v in {**self._fur_uniforms(p, opts, time, common),
                                  "u_fade": np.array(opts.fin_fade, np.float32)}.items():
                         _set(prog, k, v)
+                    length = opts.fur_length if opts.fur_length is not None else p.params["length"]
+                    keep = (silhouette_fins(p.fin_centre, p.fin_normal, p.fin_half, p.transform, camera.eye,
+                                            abs(float(length)), float(opts.fin_fade[1]))
+                            if opts.fin_cull else np.arange(len(p.fin_centre)))
+                    idx = ((keep * 4).astype(np.uint32)[:, None] + np.array([0, 1, 2, 0, 2, 3], np.uint32)).ravel()
+                    p.buf["fin_index"].write(idx.tobytes())      # the front of the full-size buffer
+                    n_index = idx.size
+                    p.fins_drawn = len(keep)
+                    if n_index == 0:
+                        continue
                     p.tex["fin_a"].use(3)
                     p.tex["fin_b"].use(4)
                     p.tex["albedo"].use(0)
                     _set(prog, "u_fin_a", 3)
                     _set(prog, "u_fin_b", 4)
                     _set(prog, "u_albedo", 0)
-                    p._vaos()["fin"].render()
+                    p._vaos()["fin"].render(vertices=n_index)
             ctx.depth_mask = True
             ctx.disable(ctx.BLEND)
         return drawn

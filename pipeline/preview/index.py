@@ -61,6 +61,10 @@ class FurMeshPrim:
         if bits & (DirtyBits.POINTS | DirtyBits.FINS):
             f, t = self.fins, self.topo
             q = fin_quads(self.points, self.normals, t["faces"], f["edges"], f["faces"], f["st"], f["dudv"], f["tiling"])
+            e = f["edges"]
+            self.fin_centre = 0.5 * (self.points[e[:, 0]] + self.points[e[:, 1]])
+            self.fin_normal = q["edge_normal"][::4].astype(np.float64)
+            self.fin_half = 0.5 * np.linalg.norm(self.points[e[:, 1]] - self.points[e[:, 0]], axis=1)
             if bits & DirtyBits.FINS:
                 self.upload_fins({k: q[k] for k in ("fin_uv", "albedo_st", "dudv", "index")})
             self.upload_fin_points({"position": self.points[q["point"]].astype(np.float32),

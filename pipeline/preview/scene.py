@@ -185,7 +185,22 @@ class UsdSceneDelegate:
                                                                          if p.GetAttribute("fur:density") else 1.0),
                 "specular_exponent": float(g("fur:specularExponent", 40.0)),
                 "gravity": tuple(g("fur:gravity", (0, 0, 0))), "wind": tuple(g("fur:wind", (0, 0, 0))),
-                "gustiness": float(g("fur:windGustiness", 0.0)), "wind_frequency": float(g("fur:windFrequency", 1.0))}
+                "gustiness": float(g("fur:windGustiness", 0.0)), "wind_frequency": float(g("fur:windFrequency", 1.0)),
+                "hair_radius": self.hair_radius()}
+
+    def hair_radius(self) -> float:
+        """Area-weighted hair radius in stage units, derived from the hair parameters and tile
+        size that furpipe records in the root layer's customLayerData; 0 where the asset does
+        not say (another tool wrote it): the shells' oblique opacity correction is then off."""
+        import json
+
+        from ..furtex.params import HairParams
+        try:
+            data = json.loads(self.stage.GetRootLayer().customLayerData.get("furpipe", "{}"))
+            r = HairParams(**data["hair"]).area_radius * float(data["tile_size"])
+        except Exception:  # noqa: BLE001 - absent or foreign metadata: no correction
+            return 0.0
+        return r if np.isfinite(r) and r > 0 else 0.0
 
     def get_fins(self, path: str) -> dict:
         p = self._prim(path)

@@ -57,6 +57,8 @@ def run_window(asset, size=(960, 720), max_frames: int | None = None) -> int:
                 state["shells"] = max(state["shells"] - 1, 1)
             elif key == glfw.KEY_F:
                 state["opts"] = replace(o, fins=not o.fins)
+            elif key == glfw.KEY_L:
+                state["opts"] = replace(o, lod=not o.lod)
 
         def on_button(w, button, action, mods):
             state["drag"] = glfw.get_cursor_pos(w) if action == glfw.PRESS else None
@@ -82,15 +84,17 @@ def run_window(asset, size=(960, 720), max_frames: int | None = None) -> int:
             ctx.screen.use()
             ctx.viewport = (0, 0, w, h)
             ctx.clear(0.045, 0.05, 0.06, 1.0, depth=1.0)
-            opts = replace(state["opts"], fur_length=state["length"], shells=state["shells"])
+            opts = replace(state["opts"], fur_length=state["length"],
+                           shells=None if state["opts"].lod else state["shells"])
             r.index.sync()
             if animated:   # play the stage's time range in real time
                 tc = start + ((glfw.get_time() * tps) % max(end - start, 1e-9))
                 r.set_time(tc)
                 r.index.sync()
-            r.delegate.render(state["cam"], (max(w, 1), max(h, 1)), opts, r.scene.time_seconds())
-            glfw.set_window_title(win, f"furpipe view  length {state['length']:.4g}  shells {state['shells']}  "
-                                       f"fins {'on' if opts.fins else 'off'}")
+            drawn = r.delegate.render(state["cam"], (max(w, 1), max(h, 1)), opts, r.scene.time_seconds())
+            n = drawn.get(prim.path, state["shells"])
+            glfw.set_window_title(win, f"furpipe view  length {state['length']:.4g}  shells {n}"
+                                       f"{' (LOD)' if opts.lod else ''}  fins {'on' if opts.fins else 'off'}")
             glfw.swap_buffers(win)
             glfw.poll_events()
             frames += 1
