@@ -11,7 +11,7 @@ from scipy.ndimage import convolve1d
 
 from ..params import TOL
 
-DEFAULT_FILL_RADIUS = 2          # pixels; chosen from the benchmark: lower mip error than push-pull, and faster
+DEFAULT_FILL_RADIUS = 1          # pixels; from docs/benchmarks: the least mip direction error of the radii and push-pull, as fast
 
 
 def _gauss(radius: int) -> np.ndarray:
