@@ -159,7 +159,8 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
             raise InputError(None, "; ".join(bad))
         info = write_asset(tmp, name, items, tex,
                            FurValues(fur_length, params.shells, opts.density, opts.specular_exponent,
-                                     tuple(opts.gravity), tuple(opts.wind), opts.wind_gustiness, opts.wind_frequency),
+                                     tuple(opts.gravity), tuple(opts.wind), opts.wind_gustiness, opts.wind_frequency,
+                                     params.area_radius * tile),
                            up, mpu, provenance)
         usdz = None
         if opts.usdz:

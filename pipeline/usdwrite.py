@@ -28,6 +28,7 @@ class FurValues:
     wind: tuple = (0.0, 0.0, 0.0)
     wind_gustiness: float = 0.0
     wind_frequency: float = 1.0
+    hair_radius: float = 0.0               # fur:hairRadius: see schemas/README.md
 
 FPS = 24.0      # time codes per second of assets with baked animation
 
@@ -135,6 +136,7 @@ def _author_fur(prim, am: AssetMesh, fur: FurValues, albedo_file: str, fb: dict)
     put("fur:specularExponent", T.Float, float(fur.specular_exponent))
     put("fur:windGustiness", T.Float, float(fur.wind_gustiness))
     put("fur:windFrequency", T.Float, float(fur.wind_frequency))
+    put("fur:hairRadius", T.Float, float(fur.hair_radius))
     for name, vec in (("fur:gravity", fur.gravity), ("fur:wind", fur.wind)):
         if any(float(x) != 0.0 for x in vec):       # (0, 0, 0) is the fallback: still
             prim.CreateAttribute(name, T.Vector3f, custom=False).Set(tuple(float(x) for x in vec))

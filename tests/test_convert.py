@@ -96,6 +96,11 @@ def test_fallbacks_come_from_the_schema(spot_asset):
     dens = mesh.GetAttribute("fur:density")
     assert not dens.HasAuthoredValue() and dens.Get() == 1.0          # not written: equals fallback
     assert mesh.GetAttribute("fur:shellCount").Get() == 6             # written: differs
+    # fur:hairRadius (an addition): the hair model's area-weighted radius in stage units
+    from furpipe.furtex import HairParams
+    made = json.loads(stage.GetRootLayer().customLayerData["furpipe"])
+    want = HairParams(**made["hair"]).area_radius * made["tile_size"]
+    assert mesh.GetAttribute("fur:hairRadius").Get() == pytest.approx(want, rel=1e-6) and want > 0
 
 
 def check_asset(root_layer: Path):

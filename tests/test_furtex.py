@@ -237,3 +237,13 @@ def test_fin_texture_roots_at_the_bottom():
     cov = tex.raw_fins[..., F["coverage"]].mean(axis=1)
     assert cov[-1] > cov[0]                     # bottom row (roots) denser than the top (tips)
     assert fin_texture(tex.hairs).shape == (SMALL["fin_height"], SMALL["fin_width"], 7)
+
+
+def test_area_radius_is_the_area_weighted_mean_radius_of_a_tapered_hair():
+    from furpipe.furtex import HairParams
+    for taper in (0.0, 0.5, 0.9, 1.0):
+        p = HairParams(root_radius=0.004, tip_taper=taper)
+        s = (np.arange(100_000) + 0.5) / 100_000                 # midpoint rule along the hair
+        r = p.root_radius * (1 - taper * s)
+        assert abs(p.area_radius - (r * r).mean() / r.mean()) < 1e-9
+    assert HairParams(root_radius=0.004, tip_taper=0.0).area_radius == pytest.approx(0.004)

@@ -29,7 +29,7 @@ PROPERTY_BITS = {
     "primvars:st": DirtyBits.TOPOLOGY, "primvars:st:indices": DirtyBits.TOPOLOGY,
     "fur:length": DirtyBits.FUR_PARAMS, "fur:shellCount": DirtyBits.FUR_PARAMS,
     "fur:tiling": DirtyBits.FUR_PARAMS, "fur:density": DirtyBits.FUR_PARAMS,
-    "fur:specularExponent": DirtyBits.FUR_PARAMS,
+    "fur:specularExponent": DirtyBits.FUR_PARAMS, "fur:hairRadius": DirtyBits.FUR_PARAMS,
     "fur:shellTexture": DirtyBits.TEXTURES, "fur:finTexture": DirtyBits.TEXTURES,
     "fur:albedoTexture": DirtyBits.TEXTURES,
     "fur:finTiling": DirtyBits.FINS, "fur:finEdges": DirtyBits.FINS, "fur:finFaces": DirtyBits.FINS,
@@ -39,6 +39,15 @@ PROPERTY_BITS = {
     "primvars:fur:stiffness": DirtyBits.POINTS, "primvars:fur:normalOffset": DirtyBits.POINTS,
 }
 MOTION_ATTRS = ("fur:gravity", "fur:wind", "fur:windGustiness", "fur:windFrequency")
+
+
+def _finite_or(v, default: float) -> float:
+    """v as a float where finite and >= 0 (what the validator accepts), else the default."""
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return default
+    return v if np.isfinite(v) and v >= 0 else default
 
 
 def property_bits(name: str) -> DirtyBits:
@@ -186,21 +195,7 @@ class UsdSceneDelegate:
                 "specular_exponent": float(g("fur:specularExponent", 40.0)),
                 "gravity": tuple(g("fur:gravity", (0, 0, 0))), "wind": tuple(g("fur:wind", (0, 0, 0))),
                 "gustiness": float(g("fur:windGustiness", 0.0)), "wind_frequency": float(g("fur:windFrequency", 1.0)),
-                "hair_radius": self.hair_radius()}
-
-    def hair_radius(self) -> float:
-        """Area-weighted hair radius in stage units, derived from the hair parameters and tile
-        size that furpipe records in the root layer's customLayerData; 0 where the asset does
-        not say (another tool wrote it): the shells' oblique opacity correction is then off."""
-        import json
-
-        from ..furtex.params import HairParams
-        try:
-            data = json.loads(self.stage.GetRootLayer().customLayerData.get("furpipe", "{}"))
-            r = HairParams(**data["hair"]).area_radius * float(data["tile_size"])
-        except Exception:  # noqa: BLE001 - absent or foreign metadata: no correction
-            return 0.0
-        return r if np.isfinite(r) and r > 0 else 0.0
+                "hair_radius": _finite_or(g("fur:hairRadius", 0.0), 0.0)}
 
     def get_fins(self, path: str) -> dict:
         p = self._prim(path)

@@ -22,6 +22,7 @@ FIN_CH = ("dir.x", "dir.y", "dir.z", "opacity", "src.u", "thinning", "coverage")
 ALBEDO_CH = ("R", "G", "B", "A")
 TEXTURES = {"fur:shellTexture": SHELL_CH, "fur:finTexture": FIN_CH, "fur:albedoTexture": ALBEDO_CH}
 SCALARS = ("fur:length", "fur:shellCount", "fur:tiling", "fur:finTiling", "fur:density", "fur:specularExponent")
+OPTIONAL_SCALARS = ("fur:hairRadius",)      # additions with a fallback (schemas/README.md)
 ARRAYS = ("fur:finEdges", "fur:finFaces", "fur:finSt", "fur:finAlbedoDuDv")
 
 
@@ -129,7 +130,7 @@ def attributes_finite(prim):
     if prim.GetTypeName() != "Mesh":
         return []
     out = []
-    for n in SCALARS:
+    for n in SCALARS + OPTIONAL_SCALARS:
         v = _get(prim, n)
         if v is not None and not math.isfinite(float(v)):
             out.append((f"{prim.GetPath()}.{n} = {v}: expected a finite number", prim.GetPath().AppendProperty(n)))
@@ -138,12 +139,13 @@ def attributes_finite(prim):
 
 @rule("AttributeRanges")
 def attribute_ranges(prim):
-    """length > 0, shellCount in 1..256, tilings > 0, density >= 0, specularExponent > 0."""
+    """length > 0, shellCount in 1..256, tilings > 0, density >= 0, specularExponent > 0, hairRadius >= 0."""
     if prim.GetTypeName() != "Mesh":
         return []
     ranges = {"fur:length": (lambda v: v > 0, "> 0"), "fur:shellCount": (lambda v: 1 <= v <= 256, "in 1..256"),
               "fur:tiling": (lambda v: v > 0, "> 0"), "fur:finTiling": (lambda v: v > 0, "> 0"),
-              "fur:density": (lambda v: v >= 0, ">= 0"), "fur:specularExponent": (lambda v: v > 0, "> 0")}
+              "fur:density": (lambda v: v >= 0, ">= 0"), "fur:specularExponent": (lambda v: v > 0, "> 0"),
+              "fur:hairRadius": (lambda v: v >= 0, ">= 0")}
     out = []
     for n, (ok, want) in ranges.items():
         v = _get(prim, n)
