@@ -387,7 +387,7 @@ def _times(spec: str, fps: float, stage_range) -> list[float]:
 @app.command()
 def view(asset: Path = typer.Argument(..., help="asset root layer, usdz or folder"),
          size: str = typer.Option("960x720", help="window size WxH")):
-    """Open a window: drag to orbit, scroll to zoom; Up/Down fur length, +/- shells, F fins, Esc quits."""
+    """Open a window: drag to orbit, scroll to zoom; Up/Down fur length, +/- shells, L level of detail, F fins, Esc quits."""
     try:
         from .preview.window import run_window
         run_window(asset, _size(size))

@@ -65,12 +65,9 @@ class Renderer:
                                               depth_attachment=ctx.depth_texture(size))
         return self._fbo[size]
 
-    def render(self, camera: Camera, size=(512, 512), opts: RenderOptions = RenderOptions(),
-               background=BACKGROUND) -> np.ndarray:
-        """(H, W, 4) float32 scene-linear premultiplied RGBA, picture order (row 0 = top).
-
-        The background is composited in; alpha keeps the asset's coverage.
-        """
+    def draw(self, camera: Camera, size=(512, 512), opts: RenderOptions = RenderOptions()) -> dict:
+        """Draw a frame into this renderer's framebuffer and wait for it: what a frame costs,
+        without reading it back. Returns {prim path: shells drawn}."""
         self.index.sync()
         fbo = self._framebuffer(tuple(size))
         fbo.use()
@@ -78,6 +75,16 @@ class Renderer:
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         self.last_drawn = self.delegate.render(camera, size, opts, self.scene.time_seconds())
         self.ctx.finish()
+        return self.last_drawn
+
+    def render(self, camera: Camera, size=(512, 512), opts: RenderOptions = RenderOptions(),
+               background=BACKGROUND) -> np.ndarray:
+        """(H, W, 4) float32 scene-linear premultiplied RGBA, picture order (row 0 = top).
+
+        The background is composited in; alpha keeps the asset's coverage.
+        """
+        self.draw(camera, size, opts)
+        fbo = self._framebuffer(tuple(size))
         img = np.frombuffer(fbo.color_attachments[0].read(), np.float32).reshape(size[1], size[0], 4)[::-1].copy()
         if background is not None:
             bg = np.asarray(background, np.float32)

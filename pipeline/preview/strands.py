@@ -187,8 +187,8 @@ class StrandRenderer:
             self.vaos.append((prim, ctx.vertex_array(self.prog, [b for b in bufs if b[2] in self.prog], ibo,
                                                      index_element_size=4)))
 
-    def render(self, camera, size, supersample: int = 2, background=None):
-        """(H, W, 4) scene-linear image of skin + strands, supersampled then box-filtered."""
+    def draw(self, camera, size, supersample: int = 2) -> None:
+        """Draw skin + strands at `supersample` x `size` into the renderer's framebuffer and wait."""
         from .gl import RenderOptions, _set
         r = self.r
         big = (size[0] * supersample, size[1] * supersample)
@@ -218,6 +218,12 @@ class StrandRenderer:
             prim.tex["albedo"].use(0)
             vao.render()
         ctx.finish()
+
+    def render(self, camera, size, supersample: int = 2, background=None):
+        """(H, W, 4) scene-linear image of skin + strands, supersampled then box-filtered."""
+        self.draw(camera, size, supersample)
+        w, h = size[0] * supersample, size[1] * supersample
+        fbo = self.r._framebuffer((w, h))
         img = np.frombuffer(fbo.color_attachments[0].read(), np.float32).reshape(h, w, 4)[::-1]
         img = img.reshape(size[1], supersample, size[0], supersample, 4).mean(axis=(1, 3))
         if background is not None:
