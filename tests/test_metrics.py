@@ -33,3 +33,23 @@ def gaussian_blobs(rng):
         cx, cy, r = rng.random(3)
         img += np.exp(-((x - cx) ** 2 + (y - cy) ** 2) / (0.02 + 0.05 * r))[..., None] * rng.random(3)
     return img
+
+
+def test_pareto_front_keeps_only_the_unbeaten_cheapest_first():
+    from furpipe.bench.report import pareto_front
+    cost = [5.0, 1.0, 3.0, 2.0, 4.0]
+    err = [0.1, 0.9, 0.4, 0.95, 0.5]          # (2, 0.95) is beaten by (1, 0.9); (4, 0.5) by (3, 0.4)
+    assert pareto_front(cost, err) == [1, 2, 0]
+
+
+def test_knee_is_the_cheapest_within_tolerance_of_the_best():
+    from furpipe.bench.report import knee
+    cost, err = [1, 2, 4, 8], [0.30, 0.212, 0.205, 0.200]
+    assert knee(cost, err, 0.05) == 2 and knee(cost, err, 0.10) == 1 and knee(cost, err, 0.0) == 3
+
+
+def test_loglog_slope_recovers_a_power_law_and_refuses_too_few_points():
+    from furpipe.bench.report import loglog_slope
+    x = np.array([1e4, 3e4, 1e5, 1e6])
+    assert abs(loglog_slope(x, 3.0 * x ** 1.5) - 1.5) < 1e-9
+    assert np.isnan(loglog_slope([1.0], [2.0])) and np.isnan(loglog_slope([1.0, 2.0], [0.0, 1.0]))

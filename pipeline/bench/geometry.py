@@ -49,8 +49,20 @@ def _case(path: str, repeat: int) -> dict:
     med = {k: float(np.median([r[k] for r in runs])) for k in runs[0]}
     med["faces"] = m.n_faces
     med["uv"] = uv.source
-    med["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    med["peak_mb"] = _peak_rss_mb()
     return med
+
+
+def _peak_rss_mb() -> float:
+    """This process's peak RSS. Linux keeps ru_maxrss across exec (a child started from a big
+    parent would report the parent's peak), so VmHWM, which is per address space, comes first."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def _fins_vs_trimesh(n_faces: int, repeat: int, shuffle: bool) -> dict:
