@@ -65,6 +65,10 @@ QUICK = Plan(size=(192, 192), runs=3, azimuths=(150.0,), resolutions=(256,), cou
              path_steps=5, lod_grid=((1.0, 4, 1.0), (2.0, 3, 1.0), (2.0, 4, 1.0), (3.0, 3, 3.0)),
              fill_res=256, fill_layers=16, synth_hairs=(2000, 8000), synth_layers=(8, 32),
              geo_faces=(10_000, 30_000), xatlas_grid=((1.0, 1), (2.0, 1), (8.0, 1)))
+# the smallest run that still exercises every section: for the test of the report itself
+TINY = Plan(size=(64, 64), runs=1, azimuths=(150.0,), resolutions=(256,), counts=(4, 16), path_steps=3,
+            lod_grid=((2.0, 3, 1.0),), fill_res=64, fill_layers=4, synth_hairs=(500, 1000), synth_layers=(4,),
+            geo_faces=(2_000, 4_000), xatlas_grid=((2.0, 1),))
 
 
 # -- pure helpers (tested) --------------------------------------------------------------------
@@ -305,7 +309,7 @@ def synthesis_section(plan: Plan, out: Path, plt) -> dict:
     for layers in plan.synth_layers:
         sel = [x for x in rows if x["layers"] == layers]
         slopes[layers] = loglog_slope([x["hairs"] for x in sel], [x["s"] for x in sel])
-        ax.loglog([x["hairs"] for x in sel], [x["s"] for x in sel], "o-", label=f"{layers} layers (slope {slopes[layers]:.2f})")
+        ax.loglog([x["hairs"] for x in sel], [x["s"] for x in sel], "o-", label=f"{layers} layers (slope {_slope(slopes[layers])})")
     ax.set_xlabel("hairs per tile")
     ax.set_ylabel("seconds (256^2 tile, with fill)")
     ax.legend(fontsize=7)
@@ -338,7 +342,7 @@ def geometry_section(plan: Plan, out: Path, plt, repeat: int) -> dict:
     slopes = {s: loglog_slope(faces, [x[s] for x in rows]) for s in (*STAGES, "total")}
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     for s in (*STAGES, "total"):
-        ax.loglog(faces, [max(x[s], 1e-5) for x in rows], "o-", label=f"{s} (slope {slopes[s]:.2f})")
+        ax.loglog(faces, [max(x[s], 1e-5) for x in rows], "o-", label=f"{s} (slope {_slope(slopes[s])})")
     ax.set_xlabel("faces")
     ax.set_ylabel("seconds")
     ax.legend(fontsize=7)
@@ -395,6 +399,10 @@ def xatlas_section(plan: Plan, out: Path, plt) -> dict:
 # -- the report --------------------------------------------------------------------------------
 def _f(x, d=3):
     return f"{x:.{d}f}"
+
+
+def _slope(x) -> str:
+    return "n/a" if not np.isfinite(x) else f"{x:.2f}"
 
 
 def write_report(folder: Path, out: Path, quick: bool, plan: Plan, elapsed: float, info: dict, rs, ls, fs, ss, gs,
@@ -489,7 +497,8 @@ def write_report(folder: Path, out: Path, quick: bool, plan: Plan, elapsed: floa
     if len(gs["rows"]) > 2 and gs["rows"][-1]["faces"] >= 9 * gs["rows"][-3]["faces"]:
         a, b = gs["rows"][-3], gs["rows"][-1]
         ratio = f" Whole pipeline, {b['faces']:,} against {a['faces']:,} faces: {b['total'] / a['total']:.1f}x the time."
-    lines += ["", "Fitted log-log slopes (1 = linear): " + ", ".join(f"{s} {gs['slopes'][s]:.2f}" for s in (*STAGES, "total")) + "." + ratio,
+    lines += ["", "Fitted log-log slopes (1 = linear): " + ", ".join(f"{s} {_slope(gs['slopes'][s])}" for s in (*STAGES, "total"))
+              + "." + ratio,
               "", "![geometry stages, log-log](geometry.png)", "",
               "## xatlas options: time against distortion", "",
               f"spot ({xs['faces']:,} faces) unwrapped with xatlas ChartOptions varied (furpipe uses xatlas's defaults: "
@@ -503,8 +512,8 @@ def write_report(folder: Path, out: Path, quick: bool, plan: Plan, elapsed: floa
               "## Synthesis: time against hair count and layers", "",
               "Default hair model at a 256^2 tile, shells and fin texture, with hole filling.", ""]
     lines += _table(["hairs", "layers", "seconds"], [[x["hairs"], x["layers"], _f(x["s"], 3)] for x in ss["rows"]])
-    lines += ["", "Log-log slope against hairs: " + ", ".join(f"{k} layers {v:.2f}" for k, v in ss["hair_slope"].items())
-              + "; against layers: " + ", ".join(f"{k} hairs {v:.2f}" for k, v in ss["layer_slope"].items()) + ".",
+    lines += ["", "Log-log slope against hairs: " + ", ".join(f"{k} layers {_slope(v)}" for k, v in ss["hair_slope"].items())
+              + "; against layers: " + ", ".join(f"{k} hairs {_slope(v)}" for k, v in ss["layer_slope"].items()) + ".",
               "", "![synthesis time](synthesis.png)", ""]
     lines += ["## Defaults, chosen from these curves", ""] + defaults_lines(rs, fs, HairParams()) + [lod_default_line(ls, info["lod"]), ""]
     (folder / "README.md").write_text("\n".join(lines) + "\n")
@@ -546,7 +555,7 @@ def defaults_lines(rs, fs, hp) -> list[str]:
     return out
 
 
-def run(out: Path, quick: bool) -> Path:
+def run(out: Path, quick: bool, plan: Plan | None = None) -> Path:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -559,7 +568,7 @@ def run(out: Path, quick: bool) -> Path:
     from ..preview.gl import RenderOptions
     from ..preview.render import headless_context
 
-    plan = QUICK if quick else FULL
+    plan = plan or (QUICK if quick else FULL)
     t0 = time.perf_counter()
     ctx = headless_context()
     info = dict(machine=f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()} {platform.release()}",
@@ -574,7 +583,7 @@ def run(out: Path, quick: bool) -> Path:
             rs[k].release()
         fs = fill_section(plan, stage, plt)
         ss = synthesis_section(plan, stage, plt)
-        gs = geometry_section(plan, stage, plt, 1 if quick else 3)
+        gs = geometry_section(plan, stage, plt, 3 if plan is FULL else 1)
         xs = xatlas_section(plan, stage, plt)
         write_report(stage, Path(out), quick, plan, time.perf_counter() - t0, info, rs, ls, fs, ss, gs, xs)
     ctx.release()

@@ -1,0 +1,42 @@
+"""`furpipe bench` end to end on the smallest plan: every section, plot and default is written,
+the numbers are finite, and the tables agree with what the report claims of them."""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+from conftest import requires_gl
+
+pytest.importorskip("matplotlib")
+
+
+@requires_gl
+def test_report_has_every_section_and_finite_numbers(tmp_path):
+    from furpipe.bench.report import TINY, run
+    out = tmp_path / "bench"
+    (out).mkdir()
+    (out / "keep.txt").write_text("a user's file")                 # nothing a user had is lost
+    path = run(out, quick=True, plan=TINY)
+    text = path.read_text()
+    lines = text.splitlines()
+    assert lines[0] == "# furpipe: speed against error" and lines[2].startswith("**Headline.**")
+    for h in ("## Render", "## Level of detail", "## Hole filling", "## Geometry", "## xatlas options",
+              "## Synthesis", "## Defaults"):
+        assert h in text, h
+    for png in ("render", "lod", "fill", "geometry", "xatlas", "synthesis", "strands", "default"):
+        assert (out / f"{png}.png").stat().st_size > 1000, png
+    assert (out / "keep.txt").read_text() == "a user's file"
+    assert not re.search(r"\b(nan|inf)\b", text.lower())
+    # the render table: 2 counts x fins on/off, plus the oblique-off rows at fins on
+    rows = [ln for ln in lines if re.match(r"\| 256 \| \d+ \| (on|off) \| (on|off) \|", ln)]
+    assert len(rows) == 2 * 2 + 2
+    # errors against the strands are positive and below what an empty frame would score
+    rmse = np.array([float(r.split("|")[6]) for r in rows])
+    assert (rmse > 0).all() and (rmse < 1.0).all()
+    # the LOD table has one row per camera step, and shells never exceed the asset's 16
+    lod = [ln for ln in lines if re.match(r"\| [0-2] \| [0-9.]+ \| 16 \| \d+ \|", ln)]
+    assert len(lod) == 3 and all(1 <= int(r.split("|")[4]) <= 16 for r in lod)
+    defaults = text[text.index("## Defaults"):]
+    for knob in ("- Shell count:", "- Tile resolution:", "- Fill radius:", "- LOD:"):
+        assert knob in defaults, knob
