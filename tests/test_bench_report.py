@@ -3,6 +3,8 @@ the numbers are finite, and the tables agree with what the report claims of them
 from __future__ import annotations
 
 import re
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -13,12 +15,16 @@ pytest.importorskip("matplotlib")
 
 @requires_gl
 def test_report_has_every_section_and_finite_numbers(tmp_path):
-    from furpipe.bench.report import TINY, run
     out = tmp_path / "bench"
-    (out).mkdir()
+    out.mkdir()
     (out / "keep.txt").write_text("a user's file")                 # nothing a user had is lost
-    path = run(out, quick=True, plan=TINY)
-    text = path.read_text()
+    # its own process: the renders' memory stays out of this one (children of a big process
+    # inherit its peak RSS on Linux, which other tests' limits would see)
+    r = subprocess.run([sys.executable, "-c", "import sys; from pathlib import Path; from furpipe.bench.report "
+                        "import TINY, run; run(Path(sys.argv[1]), quick=True, plan=TINY)", str(out)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-3000:]
+    text = (out / "README.md").read_text()
     lines = text.splitlines()
     assert lines[0] == "# furpipe: speed against error" and lines[2].startswith("**Headline.**")
     for h in ("## Render", "## Level of detail", "## Hole filling", "## Geometry", "## xatlas options",

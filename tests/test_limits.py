@@ -11,13 +11,23 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
+PEAK = ("import resource, sys\n"
+        "def peak_kb():\n"
+        "    try:\n"
+        "        return next(int(ln.split()[1]) for ln in open('/proc/self/status') if ln.startswith('VmHWM:'))\n"
+        "    except (OSError, StopIteration):\n"
+        "        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n")
+
+
 def run(*args, env=None):
     import os
     e = dict(os.environ, **(env or {}))
     t0 = time.perf_counter()
-    r = subprocess.run([sys.executable, "-c", "import resource, sys, runpy; sys.argv = ['furpipe', *sys.argv[1:]];"
+    # the child's own peak: VmHWM (Linux keeps ru_maxrss across exec, so a child of a big test
+    # process would report its parent's peak); ru_maxrss where there is no /proc
+    r = subprocess.run([sys.executable, "-c", PEAK + "import runpy; sys.argv = ['furpipe', *sys.argv[1:]];"
                         "exec('try:\\n runpy.run_module(\"furpipe\", run_name=\"__main__\")\\n"
-                        "finally:\\n print(\"PEAK_KB\", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)')",
+                        "finally:\\n print(\"PEAK_KB\", peak_kb(), file=sys.stderr)')",
                         *map(str, args)], capture_output=True, text=True, env=e)
     peak = [int(ln.split()[1]) for ln in r.stderr.splitlines() if ln.startswith("PEAK_KB")]
     return r, time.perf_counter() - t0, (peak[0] * 1024 if peak else 0)

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 BG = (0.045, 0.05, 0.06)
-HAIRS = 1500            # hairs per tile: 511k strands on spot keep the reference tractable
+HAIRS = 1500            # hairs per tile (full and quick): 511k strands on spot keep the reference tractable
 SUPERSAMPLE = 8         # strands: 8x8 samples per pixel (hairs are far thinner than a pixel)
 DEFAULT_SHELLS = 16     # HairParams().shells: the asset's fur:shellCount, the fixed default
 # The stated LOD bound: over the camera path, LOD may raise the mean error against the strands
@@ -53,6 +53,7 @@ class Plan:
     synth_layers: tuple
     geo_faces: tuple
     xatlas_grid: tuple       # (max_cost, max_iterations)
+    hairs: int = HAIRS       # per tile, in the rendered assets
 
 
 FULL = Plan(size=(320, 320), runs=5, azimuths=(150.0, 60.0, 270.0), resolutions=(128, 256, 512),
@@ -68,7 +69,7 @@ QUICK = Plan(size=(192, 192), runs=3, azimuths=(150.0,), resolutions=(256,), cou
 # the smallest run that still exercises every section: for the test of the report itself
 TINY = Plan(size=(64, 64), runs=1, azimuths=(150.0,), resolutions=(256,), counts=(4, 16), path_steps=3,
             lod_grid=((2.0, 3, 1.0),), fill_res=64, fill_layers=4, synth_hairs=(500, 1000), synth_layers=(4,),
-            geo_faces=(2_000, 4_000), xatlas_grid=((2.0, 1),))
+            geo_faces=(2_000, 4_000), xatlas_grid=((2.0, 1),), hairs=150)
 
 
 # -- pure helpers (tested) --------------------------------------------------------------------
@@ -115,10 +116,10 @@ def _table(header: list[str], rows: list[list]) -> list[str]:
         ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
 
 
-def _asset(tmp: Path, name: str, res: int, shells: int):
+def _asset(tmp: Path, name: str, res: int, shells: int, hairs: int = HAIRS):
     from ..convert import ConvertOptions, bundled_sample, convert
     rep = convert(bundled_sample(), tmp, ConvertOptions(name=name, preset="long", overrides={
-        "resolution": res, "shells": shells, "hairs": HAIRS}))
+        "resolution": res, "shells": shells, "hairs": hairs}))
     return rep.asset
 
 
@@ -130,7 +131,7 @@ def render_section(ctx, tmp: Path, plan: Plan, out: Path, plt) -> dict:
     from .metrics import dssim, rmse_linear
 
     size = plan.size
-    r128 = Renderer(_asset(tmp, "spot_ref", 256, 128), ctx=ctx)
+    r128 = Renderer(_asset(tmp, "spot_ref", 256, 128, plan.hairs), ctx=ctx)
     cams = [r128.default_camera(azimuth=a).dolly(0.75) for a in plan.azimuths]
     sr = StrandRenderer(r128)
     # frame times are draw times (to the finished frame, not reading it back), for every renderer
@@ -153,13 +154,13 @@ def render_section(ctx, tmp: Path, plan: Plan, out: Path, plt) -> dict:
                     rmse128=float(np.mean([rmse_linear(a, b) for a, b in zip(imgs, ref128)])),
                     dssim128=float(np.mean([dssim(a, b) for a, b in zip(disp, rdisp)])), disp=disp)
 
-    default = Renderer(_asset(tmp, "spot_default", 256, DEFAULT_SHELLS), ctx=ctx)
+    default = Renderer(_asset(tmp, "spot_default", 256, DEFAULT_SHELLS, plan.hairs), ctx=ctx)
     head = measure(default, RenderOptions(), res=256, shells=DEFAULT_SHELLS, fins=True, oblique=True)
     write_png(out / "strands.png", np.concatenate(sdisp, axis=1))
     write_png(out / "default.png", np.concatenate(head["disp"], axis=1))
     rows = []
     for res in plan.resolutions:
-        r = r128 if res == 256 else Renderer(_asset(tmp, f"spot_{res}", res, 64), ctx=ctx)
+        r = r128 if res == 256 else Renderer(_asset(tmp, f"spot_{res}", res, 64, plan.hairs), ctx=ctx)
         for n in plan.counts:
             for fins in (True, False):
                 for oblique in ((True, False) if res == 256 and fins else (True,)):
@@ -438,7 +439,7 @@ def write_report(folder: Path, out: Path, quick: bool, plan: Plan, elapsed: floa
         f"coverage is right in expectation; rendering one view at twice the sampling gives the reference's own noise "
         f"above. Error is the mean over the views of RMSE of scene-linear RGB over the same background, and DSSIM "
         f"((1 - SSIM) / 2, Gaussian window, on display luminance after the OCIO sRGB view). The hair model is the "
-        f"'long' preset at {HAIRS} hairs per tile so the strands stay tractable.", "",
+        f"'long' preset at {plan.hairs} hairs per tile so the strands stay tractable.", "",
         "## Render: shell count x fins x tile resolution", "",
         "Oblique correction (on unless the row says off): the shell texture holds each hair's cross-section, but a "
         "shell stands for a slab of fur; seen at an angle, the hair in that slab covers more than its cross-section "
