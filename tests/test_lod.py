@@ -41,11 +41,14 @@ def test_silhouette_fins_keep_every_fin_the_shader_would_draw():
     np.testing.assert_array_equal(keep, keep2)
 
 
-def test_silhouette_fins_survive_degenerate_input():
+def test_silhouette_fins_keep_fins_whose_view_or_normal_is_undefined():
     c = np.zeros((3, 3))
     n = np.array([[0.0, 0, 0], [np.nan, 0, 0], [0, 0, 1.0]])
-    keep = silhouette_fins(c, n, np.zeros(3), np.eye(4), np.zeros(3), 0.0, 0.45)
-    assert keep.dtype.kind == "i" and set(keep) <= {0, 1, 2}
+    # the eye on the edges: no view direction, so every fin is kept (the safe answer)
+    assert silhouette_fins(c, n, np.zeros(3), np.eye(4), np.zeros(3), 0.0, 0.45).tolist() == [0, 1, 2]
+    # seen from afar along +z: the zero normal counts as edge-on (kept); the facing one is culled
+    keep = silhouette_fins(c, n, np.zeros(3), np.eye(4), np.array([0.0, 0, 10.0]), 0.0, 0.45)
+    assert 0 in keep and 2 not in keep
 
 
 @pytest.fixture(scope="module")

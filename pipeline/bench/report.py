@@ -124,6 +124,11 @@ def _asset(tmp: Path, name: str, res: int, shells: int, hairs: int = HAIRS):
 
 
 # -- render ------------------------------------------------------------------------------------
+def strand_runs(plan: Plan) -> int:
+    """Timed runs of the strand reference (seconds a frame, so fewer than the shells get)."""
+    return max(1, plan.runs - 2)
+
+
 def render_section(ctx, tmp: Path, plan: Plan, out: Path, plt) -> dict:
     from ..preview.gl import RenderOptions
     from ..preview.render import Renderer, display_transform, write_png
@@ -135,11 +140,11 @@ def render_section(ctx, tmp: Path, plan: Plan, out: Path, plt) -> dict:
     cams = [r128.default_camera(azimuth=a).dolly(0.75) for a in plan.azimuths]
     sr = StrandRenderer(r128)
     # frame times are draw times (to the finished frame, not reading it back), for every renderer
-    t_strand, _ = median_time(lambda: [sr.draw(c, size, SUPERSAMPLE) for c in cams], 1)
+    t_strand, _ = median_time(lambda: [sr.draw(c, size, SUPERSAMPLE) for c in cams], strand_runs(plan))
     strands = [sr.render(c, size, SUPERSAMPLE, BG) for c in cams]
     sdisp = [display_transform(s) for s in strands]
     fine = sr.render(cams[0], size, 2 * SUPERSAMPLE, BG)
-    t_coarse, _ = median_time(lambda: sr.draw(cams[0], size, 2), 1)
+    t_coarse, _ = median_time(lambda: sr.draw(cams[0], size, 2), strand_runs(plan))
     noise = (rmse_linear(strands[0], fine), dssim(sdisp[0], display_transform(fine)))
     ref128 = [r128.render(c, size, RenderOptions(shells=128)) for c in cams]
     rdisp = [display_transform(x) for x in ref128]
@@ -427,7 +432,7 @@ def write_report(folder: Path, out: Path, quick: bool, plan: Plan, elapsed: floa
         f"Regenerate: `furpipe bench{' --quick' if quick else ''} -o {out}` (this run: {elapsed:.0f} s; "
         f"`--quick` runs fewer views and sizes). Machine: {info['machine']}. Renderer: {info['gl']}. "
         f"{info['versions']}. Times are draw times (to the finished frame, without reading it back), medians of "
-        f"{plan.runs} runs after a warm-up, all in one process; "
+        f"{plan.runs} runs after a warm-up ({strand_runs(plan)} for the strands), all in one process; "
         "no GPU: OpenGL is Mesa's llvmpipe, where a shell costs per triangle more than per pixel, so the "
         "ratios here are not a GPU's.", "",
         "## How error is measured", "",

@@ -36,7 +36,7 @@ class RenderOptions:
     lod: bool = False                # shells from the fur's projected length; fins only if it shows
     lod_pixels_per_shell: float = 4.0  # from docs/benchmarks: the fastest LOD within its stated error bound
     lod_min_shells: int = 3
-    lod_fin_pixels: float = 1.0      # LOD draws no fins where the fur projects shorter than this
+    lod_fin_pixels: float = 4.0      # LOD draws no fins where the fur projects shorter than this
     oblique: bool = True             # shells' opacity follows the slab's projected hair area
     fin_cull: bool = True            # draw only the fins near the silhouette (same image, less work)
 
