@@ -9,19 +9,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 import tracemalloc
 
 import numpy as np
 
-
-def _time(fn, repeat):
-    ts = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        r = fn()
-        ts.append(time.perf_counter() - t0)
-    return float(np.median(ts)), r
+from .metrics import median_time
 
 
 def _peak_mb(fn) -> float:
@@ -32,11 +24,29 @@ def _peak_mb(fn) -> float:
     return peak / 2 ** 20
 
 
-def main(argv=None) -> None:
-    from furpipe.furtex import SHELL_CHANNELS, HairParams, synthesize
-    from furpipe.furtex.fill import fill_holes, fill_pushpull, mip_chain, mip_direction_error
+def fill_comparison(res: int, layers: int, runs: int) -> list[dict]:
+    """furpipe's fill at radii 1, 2, 3, 5 and OIIO push-pull on the same raw shell layers (20k
+    curly slanted hairs, res^2 x layers): each a dict of name, radius (None for push-pull),
+    s (median seconds) and err (mip_direction_error per level of the filled layers' mips)."""
+    from furpipe.furtex import SHELL_CHANNELS, HairParams
+    from furpipe.furtex.fill import DEFAULT_FILL_RADIUS, fill_holes, fill_pushpull, mip_chain, mip_direction_error
     from furpipe.furtex.hairs import generate
     from furpipe.furtex.raster import shell_layers
+    p = HairParams(hairs=20000, resolution=res, shells=layers, root_radius=0.0015, slant=20.0,
+                   curl_radius=0.005, curl_turns=1.5)
+    raw = shell_layers(generate(p))
+    cases = [(f"furpipe r={k}{' (default)' if k == DEFAULT_FILL_RADIUS else ''}", k,
+              (lambda k=k: fill_holes(raw, SHELL_CHANNELS, k))) for k in (1, 2, 3, 5)]
+    cases.append(("OIIO push-pull", None, lambda: fill_pushpull(raw, SHELL_CHANNELS)))
+    rows = []
+    for name, radius, fn in cases:
+        t, filled = median_time(fn, runs)
+        rows.append(dict(name=name, radius=radius, s=t, err=mip_direction_error(raw, mip_chain(filled), SHELL_CHANNELS)))
+    return rows
+
+
+def main(argv=None) -> None:
+    from furpipe.furtex import HairParams, synthesize
 
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeat", type=int, default=3)
@@ -45,7 +55,7 @@ def main(argv=None) -> None:
     rep = a.repeat
 
     base = HairParams(hairs=20000, resolution=256, shells=32, slant=20.0, curl_radius=0.005, curl_turns=1.0)
-    t, _ = _time(lambda: synthesize(base), rep)
+    t, _ = median_time(lambda: synthesize(base), rep)
     mb = _peak_mb(lambda: synthesize(base))
     print("## Synthesis, 256x256 x 32 layers, 20k hairs (target < 3 s)\n")
     print("| hairs | resolution | layers | time s | peak MB |\n|---|---|---|---|---|")
@@ -59,30 +69,19 @@ def main(argv=None) -> None:
         prev = None
         for v in vals:
             p = HairParams(**{**base.as_dict(), key: v})
-            tv, _ = _time(lambda: synthesize(p), max(1, rep - 1))
+            tv, _ = median_time(lambda: synthesize(p), max(1, rep - 1))
             ratio = "" if prev is None else f"x{tv / prev[1]:.2f} for x{v / prev[0]:.0f}"
             print(f"| {key} | {v} | {tv:.3f} | {ratio} |")
             prev = (v, tv)
 
     res = 256 if a.quick else 512
     print(f"\n## Hole filling, {res}x{res} x 32 layers: furpipe against OIIO fillholes_pushpull\n")
-    p = HairParams(hairs=20000, resolution=res, shells=32, root_radius=0.0015, slant=20.0,
-                   curl_radius=0.005, curl_turns=1.5)
-    raw = shell_layers(generate(p))
-    rows = []
-    for name, fn in [("furpipe r=1", lambda: fill_holes(raw, SHELL_CHANNELS, 1)),
-                     ("furpipe r=2 (default)", lambda: fill_holes(raw, SHELL_CHANNELS, 2)),
-                     ("furpipe r=3", lambda: fill_holes(raw, SHELL_CHANNELS, 3)),
-                     ("furpipe r=5", lambda: fill_holes(raw, SHELL_CHANNELS, 5)),
-                     ("OIIO push-pull", lambda: fill_pushpull(raw, SHELL_CHANNELS))]:
-        tv, filled = _time(fn, max(1, rep - 1))
-        err = mip_direction_error(raw, mip_chain(filled), SHELL_CHANNELS)
-        rows.append((name, tv, err))
-    nlev = min(7, len(rows[0][2]))
+    rows = fill_comparison(res, 32, max(1, rep - 1))
+    nlev = min(7, len(rows[0]["err"]))
     print("| fill | time s | " + " | ".join(f"L{e} mean / p95 deg" for e in range(1, nlev)) + " |")
     print("|---|---|" + "---|" * (nlev - 1))
-    for name, tv, err in rows:
-        print(f"| {name} | {tv:.2f} | " + " | ".join(f"{e['mean']:.2f} / {e['p95']:.2f}" for e in err[1:nlev]) + " |")
+    for x in rows:
+        print(f"| {x['name']} | {x['s']:.2f} | " + " | ".join(f"{e['mean']:.2f} / {e['p95']:.2f}" for e in x["err"][1:nlev]) + " |")
     print("\nmip error: angle between each mip texel's direction (box mips of the filled layers) and the"
           " opacity-weighted mean direction of the covered level-0 pixels in its footprint.")
     print(f"\nmachine: {os.cpu_count()} cores, numpy {np.__version__}")

@@ -1,8 +1,9 @@
-"""Image error for speed-against-error curves: RMSE in linear light and a perceptual measure.
-
-Both compare two renders of the same view, composited over the same background.
+"""Measuring code of the benchmarks: image error (RMSE in linear light and a perceptual measure,
+both comparing two renders of the same view over the same background) and timing.
 """
 from __future__ import annotations
+
+import time
 
 import numpy as np
 from scipy.ndimage import gaussian_filter
@@ -28,3 +29,14 @@ def dssim(a_disp: np.ndarray, b_disp: np.ndarray, sigma: float = 1.5) -> float:
     cxy = gaussian_filter(x * y, sigma) - mx * my
     ssim = ((2 * mx * my + c1) * (2 * cxy + c2)) / ((mx * mx + my * my + c1) * (vx + vy + c2))
     return float(np.clip((1.0 - ssim.mean()) / 2.0, 0.0, 1.0))
+
+
+def median_time(fn, runs: int):
+    """(median seconds of `runs` calls after one warm-up, the last result)."""
+    out = fn()
+    ts = []
+    for _ in range(max(runs, 1)):
+        t0 = time.perf_counter()
+        out = fn()
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts)), out

@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .metrics import median_time
+
 BG = (0.045, 0.05, 0.06)
 HAIRS = 1500            # hairs per tile (full and quick): 511k strands on spot keep the reference tractable
 SUPERSAMPLE = 8         # strands: 8x8 samples per pixel (hairs are far thinner than a pixel)
@@ -73,17 +75,6 @@ TINY = Plan(size=(64, 64), runs=1, azimuths=(150.0,), resolutions=(256,), counts
 
 
 # -- pure helpers (tested) --------------------------------------------------------------------
-def median_time(fn, runs: int):
-    """(median seconds of `runs` calls after one warm-up, the last result)."""
-    out = fn()
-    ts = []
-    for _ in range(max(runs, 1)):
-        t0 = time.perf_counter()
-        out = fn()
-        ts.append(time.perf_counter() - t0)
-    return float(np.median(ts)), out
-
-
 def pareto_front(cost, err) -> list[int]:
     """Indices of the points no other point beats in both cost and error, cheapest first."""
     order = np.lexsort((np.asarray(err), np.asarray(cost)))
@@ -109,6 +100,13 @@ def loglog_slope(x, y) -> float:
     if ok.sum() < 2:
         return float("nan")
     return float(np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)[0])
+
+
+def _save(fig, path: Path) -> None:
+    import matplotlib.pyplot as plt
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 def _table(header: list[str], rows: list[list]) -> list[str]:
@@ -192,9 +190,7 @@ def render_section(ctx, tmp: Path, plan: Plan, out: Path, plt) -> dict:
         ax.set_xlabel("ms per frame")
         ax.set_ylabel(label)
     axes[0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "render.png", dpi=100)
-    plt.close(fig)
+    _save(fig, out / "render.png")
     return dict(rows=rows, front=front, head=head, strand_ms=1000 * t_strand / len(cams), strands=sr.count,
                 strand_coarse_ms=1000 * t_coarse,
                 noise=noise, r128=r128, sr=sr, default=default)
@@ -219,7 +215,12 @@ def lod_section(rs: dict, plan: Plan, out: Path, plt) -> dict:
     def measure(opts):
         """Error of each frame, and the speed-up over the fixed default timed in pairs (fixed,
         this, fixed, this, ...): the median of the per-pair ratios cancels the machine's drift."""
-        imgs = [r.render(c, size, opts) for c in path]
+        imgs, drawn, fins, px = [], [], [], []
+        for c in path:
+            imgs.append(r.render(c, size, opts))
+            drawn.append(r.last_drawn[prim.path])
+            fins.append(getattr(prim, "fins_drawn", 0) if opts.fins else 0)
+            px.append(r.delegate.projected_fur_pixels(prim, c, size, opts))
         frames(fixed_opts)
         ratios, ts = [], []
         for _ in range(plan.runs):
@@ -230,12 +231,6 @@ def lod_section(rs: dict, plan: Plan, out: Path, plt) -> dict:
             t2 = time.perf_counter()
             ratios.append((t1 - t0) / (t2 - t1))
             ts.append(t2 - t1)
-        drawn, fins, px = [], [], []
-        for c in path:
-            r.render(c, size, opts)
-            drawn.append(r.last_drawn[prim.path])
-            fins.append(getattr(prim, "fins_drawn", 0) if opts.fins else 0)
-            px.append(r.delegate.projected_fur_pixels(prim, c, size, opts))
         e = [rmse_linear(a, b) for a, b in zip(imgs, strands)]
         d = [dssim(display_transform(a), b) for a, b in zip(imgs, sdisp)]
         return dict(s=float(np.median(ts)), speedup=float(np.median(ratios)), rmse=float(np.mean(e)),
@@ -263,9 +258,7 @@ def lod_section(rs: dict, plan: Plan, out: Path, plt) -> dict:
     ax[1].set_xlabel("camera step (close-up to far)")
     ax[1].set_ylabel("RMSE to real strands")
     ax[1].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "lod.png", dpi=100)
-    plt.close(fig)
+    _save(fig, out / "lod.png")
     ok = [x for x in grid if x["ok"]]
     best = max(ok, key=lambda x: x["speedup"]) if ok else None
     return dict(fixed=fixed, lod=lod, grid=grid, best=best, path=path)
@@ -273,20 +266,13 @@ def lod_section(rs: dict, plan: Plan, out: Path, plt) -> dict:
 
 # -- textures ----------------------------------------------------------------------------------
 def fill_section(plan: Plan, out: Path, plt) -> dict:
-    from ..furtex import SHELL_CHANNELS, HairParams
-    from ..furtex.fill import DEFAULT_FILL_RADIUS, fill_holes, fill_pushpull, mip_chain, mip_direction_error
-    from ..furtex.hairs import generate
-    from ..furtex.raster import shell_layers
+    from ..furtex.fill import DEFAULT_FILL_RADIUS
+    from .furtex import fill_comparison
 
-    p = HairParams(hairs=20000, resolution=plan.fill_res, shells=plan.fill_layers, root_radius=0.0015, slant=20.0,
-                   curl_radius=0.005, curl_turns=1.5)
-    raw = shell_layers(generate(p))
     rows = []
-    for name, radius, fn in [*((f"furpipe r={k}", k, (lambda k=k: fill_holes(raw, SHELL_CHANNELS, k))) for k in (1, 2, 3, 5)),
-                             ("OIIO push-pull", None, lambda: fill_pushpull(raw, SHELL_CHANNELS))]:
-        t, filled = median_time(fn, plan.runs)
-        err = mip_direction_error(raw, mip_chain(filled), SHELL_CHANNELS)[1:7]
-        rows.append(dict(name=name, radius=radius, s=t, mean=float(np.mean([e["mean"] for e in err])),
+    for x in fill_comparison(plan.fill_res, plan.fill_layers, plan.runs):
+        err = x["err"][1:7]
+        rows.append(dict(name=x["name"], radius=x["radius"], s=x["s"], mean=float(np.mean([e["mean"] for e in err])),
                          p95=float(np.mean([e["p95"] for e in err])), levels=[e["mean"] for e in err]))
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
     for x in rows:
@@ -294,9 +280,7 @@ def fill_section(plan: Plan, out: Path, plt) -> dict:
         ax.annotate(x["name"], (x["s"], x["mean"]), fontsize=7, xytext=(4, 2), textcoords="offset points")
     ax.set_xlabel("seconds")
     ax.set_ylabel("mip direction error, mean over levels 1-6 (deg)")
-    fig.tight_layout()
-    fig.savefig(out / "fill.png", dpi=100)
-    plt.close(fig)
+    _save(fig, out / "fill.png")
     ours = [x for x in rows if x["radius"]]
     pick = ours[knee([x["s"] for x in ours], [x["mean"] for x in ours], 2 * KNEE)]
     return dict(rows=rows, pick=pick, code_default=DEFAULT_FILL_RADIUS)
@@ -319,9 +303,7 @@ def synthesis_section(plan: Plan, out: Path, plt) -> dict:
     ax.set_xlabel("hairs per tile")
     ax.set_ylabel("seconds (256^2 tile, with fill)")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "synthesis.png", dpi=100)
-    plt.close(fig)
+    _save(fig, out / "synthesis.png")
     layer_slope = {n: loglog_slope(plan.synth_layers, [x["s"] for x in rows if x["hairs"] == n]) for n in plan.synth_hairs}
     return dict(rows=rows, hair_slope=slopes, layer_slope=layer_slope)
 
@@ -352,9 +334,7 @@ def geometry_section(plan: Plan, out: Path, plt, repeat: int) -> dict:
     ax.set_xlabel("faces")
     ax.set_ylabel("seconds")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "geometry.png", dpi=100)
-    plt.close(fig)
+    _save(fig, out / "geometry.png")
     return dict(rows=rows, slopes=slopes)
 
 
@@ -396,9 +376,7 @@ def xatlas_section(plan: Plan, out: Path, plt) -> dict:
     ax.set_xlabel("seconds (spot, 5.9k faces)")
     ax.set_ylabel("mean angle distortion (deg)")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "xatlas.png", dpi=100)
-    plt.close(fig)
+    _save(fig, out / "xatlas.png")
     return dict(rows=rows, faces=m.n_faces, input=inp)
 
 

@@ -191,10 +191,15 @@ class ModernGLRenderDelegate:
                 "u_fill_dir": d(0.7, 0.05, 0.45), "u_fill_color": np.array([0.45, 0.5, 0.6], np.float32),
                 "u_ambient": np.array([0.14, 0.14, 0.16], np.float32)}
 
+    @staticmethod
+    def fur_length(prim, opts: RenderOptions) -> float:
+        """The drawn fur length: the option's override, else fur:length."""
+        return opts.fur_length if opts.fur_length is not None else prim.params["length"]
+
     def projected_fur_pixels(self, prim, camera, size, opts: RenderOptions) -> float:
         """The fur length in pixels at the prim's centre (the LOD measure)."""
-        length = opts.fur_length if opts.fur_length is not None else prim.params["length"]
-        centre = prim.transform[:3, :3] @ prim.points.mean(axis=0) + prim.transform[:3, 3]
+        length = self.fur_length(prim, opts)
+        centre = prim.transform[:3, :3] @ prim.centre + prim.transform[:3, 3]
         dist = max(float(np.linalg.norm(centre - camera.eye)), 1e-9)
         px = abs(float(length)) / (2 * dist * np.tan(np.radians(camera.fov_y) / 2)) * size[1]
         return px if np.isfinite(px) else 0.0
@@ -215,7 +220,7 @@ class ModernGLRenderDelegate:
         """2 h / (pi r): a hair piece of the slab one shell stands for (height h = fur length / n,
         radius r) seen at angle theta covers (1 + ratio tan theta) times its cross-section, the
         disk the shell texture holds. 0 (no correction) where the hair radius is unknown."""
-        length = opts.fur_length if opts.fur_length is not None else prim.params["length"]
+        length = ModernGLRenderDelegate.fur_length(prim, opts)
         r = prim.params.get("hair_radius", 0.0)
         if not (r > 0 and np.isfinite(length) and length > 0):
             return 0.0
@@ -234,7 +239,7 @@ class ModernGLRenderDelegate:
 
     def _fur_uniforms(self, p, opts: RenderOptions, time: float, common: dict) -> dict:
         """Uniforms the shell and fin programs share: they must place hairs identically."""
-        length = opts.fur_length if opts.fur_length is not None else p.params["length"]
+        length = self.fur_length(p, opts)
         return {**common, **self._motion(p, time), "u_model": p._model, "u_fur_length": float(length),
                 "u_density": float(p.params["density"]), "u_spec_exp": float(p.params["specular_exponent"])}
 
@@ -292,9 +297,8 @@ class ModernGLRenderDelegate:
                     for k, v in {**self._fur_uniforms(p, opts, time, common),
                                  "u_fade": np.array(opts.fin_fade, np.float32)}.items():
                         _set(prog, k, v)
-                    length = opts.fur_length if opts.fur_length is not None else p.params["length"]
                     keep = (silhouette_fins(p.fin_centre, p.fin_normal, p.fin_half, p.transform, camera.eye,
-                                            abs(float(length)), float(opts.fin_fade[1]))
+                                            abs(float(self.fur_length(p, opts))), float(opts.fin_fade[1]))
                             if opts.fin_cull else np.arange(len(p.fin_centre)))
                     idx = ((keep * 4).astype(np.uint32)[:, None] + np.array([0, 1, 2, 0, 2, 3], np.uint32)).ravel()
                     p.buf["fin_index"].write(idx.tobytes())      # the front of the full-size buffer

@@ -52,6 +52,7 @@ class FurMeshPrim:
             self.stiffness = (np.clip(np.nan_to_num(stiff), 0, 1) if stiff is not None and len(stiff) == len(self.points)
                               else np.zeros(len(self.points)))
             lo, hi = self.points.min(axis=0), self.points.max(axis=0)
+            self.centre = self.points.mean(axis=0)          # object space: where LOD measures from
             self.wind_scale = 2.0 / max(float(np.linalg.norm(hi - lo)), 1e-9)   # ~2 gusts across the object
             tan = tangent_frames(self.points, t["faces"], t["st"], t["st_indices"], self.normals,
                                  self.vert_point, self.tris)

@@ -24,6 +24,21 @@ def headless_context():
                            "libegl1 libegl-mesa0 libgl1-mesa-dri") from None
 
 
+def read_rgba(fbo, copy: bool = True) -> np.ndarray:
+    """The framebuffer's float RGBA, (H, W, 4) float32, picture order (row 0 = top); copy=False
+    gives a read-only view for a caller that makes its own array from it."""
+    w, h = fbo.size
+    img = np.frombuffer(fbo.color_attachments[0].read(), np.float32).reshape(h, w, 4)[::-1]
+    return img.copy() if copy else img
+
+
+def over_background(img: np.ndarray, background) -> np.ndarray:
+    """Premultiplied img over a scene-linear RGB background, in place; None leaves it as is."""
+    if background is not None:
+        img[..., :3] += np.asarray(background, np.float32) * (1.0 - img[..., 3:4])
+    return img
+
+
 class Renderer:
     """Everything needed to draw one asset: stage, scene delegate, render index, GL delegate."""
 
@@ -84,12 +99,7 @@ class Renderer:
         The background is composited in; alpha keeps the asset's coverage.
         """
         self.draw(camera, size, opts)
-        fbo = self._framebuffer(tuple(size))
-        img = np.frombuffer(fbo.color_attachments[0].read(), np.float32).reshape(size[1], size[0], 4)[::-1].copy()
-        if background is not None:
-            bg = np.asarray(background, np.float32)
-            img[..., :3] += bg * (1.0 - img[..., 3:4])
-        return img
+        return over_background(read_rgba(self._framebuffer(tuple(size))), background)
 
     def set_time(self, time_code: float) -> None:
         """Move the stage's time: animated points, tweened normals and motion follow."""

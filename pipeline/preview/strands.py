@@ -208,7 +208,7 @@ class StrandRenderer:
         for prim, vao in self.vaos:
             model = prim.transform.copy()
             model[:3, 3] -= camera.eye
-            dist = np.linalg.norm(prim.points.mean(axis=0) + prim.transform[:3, 3] - camera.eye)
+            dist = np.linalg.norm(prim.centre + prim.transform[:3, 3] - camera.eye)
             uni = {"u_view_proj": vp.T, "u_model": model.T, "u_eye": np.zeros(3, np.float32),
                    "u_min_width": float(0.5 * px * dist), "u_density": float(prim.params["density"]),
                    "u_spec_exp": float(prim.params["specular_exponent"]), "u_albedo": 0,
@@ -221,12 +221,8 @@ class StrandRenderer:
 
     def render(self, camera, size, supersample: int = 2, background=None):
         """(H, W, 4) scene-linear image of skin + strands, supersampled then box-filtered."""
+        from .render import over_background, read_rgba
         self.draw(camera, size, supersample)
-        w, h = size[0] * supersample, size[1] * supersample
-        fbo = self.r._framebuffer((w, h))
-        img = np.frombuffer(fbo.color_attachments[0].read(), np.float32).reshape(h, w, 4)[::-1]
-        img = img.reshape(size[1], supersample, size[0], supersample, 4).mean(axis=(1, 3))
-        if background is not None:
-            img = img.copy()
-            img[..., :3] += np.asarray(background, np.float32) * (1 - img[..., 3:4])
-        return img
+        img = read_rgba(self.r._framebuffer((size[0] * supersample, size[1] * supersample)), copy=False)
+        img = img.reshape(size[1], supersample, size[0], supersample, 4).mean(axis=(1, 3), dtype=np.float32)
+        return over_background(img, background)
