@@ -21,6 +21,7 @@ from pathlib import Path
 from . import __version__
 from .errors import InputError
 from .ingest import MESH_EXTS, USD_EXTS
+from .options import OPTIONS, PATH_OPTIONS, options_from_mapping, path_list
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -28,8 +29,6 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 STAMPS = ".furpipe-batch"          # OUTDIR/.furpipe-batch/NAME.json: the key of the last success
-OPTION_KEYS = {"name", "preset", "set", "tile_size", "fur_length", "clean", "usdz", "density",
-               "fur_color", "up_axis", "meters_per_unit", "prims", "albedo_colorspace", "density_map"}
 
 
 @dataclass
@@ -94,13 +93,18 @@ def tasks_from(source: str | Path, kind: str) -> list[Task]:
     for i, row in enumerate(rows):
         if "input" not in row:
             raise InputError(src, f"row {i + 1} has no 'input'")
-        unknown = set(row) - OPTION_KEYS - {"input"}
+        unknown = set(row) - set(OPTIONS) - {"input"}
         if unknown:
             raise InputError(src, f"row {i + 1}: unknown option(s) {', '.join(sorted(unknown))} "
-                                  f"(known: {', '.join(sorted(OPTION_KEYS))})")
+                                  f"(known: {', '.join(sorted(OPTIONS))})")
         inp = Path(row["input"])
         inp = inp if inp.is_absolute() else (base / inp)
         opts = {k: v for k, v in row.items() if k not in ("input",) and v not in ("", None)}
+        for k in PATH_OPTIONS:       # files a row names are relative to its manifest
+            if k in opts:
+                ps = [Path(p) for p in path_list(opts[k], k)]
+                ps = [str(p if p.is_absolute() else base / p) for p in ps]
+                opts[k] = ps if k == "presets" else ps[0]
         name = str(opts.pop("name", "") or (inp.stem if kind == "convert" or inp.is_file() else inp.name))
         from .ingest import safe_name
         name = safe_name(name)
@@ -135,8 +139,9 @@ def _inputs_of(task: Task) -> list[str]:
     if p.suffix.lower() == ".obj":
         files += [str(f) for f in p.parent.iterdir() if f.suffix.lower() in (".mtl", ".png", ".jpg", ".jpeg", ".exr")
                   and f.stem.split("_")[0].lower() == p.stem.split("_")[0].lower()]
-    if task.options.get("density_map"):
-        files.append(str(task.options["density_map"]))
+    for k in PATH_OPTIONS:
+        if task.options.get(k):
+            files += path_list(task.options[k], k)
     return files
 
 
@@ -176,30 +181,6 @@ def cached_result(out: Path, task: Task) -> Result:
 
 
 # -- the task itself (module level, so process pools and Dask can pickle it) ----------------
-
-def _convert_options(opts: dict):
-    from .convert import ConvertOptions
-    o = dict(opts)
-    sets = o.pop("set", {}) or {}
-    if isinstance(sets, str):
-        sets = dict(kv.split("=", 1) for kv in sets.split(";") if "=" in kv)
-    colour = o.pop("fur_color", None)
-    if isinstance(colour, str):
-        colour = tuple(float(x) for x in colour.replace(",", " ").split())
-    kw = dict(preset=o.pop("preset", "default"), overrides=dict(sets), fur_color=colour,
-              colour_space=o.pop("albedo_colorspace", None))
-    for k in ("tile_size", "fur_length", "density", "meters_per_unit"):
-        if k in o:
-            kw[k] = float(o.pop(k))
-    for k in ("clean", "usdz"):
-        if k in o:
-            v = o.pop(k)
-            kw[k] = v if isinstance(v, bool) else str(v).lower() in ("1", "true", "yes")
-    for k in ("up_axis", "prims", "density_map"):
-        if k in o:
-            kw[k] = str(o.pop(k))
-    return ConvertOptions(**kw)
-
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child before exec
     """Linux: the task's process gets SIGKILL if the worker that started it dies."""
@@ -275,7 +256,7 @@ def run_task_here(task: Task, out_dir: str, render: bool = False) -> Result:
 
 def _named(task: Task):
     from dataclasses import replace
-    return replace(_convert_options(task.options), name=task.name)
+    return replace(options_from_mapping(task.options, task.input), name=task.name)
 
 
 # -- running a batch ------------------------------------------------------------------------

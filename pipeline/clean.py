@@ -42,10 +42,6 @@ class CleanReport:
         if count > 0:
             self.rows.append((step, what, int(count)))
 
-    @property
-    def changed(self) -> bool:
-        return bool(self.rows)
-
     def as_dict(self) -> dict:
         return {"changes": [dict(step=s, what=w, count=c) for s, w, c in self.rows],
                 "orientable": self.orientable, "flipped_components": self.flipped_components,
@@ -277,9 +273,8 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
     # each cleaned point's source point (corner order survives pymeshlab): animation follows it
     source = np.zeros(len(out_pts), np.int64)
     source[out_faces.reshape(-1)] = mesh.faces[src_face].reshape(-1)
-    extra = {**mesh.extra, "vertex_source": source}
-    if "vertex_source" in mesh.extra:
-        extra["vertex_source"] = np.asarray(mesh.extra["vertex_source"])[source]
+    if mesh.vertex_source is not None:
+        source = np.asarray(mesh.vertex_source)[source]
     out = mesh.with_(points=out_pts + centre, faces=oriented, st=mesh.st if mesh.has_st else None,
-                     st_indices=st_idx, normals=None, extra=extra)
+                     st_indices=st_idx, normals=None, vertex_source=source)
     return out, rep

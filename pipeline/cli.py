@@ -74,16 +74,6 @@ def inspect(mesh: Path = typer.Argument(..., help="mesh file or USD layer"),
         out.print(t)
 
 
-def _parse_sets(sets: List[str]) -> dict:
-    out = {}
-    for s in sets or []:
-        if "=" not in s:
-            raise InputError(None, f"--set expects key=value, got {s!r}")
-        k, v = s.split("=", 1)
-        out[k.strip()] = v.strip()
-    return out
-
-
 @app.command()
 def furtex(output: Optional[Path] = typer.Option(None, "-o", "--output", help="folder for the textures"),
            preset_name: str = typer.Option("default", "--preset", help="named preset (see --list)"),
@@ -105,7 +95,8 @@ def furtex(output: Optional[Path] = typer.Option(None, "-o", "--output", help="f
             return
         if output is None:
             raise InputError(None, "furtex needs an output folder: -o DIR")
-        params = preset(preset_name, _parse_sets(sets), presets_file)
+        from .options import key_values
+        params = preset(preset_name, key_values(sets or []), presets_file)
         with out.status("synthesizing hairs"):
             tex = synthesize(params)
         with staged_dir(output) as tmp:
@@ -158,25 +149,6 @@ def _convert_summary(rep) -> None:
     out.print(f"root layer: {rep.root_layer}" + (f"\nusdz: {rep.usdz}" if rep.usdz else ""))
 
 
-def _three(s: str, flag: str) -> tuple:
-    """'x y z' or 'x,y,z' as three floats, or the flag's clear error."""
-    try:
-        v = tuple(float(x) for x in s.replace(",", " ").split())
-    except ValueError:
-        raise InputError(None, f"{flag} needs three numbers, got {s!r}") from None
-    if len(v) != 3:
-        raise InputError(None, f"{flag} needs three numbers, got {s!r}")
-    return v
-
-
-def _vec3(s: Optional[str], flag: str) -> tuple:
-    return (0.0, 0.0, 0.0) if s is None else _three(s, flag)
-
-
-def _parse_colour(s: Optional[str]):
-    return None if s is None else _three(s, "--fur-color")
-
-
 @app.command()
 def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OFF, glTF, GLB) or USD layer"),
             output: Path = typer.Option(..., "-o", "--output", help="output folder; the asset goes in OUTPUT/NAME"),
@@ -192,35 +164,31 @@ def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OF
             target_space: str = typer.Option("acescg", "--working-colorspace", help="scene-linear space of the asset"),
             density_map: Optional[Path] = typer.Option(None, help="greyscale image: hair density, becomes albedo A"),
             fur_color: Optional[str] = typer.Option(None, help="constant fur colour 'r g b' (sRGB 0..1) when there is no albedo"),
-            density: float = typer.Option(1.0, help="fur:density, global density multiplier"),
+            density: Optional[float] = typer.Option(None, help="global density multiplier (default: the schema's fallback, 1)"),
             up_axis: Optional[str] = typer.Option(None, help="Y or Z (default: from the input)"),
             meters_per_unit: Optional[float] = typer.Option(None, help="default: from the input"),
             usdz: bool = typer.Option(False, "--usdz", help="also package NAME.usdz"),
             prims: Optional[str] = typer.Option(None, help="USD input: regex on prim paths to give fur"),
             drop_bald_fins: bool = typer.Option(False, help="drop fins whose both ends have density 0"),
-            gravity: Optional[str] = typer.Option(None, help="fur:gravity 'x y z' (world; length = bend at the tip, radians)"),
-            wind: Optional[str] = typer.Option(None, help="fur:wind 'x y z' (world; like gravity)"),
-            gustiness: float = typer.Option(0.0, help="fur:windGustiness, 0..1"),
-            wind_frequency: float = typer.Option(1.0, help="fur:windFrequency, gusts per second"),
-            stiffness_map: Optional[Path] = typer.Option(None, help="greyscale image: 1 = stiff hair (primvars:fur:stiffness)"),
+            gravity: Optional[str] = typer.Option(None, help="gravity 'x y z' (world; length = bend at the tip, radians)"),
+            wind: Optional[str] = typer.Option(None, help="wind 'x y z' (world; like gravity)"),
+            gustiness: Optional[float] = typer.Option(None, help="wind gustiness, 0..1 (default 0: steady)"),
+            wind_frequency: Optional[float] = typer.Option(None, help="wind gusts per second (default 1)"),
+            stiffness_map: Optional[Path] = typer.Option(None, help="greyscale image over st: 1 = stiff hair"),
             no_animation: bool = typer.Option(False, "--no-animation", help="drop skinned/deforming animation"),
             json_out: Optional[Path] = typer.Option(None, "--json", help="write the report as JSON here")):
     """Convert a mesh into a fur-ready USD asset."""
-    from .convert import ConvertOptions
     from .convert import convert as run_convert
+    from .options import options_from_mapping
     try:
-        opts = ConvertOptions(name=name, preset=preset_name, overrides=_parse_sets(sets),
-                              preset_files=tuple(presets_file or ()), tile_size=tile_size,
-                              fur_length=fur_length, clean=not no_clean, force_xatlas=xatlas,
-                              colour_space=colour_space, target_space=target_space,
-                              density_map=str(density_map) if density_map else None,
-                              fur_color=_parse_colour(fur_color), up_axis=up_axis,
-                              meters_per_unit=meters_per_unit, usdz=usdz, prims=prims,
-                              drop_bald_fins=drop_bald_fins, density=density,
-                              gravity=_vec3(gravity, "--gravity"), wind=_vec3(wind, "--wind"),
-                              wind_gustiness=gustiness, wind_frequency=wind_frequency,
-                              stiffness_map=str(stiffness_map) if stiffness_map else None,
-                              animation=not no_animation)
+        opts = options_from_mapping({
+            "name": name, "preset": preset_name, "set": sets, "presets": presets_file, "tile_size": tile_size,
+            "fur_length": fur_length, "clean": not no_clean, "xatlas": xatlas, "albedo_colorspace": colour_space,
+            "working_colorspace": target_space, "density_map": density_map, "fur_color": fur_color,
+            "density": density, "up_axis": up_axis, "meters_per_unit": meters_per_unit, "usdz": usdz,
+            "prims": prims, "drop_bald_fins": drop_bald_fins, "gravity": gravity, "wind": wind,
+            "gustiness": gustiness, "wind_frequency": wind_frequency, "stiffness_map": stiffness_map,
+            "animation": not no_animation})
         prog, tick, done = _stage_progress()
         with prog:
             rep = run_convert(input, output, opts, progress=tick)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -13,42 +13,15 @@ from .colour import load_albedo
 from .errors import InputError
 from .fins import bald_fins
 from .fsutil import staged_dir
+from .furapi import FurParams
 from .furtex import preset, synthesize
 from .geometry import build_geometry, default_tile_size
 from .ingest import load, safe_name
+from .options import ConvertOptions
 from .params import GeometryParams
-from .usdwrite import AssetMesh, FurValues, package_usdz, write_asset
+from .usdwrite import AssetMesh, package_usdz, write_asset
 
-
-@dataclass(frozen=True)
-class ConvertOptions:
-    """Everything `furpipe convert` takes besides the input and the output folder."""
-
-    name: str | None = None                 # asset name (default: the input's stem)
-    preset: str = "default"
-    overrides: dict = field(default_factory=dict)
-    preset_files: tuple = ()
-    tile_size: float | None = None          # stage units; default: 1/20 of the diagonal
-    fur_length: float | None = None         # stage units; default: preset height x tile size
-    clean: bool = True
-    force_xatlas: bool = False
-    colour_space: str | None = None         # of the input albedo
-    target_space: str = "acescg"
-    density_map: str | None = None
-    fur_color: tuple | None = None
-    up_axis: str | None = None
-    meters_per_unit: float | None = None
-    usdz: bool = False
-    prims: str | None = None
-    drop_bald_fins: bool = False
-    density: float = 1.0
-    specular_exponent: float = 40.0
-    gravity: tuple = (0.0, 0.0, 0.0)       # motion (schemas/README.md): world-space bends, radians
-    wind: tuple = (0.0, 0.0, 0.0)
-    wind_gustiness: float = 0.0
-    wind_frequency: float = 1.0
-    stiffness_map: str | None = None        # greyscale image: 1 = stiff (sampled at each point's st)
-    animation: bool = True                  # carry skinned/deforming animation as time samples
+__all__ = ["ConvertOptions", "ConvertReport", "convert", "bundled_sample"]
 
 
 @dataclass
@@ -77,8 +50,7 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
     t: dict = {}
     src = Path(src)
     name = safe_name(opts.name or src.stem)
-    if not (opts.density >= 0 and np.isfinite(opts.density)):
-        raise InputError(None, f"--density must be a finite number >= 0, got {opts.density}")
+    opts.check()              # every option, before the input is read
 
     def timed(stage, fn, *a, **k):
         tick(stage)
@@ -103,12 +75,10 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
         geos.append(g)
     tile = gp.tile_size
     if not (tile > 0 and np.isfinite(tile)):
-        raise InputError(src, f"tile size must be a positive number, got {tile}")
+        raise InputError(src, f"tile size must be a positive number, got {tile}")   # a point-sized mesh
 
     overrides = dict(opts.overrides)
     if opts.fur_length is not None:
-        if not (opts.fur_length > 0 and np.isfinite(opts.fur_length)):
-            raise InputError(None, f"--fur-length must be a positive number, got {opts.fur_length}")
         overrides["height"] = opts.fur_length / tile      # so slant and curl keep their world scale
     params = preset(opts.preset, overrides, [Path(p) for p in opts.preset_files])
     fur_length = params.height * tile
@@ -116,7 +86,7 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
 
     albedos = []
     for m in meshes:
-        albedos.append(timed("colour", load_albedo, m.albedo, m.extra.get("albedo_data"),
+        albedos.append(timed("colour", load_albedo, m.albedo, m.albedo_data,
                              opts.colour_space, opts.target_space, opts.density_map,
                              opts.fur_color or (0.5, 0.4, 0.3)))
     items, mesh_info = [], []
@@ -129,9 +99,9 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
         while nm in used or nm == "Looks":
             nm += "_"
         used.add(nm)
-        samples = m.extra.get("points_samples") if opts.animation else None
-        if samples is not None and "vertex_source" in g.mesh.extra:
-            samples = (samples[0], samples[1][:, g.mesh.extra["vertex_source"]])
+        samples = m.points_samples if opts.animation else None
+        if samples is not None and g.mesh.vertex_source is not None:
+            samples = (samples[0], samples[1][:, g.mesh.vertex_source])
         if samples is not None and samples[1].shape[1:] != g.mesh.points.shape:
             samples = None
         stiff = _stiffness(g.mesh, opts.stiffness_map) if opts.stiffness_map else None
@@ -139,29 +109,19 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
         mesh_info.append({"name": nm, "source": m.source, "points": g.mesh.n_points, "faces": g.mesh.n_faces,
                           "fins": g.fins.count, "tiling": g.tiling, "fin_tiling": g.fin_tiling,
                           "uv": g.uv_report.as_dict(), "cleaning": g.clean_report.as_dict(),
-                          "albedo": a.source})
+                          "albedo": a.source, "notes": list(m.notes)})
     up = (opts.up_axis or meshes[0].up_axis).upper()
-    if up not in ("Y", "Z"):
-        raise InputError(None, f"--up-axis must be Y or Z, got {opts.up_axis}")
     mpu = opts.meters_per_unit if opts.meters_per_unit is not None else meshes[0].meters_per_unit
-    if not (mpu > 0 and np.isfinite(mpu)):
-        raise InputError(None, f"--meters-per-unit must be a positive number, got {mpu}")
     provenance = {"version": __version__, "source": src.name, "preset": opts.preset,
                   "hair": params.as_dict(), "tile_size": tile}
     out_dir = Path(out_dir)
     final = out_dir / name
     tick("usd")
     t0 = time.perf_counter()
+    fur = FurParams.defaults(length=fur_length, shell_count=params.shells, hair_radius=params.area_radius * tile,
+                             **opts.fur_values())
     with staged_dir(final, replace_whole=True) as tmp:
-        from .motion import check_motion_values
-        bad = check_motion_values(opts.gravity, opts.wind, opts.wind_gustiness, opts.wind_frequency)
-        if bad:
-            raise InputError(None, "; ".join(bad))
-        info = write_asset(tmp, name, items, tex,
-                           FurValues(fur_length, params.shells, opts.density, opts.specular_exponent,
-                                     tuple(opts.gravity), tuple(opts.wind), opts.wind_gustiness, opts.wind_frequency,
-                                     params.area_radius * tile),
-                           up, mpu, provenance)
+        info = write_asset(tmp, name, items, tex, fur, up, mpu, provenance)
         usdz = None
         if opts.usdz:
             usdz = tmp / f"{name}.usdz"

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .topology import directed_edges, edge_keys
+
 
 @dataclass(frozen=True)
 class FinData:
@@ -60,13 +62,8 @@ def build_fins(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices
     if m == 0:
         z = np.zeros((0, 2), np.int64)
         return FinData(z, z.copy(), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
-    f = np.asarray(faces, np.int64)
-    a = f.reshape(-1)
-    b = f[:, [1, 2, 0]].reshape(-1)
-    n = np.int64(max(len(points), 1))
-    key = np.minimum(a, b)
-    key *= n
-    key += np.maximum(a, b)
+    a, b = directed_edges(faces)
+    key = edge_keys(a, b, len(points))
     # One stable sort gives everything: groups of equal keys, in face order within a group.
     order = np.argsort(key, kind="stable")
     ks = key[order]

@@ -110,7 +110,7 @@ def _from_obj(p: Path) -> MeshData:
         albedo = None
     return MeshData(points=d["points"], faces=d["faces"], st=d["st"], st_indices=d["st_indices"],
                     albedo=albedo, name=safe_name(p.stem), source=str(p), up_axis="Y",
-                    meters_per_unit=0.01, extra={"notes": d["notes"], "polygons": d["polygons"]})
+                    meters_per_unit=0.01, notes=tuple(d["notes"]))
 
 
 def _from_gltf(p: Path) -> list[MeshData]:
@@ -118,20 +118,17 @@ def _from_gltf(p: Path) -> list[MeshData]:
     out = []
     for d in read_gltf(p):
         st = d["st"]
-        extra: dict = {"notes": []}
-        if d.get("samples") is not None:
-            extra["points_samples"] = d["samples"]        # (times in seconds, (T, n, 3))
-        albedo = None
+        albedo = data = None
         tex = d["texture"]
         if tex and "uri" in tex:
             albedo = tex["uri"] if Path(tex["uri"]).is_file() else None
         elif tex:
-            extra["albedo_data"] = tex["data"]
-            extra["albedo_mime"] = tex["mime"]
+            data = tex["data"]
         out.append(MeshData(points=d["points"], faces=d["faces"].astype(np.int64),
                             st=st, st_indices=None if st is None else d["faces"].astype(np.int64),
                             normals=d["normals"], albedo=albedo, name=safe_name(d["name"]),
-                            source=f"{p}:{d['name']}", up_axis="Y", meters_per_unit=1.0, extra=extra))
+                            source=f"{p}:{d['name']}", up_axis="Y", meters_per_unit=1.0, albedo_data=data,
+                            points_samples=d.get("samples")))
     return out
 
 
@@ -235,5 +232,4 @@ def _from_meshlab(p: Path) -> MeshData:
         st, st_idx = np.asarray(d["t"], np.float64), faces.copy()
     albedo = _pair_texture(p) if st is not None else None
     return MeshData(points=pts, faces=faces, st=st, st_indices=st_idx, albedo=albedo,
-                    name=safe_name(p.stem), source=str(p), up_axis="Y", meters_per_unit=0.01,
-                    extra={"notes": []})
+                    name=safe_name(p.stem), source=str(p), up_axis="Y", meters_per_unit=0.01)

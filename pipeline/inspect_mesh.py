@@ -17,7 +17,7 @@ def inspect_mesh(mesh: MeshData) -> dict:
     f, n = mesh.faces, mesh.n_points
     out: dict = {"name": mesh.name, "source": mesh.source, "points": n, "faces": mesh.n_faces,
                  "bbox_diagonal": bbox_diagonal(mesh.points), "up_axis": mesh.up_axis,
-                 "albedo": mesh.albedo or ("embedded" if "albedo_data" in mesh.extra else None)}
+                 "albedo": mesh.albedo or ("embedded" if mesh.albedo_data is not None else None)}
     if mesh.n_faces == 0:
         out.update(components=0, edges=0, boundary_edges=0, boundary_loops=0, nonmanifold_edges=0,
                    degenerate_faces=0, uv={"status": "none"}, fins=0, cleaning=[])

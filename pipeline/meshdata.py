@@ -33,6 +33,14 @@ class MeshData:
     up_axis : str
         "Y" or "Z".
     meters_per_unit : float
+    albedo_data : bytes or None
+        An embedded albedo image (glTF buffers), when there is no file.
+    points_samples : (times (T,) float64 seconds, points (T, n, 3) float64) or None
+        A deforming or skinned mesh's animation, baked.
+    vertex_source : (n,) int64 or None
+        For each point, the input point it came from (cleaning welds and reorders points).
+    notes : tuple of str
+        What the reader noticed and worked around, for the report.
     """
 
     points: np.ndarray
@@ -45,7 +53,10 @@ class MeshData:
     source: str = ""
     up_axis: str = "Y"
     meters_per_unit: float = 0.01
-    extra: dict = field(default_factory=dict, compare=False)
+    albedo_data: bytes | None = field(default=None, compare=False, repr=False)
+    points_samples: tuple | None = field(default=None, compare=False, repr=False)
+    vertex_source: np.ndarray | None = field(default=None, compare=False, repr=False)
+    notes: tuple = ()
 
     def __post_init__(self):
         check_mesh_arrays(self)

@@ -6,27 +6,34 @@ the fur length from the root; the bend grows with height.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+
+from . import furapi as fa
 
 MAX_BEND = 1.5     # radians at the tip, as in the shader
 
 
+def _fallback(name):
+    return field(default_factory=lambda: fa.fallback(name))
+
+
 @dataclass(frozen=True)
 class MotionParams:
-    """FurAPI's motion attributes (world space); the fallbacks mean still."""
+    """FurAPI's motion attributes (world space), defaulting to the schema's fallbacks (still)."""
 
-    gravity: tuple = (0.0, 0.0, 0.0)
-    wind: tuple = (0.0, 0.0, 0.0)
-    gustiness: float = 0.0
-    frequency: float = 1.0
+    gravity: tuple = _fallback(fa.GRAVITY)
+    wind: tuple = _fallback(fa.WIND)
+    gustiness: float = _fallback(fa.WIND_GUSTINESS)
+    frequency: float = _fallback(fa.WIND_FREQUENCY)
     wind_scale: float = 1.0       # 1 / gust wavelength, per stage unit
     time: float = 0.0             # seconds
 
-    @property
-    def still(self) -> bool:
-        return not (np.any(self.gravity) or np.any(self.wind))
+    @classmethod
+    def of(cls, p: "fa.FurParams", wind_scale: float = 1.0, time: float = 0.0) -> "MotionParams":
+        """The motion a prim's FurParams describe."""
+        return cls(p.gravity, p.wind, p.wind_gustiness, p.wind_frequency, wind_scale, time)
 
 
 def _bend(n, object_pos, stiffness, m: MotionParams):
@@ -60,16 +67,16 @@ def fur_offset(n, h, length, object_pos, stiffness, m: MotionParams) -> np.ndarr
 def check_motion_values(gravity, wind, gustiness, frequency, stiffness=None) -> list[str]:
     """Problems with motion parameters, as messages (the validator's MotionParams rule)."""
     out = []
-    for name, v in (("fur:gravity", gravity), ("fur:wind", wind)):
+    for name, v in ((fa.GRAVITY, gravity), (fa.WIND, wind)):
         if v is not None and not np.isfinite(np.asarray(v, np.float64)).all():
             out.append(f"{name} = {tuple(v)}: expected finite numbers")
     if gustiness is not None and not (np.isfinite(gustiness) and 0 <= gustiness <= 1):
-        out.append(f"fur:windGustiness = {gustiness}: expected 0..1")
+        out.append(f"{fa.WIND_GUSTINESS} = {gustiness}: expected 0..1")
     if frequency is not None and not (np.isfinite(frequency) and frequency >= 0):
-        out.append(f"fur:windFrequency = {frequency}: expected a finite number >= 0")
+        out.append(f"{fa.WIND_FREQUENCY} = {frequency}: expected a finite number >= 0")
     if stiffness is not None:
         s = np.asarray(stiffness, np.float64)
         bad = ~np.isfinite(s) | (s < 0) | (s > 1)
         if bad.any():
-            out.append(f"primvars:fur:stiffness: {int(bad.sum())} value(s) outside 0..1 or not finite")
+            out.append(f"{fa.primvar_attr(fa.STIFFNESS)}: {int(bad.sum())} value(s) outside 0..1 or not finite")
     return out

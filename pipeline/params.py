@@ -21,8 +21,11 @@ class Tolerances:
     # Division guard for unit vectors: a vector shorter than this (relative to its scale) has no
     # direction and takes a documented fallback instead of being normalized.
     tiny: float = 1e-300
-    # du/dv agreement with its formula (relative), used by tests and the validator.
+    # du/dv agreement with its formula (relative): as computed (float64), and as stored in an
+    # asset (float32 arrays, against the formula from float32 points and st).
     dudv_rtol: float = 1e-6
+    dudv_stored_rtol: float = 1e-4
+    float32_eps: float = 1e-6            # float32 rounding, relative to the magnitude rounded
 
 
 TOL = Tolerances()
@@ -36,4 +39,3 @@ class GeometryParams:
     weld_relative: float = TOL.weld_relative
     tile_size: float | None = None        # world size of one fur tile (stage units); None: 1/20 of the diagonal
     force_xatlas: bool = False            # ignore input st and unwrap anyway
-    drop_bald_fins: bool = False          # drop fins whose both ends have density 0

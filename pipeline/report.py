@@ -75,16 +75,14 @@ def _texture_previews(asset_root: str) -> list[str]:
 
     from .furtex.io import contact_sheet
     from .preview.render import write_png
-    from .preview.scene import UsdSceneDelegate
-    from .validate.run import open_stage, resolve_asset
+    from .asset import fur_prims, open_asset, read_fur_textures
     out = []
     try:
-        stage = open_stage(resolve_asset(asset_root))
-        scene = UsdSceneDelegate(stage)
-        paths = scene.fur_meshes()
-        if not paths:
+        _, stage = open_asset(asset_root)
+        prims = fur_prims(stage)
+        if not prims:
             return out
-        tex = scene.get_textures(paths[0])
+        tex = read_fur_textures(prims[0])
     except Exception as ex:  # noqa: BLE001 - a broken asset still gets its page
         return [f'<p class="muted">Texture previews unavailable: {e(str(ex)[:200])}</p>']
     with tempfile.TemporaryDirectory() as tmp:

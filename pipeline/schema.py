@@ -52,18 +52,6 @@ def require_schema() -> None:
         raise RuntimeError(f"FurAPI schema is not registered: {_state['error']}")
 
 
-def fallbacks() -> dict:
-    """Fallback values of FurAPI's attributes, read from USD's schema registry."""
-    from pxr import Usd
-    require_schema()
-    defn = Usd.SchemaRegistry().FindAppliedAPIPrimDefinition(SCHEMA_NAME)
-    out = {}
-    for name in defn.GetPropertyNames():
-        v = defn.GetAttributeFallbackValue(name)
-        out[str(name)] = v if v is None or isinstance(v, (int, float)) else None   # scalars only
-    return out
-
-
 def regenerate(out_dir: Path, source: Path | None = None) -> list[Path]:
     """Run usd-core's usdGenSchema on schema.usda and resolve plugInfo.json's placeholders.
 

@@ -33,6 +33,44 @@ def triangulate_polygons(counts: np.ndarray, indices: np.ndarray) -> tuple[np.nd
     return corners, poly_of_tri
 
 
+def edge_keys(a: np.ndarray, b: np.ndarray, n_points: int) -> np.ndarray:
+    """(k,) int64 key of each undirected edge (a, b): min * n + max, the same for (b, a).
+
+    The one encoding every stage uses (unique edges, fins, the validator's fin checks), so keys
+    from different stages compare. n_points must exceed every index.
+    """
+    n = np.int64(max(n_points, 1))
+    a = np.asarray(a, np.int64)
+    b = np.asarray(b, np.int64)
+    key = np.minimum(a, b)
+    key *= n
+    key += np.maximum(a, b)
+    return key
+
+
+def directed_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(3m,) int64 start and end points of each face's edges; row 3f + c runs from corner c to c + 1."""
+    f = np.asarray(faces, np.int64)
+    return f.reshape(-1), f[:, [1, 2, 0]].reshape(-1)
+
+
+def st_gradients(points: np.ndarray, faces: np.ndarray, st_tri: np.ndarray):
+    """Per-triangle world offsets per unit of s and of t (dP/ds, dP/dt), (m, 3) float64 each.
+
+    st_tri : (m, 3, 2) the corners' st. A triangle whose st area is under TOL.uv_zero_area has
+    no gradient: both are 0 there (callers take their own fallback), never a division by ~0.
+    """
+    from .params import TOL
+    p = points[faces]
+    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    d1, d2 = st_tri[:, 1] - st_tri[:, 0], st_tri[:, 2] - st_tri[:, 0]
+    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
+    r = np.divide(1.0, det, out=np.zeros_like(det), where=np.abs(det) > TOL.uv_zero_area)
+    dPds = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * r[:, None]
+    dPdt = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * r[:, None]
+    return dPds, dPdt
+
+
 def unique_edges(faces: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarray]:
     """Unique undirected edges of a triangle mesh.
 
@@ -43,13 +81,8 @@ def unique_edges(faces: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarr
     inverse : (3m,) int64
         Unique-edge index of each directed edge; row 3f + c is face f's edge from corner c to c + 1.
     """
-    f = np.asarray(faces, np.int64)
-    a = f.reshape(-1)
-    b = f[:, [1, 2, 0]].reshape(-1)
     n = np.int64(max(n_points, 1))
-    key = np.minimum(a, b)
-    key *= n
-    key += np.maximum(a, b)
+    key = edge_keys(*directed_edges(faces), n_points)
     order = np.argsort(key, kind="stable")   # one sort; cheaper than np.unique's sort + extras
     ks = key[order]
     new = np.empty(len(ks), bool)

@@ -157,7 +157,5 @@ def _read_usd_meshes(path: Path, prims: str | None = None) -> list[MeshData]:
         out.append(MeshData(points=pts_w, faces=faces, st=st, st_indices=st_idx, albedo=albedo,
                             name=prim.GetName(), source=f"{path}:{ppath}",
                             up_axis=str(up), meters_per_unit=float(mpu),
-                            extra={"notes": [], "prim_path": ppath, "usd_layer": str(path),
-                                   "face_vertex_counts": counts,
-                                   **({"points_samples": samples} if samples is not None else {})}))
+                            points_samples=samples))
     return out

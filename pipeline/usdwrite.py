@@ -2,11 +2,12 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
+from . import furapi as fa
 from .colour import Albedo, write_albedo
 from .furtex import FurTextures
 from .furtex.io import write_fins, write_shells
@@ -15,20 +16,6 @@ from .topology import bbox_diagonal
 
 FAR_ORIGIN = 100.0      # recentre a mesh whose centre is farther than this x its diagonal from the origin
 
-
-@dataclass(frozen=True)
-class FurValues:
-    """Per-asset fur attribute values (stage units)."""
-
-    length: float
-    shell_count: int
-    density: float = 1.0
-    specular_exponent: float = 40.0
-    gravity: tuple = (0.0, 0.0, 0.0)       # motion additions: see schemas/README.md
-    wind: tuple = (0.0, 0.0, 0.0)
-    wind_gustiness: float = 0.0
-    wind_frequency: float = 1.0
-    hair_radius: float = 0.0               # fur:hairRadius: see schemas/README.md
 
 FPS = 24.0      # time codes per second of assets with baked animation
 
@@ -46,12 +33,6 @@ class AssetMesh:
 class AssetInfo:
     root: Path
     files: list[str] = field(default_factory=list)
-
-
-def _fallbacks() -> dict:
-    """FurAPI fallbacks, from the registered schema (the contract's values)."""
-    from .schema import fallbacks
-    return fallbacks()
 
 
 def _local_origin(points: np.ndarray) -> np.ndarray | None:
@@ -82,12 +63,12 @@ def _define_mesh(stage, path: str, am: AssetMesh, albedo_file: str, looks: str):
             mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(q), tc)
             ext.Set(Vt.Vec3fArray.FromNumpy(np.stack([q.min(axis=0), q.max(axis=0)])), tc)
     if am.stiffness is not None:
-        sp = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("fur:stiffness", Sdf.ValueTypeNames.FloatArray, UsdGeom.Tokens.vertex)
+        sp = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(fa.STIFFNESS, Sdf.ValueTypeNames.FloatArray, UsdGeom.Tokens.vertex)
         sp.Set(Vt.FloatArray.FromNumpy(am.stiffness.astype(np.float32)))
     mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)   # polygonal: fur sits on these triangles
     if origin is not None:
         mesh.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*map(float, origin)))
-    pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray,
+    pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(fa.ST, Sdf.ValueTypeNames.TexCoord2fArray,
                                                  UsdGeom.Tokens.faceVarying)
     pv.Set(Vt.Vec2fArray.FromNumpy(m.st.astype(np.float32)))
     pv.SetIndices(Vt.IntArray.FromNumpy(m.st_indices.reshape(-1).astype(np.int32)))
@@ -98,7 +79,7 @@ def _define_mesh(stage, path: str, am: AssetMesh, albedo_file: str, looks: str):
     surf.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(0.8)
     reader = UsdShade.Shader.Define(stage, f"{mat.GetPath()}/StReader")
     reader.CreateIdAttr("UsdPrimvarReader_float2")
-    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("st")
+    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set(fa.ST)
     tex = UsdShade.Shader.Define(stage, f"{mat.GetPath()}/Albedo")
     tex.CreateIdAttr("UsdUVTexture")
     f = tex.CreateInput("file", Sdf.ValueTypeNames.Asset)
@@ -113,47 +94,18 @@ def _define_mesh(stage, path: str, am: AssetMesh, albedo_file: str, looks: str):
     return mesh
 
 
-def _author_fur(prim, am: AssetMesh, fur: FurValues, albedo_file: str, fb: dict) -> None:
-    """FurAPI and its attributes; values equal to the schema's fallback are not written."""
-    from pxr import Sdf, Vt
-    prim.AddAppliedSchema("FurAPI")      # works with or without the schema registered
+def _author_fur(prim, am: AssetMesh, fur: fa.FurParams, albedo_file: str) -> None:
+    """FurAPI, its attributes (values equal to the schema's fallback are not written), the
+    texture paths and the fin arrays."""
+    prim.AddAppliedSchema(fa.API)
     g = am.geometry
-    T = Sdf.ValueTypeNames
-
-    def put(name, typ, value):
-        ref = fb.get(name)
-        if ref is not None and np.isclose(float(ref), float(value), rtol=1e-7, atol=0):
-            return None
-        a = prim.CreateAttribute(name, typ, custom=False)
-        a.Set(value)
-        return a
-
-    put("fur:length", T.Float, float(fur.length))
-    put("fur:shellCount", T.Int, int(fur.shell_count))
-    put("fur:tiling", T.Float, float(g.tiling))
-    put("fur:finTiling", T.Float, float(g.fin_tiling))
-    put("fur:density", T.Float, float(fur.density))
-    put("fur:specularExponent", T.Float, float(fur.specular_exponent))
-    put("fur:windGustiness", T.Float, float(fur.wind_gustiness))
-    put("fur:windFrequency", T.Float, float(fur.wind_frequency))
-    put("fur:hairRadius", T.Float, float(fur.hair_radius))
-    for name, vec in (("fur:gravity", fur.gravity), ("fur:wind", fur.wind)):
-        if any(float(x) != 0.0 for x in vec):       # (0, 0, 0) is the fallback: still
-            prim.CreateAttribute(name, T.Vector3f, custom=False).Set(tuple(float(x) for x in vec))
-    for name, path in (("fur:shellTexture", "./textures/shells.exr"), ("fur:finTexture", "./textures/fins.exr")):
-        prim.CreateAttribute(name, T.Asset, custom=False).Set(Sdf.AssetPath(path))
-    alb = prim.CreateAttribute("fur:albedoTexture", T.Asset, custom=False)
-    alb.Set(Sdf.AssetPath(albedo_file))
-    alb.SetColorSpace(am.albedo.colour_space)
-    fins = g.fins
-    prim.CreateAttribute("fur:finEdges", T.Int2Array, custom=False).Set(Vt.Vec2iArray.FromNumpy(fins.edges.astype(np.int32)))
-    prim.CreateAttribute("fur:finFaces", T.Int2Array, custom=False).Set(Vt.Vec2iArray.FromNumpy(fins.faces.astype(np.int32)))
-    prim.CreateAttribute("fur:finSt", T.TexCoord2fArray, custom=False).Set(Vt.Vec2fArray.FromNumpy(fins.st.astype(np.float32)))
-    prim.CreateAttribute("fur:finAlbedoDuDv", T.Float2Array, custom=False).Set(
-        Vt.Vec2fArray.FromNumpy(fins.albedo_dudv.astype(np.float32)))
+    replace(fur, tiling=float(g.tiling), fin_tiling=float(g.fin_tiling)).write(prim)
+    fa.write_textures(prim, "./textures/shells.exr", "./textures/fins.exr", albedo_file, am.albedo.colour_space)
+    f = g.fins
+    fa.FinArrays(f.edges, f.faces, f.st, f.albedo_dudv).write(prim)
 
 
-def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextures, fur: FurValues,
+def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextures, fur: fa.FurParams,
                 up_axis: str, meters_per_unit: float, provenance: dict) -> AssetInfo:
     """Write the whole asset into `folder` (a fresh, empty folder: the caller stages it).
 
@@ -194,9 +146,8 @@ def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextur
     geo.pseudoRoot.SetInfo("metersPerUnit", float(meters_per_unit))
 
     stage.SetEditTarget(Usd.EditTarget(furl))
-    fb = _fallbacks_or_contract()
     for am, mesh, alb in zip(meshes, prims, albedo_files):
-        _author_fur(stage.OverridePrim(mesh.GetPath()), am, fur, alb, fb)
+        _author_fur(stage.OverridePrim(mesh.GetPath()), am, fur, alb)
     furl.defaultPrim = name
 
     stage.SetEditTarget(Usd.EditTarget(root))
@@ -212,17 +163,6 @@ def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextur
         layer.Save()
     files = sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
     return AssetInfo(root_path, files)
-
-
-CONTRACT_FALLBACKS = {"fur:length": 0.02, "fur:shellCount": 16, "fur:tiling": 8.0, "fur:density": 1.0,
-                      "fur:specularExponent": 40.0}
-
-
-def _fallbacks_or_contract() -> dict:
-    try:
-        return _fallbacks()
-    except RuntimeError:
-        return dict(CONTRACT_FALLBACKS)
 
 
 def package_usdz(root: Path, usdz: Path) -> None:

@@ -34,11 +34,13 @@ def test_schema_regeneration_gives_no_diff(tmp_path):
 def test_schema_registered_on_import_with_fallbacks():
     from pxr import Tf
 
-    from furpipe.schema import TYPE_NAME, fallbacks
+    from furpipe import furapi as fa
+    from furpipe.schema import TYPE_NAME
     assert Tf.Type.FindByName(TYPE_NAME)
-    fb = fallbacks()
-    assert fb["fur:length"] == pytest.approx(0.02) and fb["fur:shellCount"] == 16
-    assert fb["fur:tiling"] == 8 and fb["fur:density"] == 1 and fb["fur:specularExponent"] == 40
+    fb = fa.FurParams.defaults()                  # read from the registered schema, not copied
+    assert fb.length == pytest.approx(0.02) and fb.shell_count == 16 and fb.fin_tiling is None
+    assert fb.tiling == 8 and fb.density == 1 and fb.specular_exponent == 40
+    assert fb.gravity == (0, 0, 0) and fb.wind_frequency == 1 and fb.hair_radius == 0
 
 
 def test_late_registration_is_a_clear_error():
@@ -248,7 +250,7 @@ def test_usd_input_selected_prims(tmp_path):
 
 
 @pytest.mark.parametrize("args,msg", [
-    (["missing.obj"], "no such file"), (["x.obj", "--tile-size", "-1"], "tile size"),
+    (["missing.obj"], "no such file"), (["x.obj", "--tile-size", "-1"], "--tile-size"),
     (["x.obj", "--fur-length", "0"], "fur-length"), (["x.obj", "--albedo-colorspace", "bogus"], "colour space"),
     (["x.obj", "--fur-color", "1 2"], "three numbers"), (["x.obj", "--up-axis", "W"], "Y or Z"),
     (["x.obj", "--set", "hairs=0"], "hairs"),

@@ -13,7 +13,8 @@ from furpipe.errors import InputError
 from furpipe.furtex import FIN_CHANNELS, SHELL_CHANNELS, HairParams, preset, synthesize
 from furpipe.furtex.fill import fill_holes, fill_pushpull, mip_chain, mip_direction_error
 from furpipe.furtex.hairs import generate, wrap_delta
-from furpipe.furtex.io import read_fins, read_shells, write_fins, write_shells
+from furpipe.asset import read_image
+from furpipe.furtex.io import write_fins, write_shells
 from furpipe.furtex.raster import fin_texture, shell_layers
 
 C = {c: i for i, c in enumerate(SHELL_CHANNELS)}
@@ -182,8 +183,8 @@ def test_exr_round_trip_by_channel_name(tmp_path, curly):
     import OpenImageIO as oiio
     write_shells(tmp_path / "shells.exr", curly.shells)
     write_fins(tmp_path / "fins.exr", curly.fins)
-    s = read_shells(tmp_path / "shells.exr")
-    f = read_fins(tmp_path / "fins.exr")
+    s = read_image(str(tmp_path / "shells.exr")).require().channels(SHELL_CHANNELS)
+    f = read_image(str(tmp_path / "fins.exr")).require().channels(FIN_CHANNELS)[0]
     assert s.shape == curly.shells.shape and f.shape == curly.fins.shape
     np.testing.assert_allclose(s, curly.shells, atol=2e-3, rtol=1e-3)     # half floats
     inp = oiio.ImageInput.open(str(tmp_path / "shells.exr"))
@@ -229,7 +230,7 @@ def test_cli_writes_textures_and_contact_sheet(tmp_path):
     assert r.returncode == 0, r.stderr
     assert {p.name for p in out.iterdir()} == {"shells.exr", "fins.exr", "contact_sheet.png", "hair_params.json"}
     assert json.loads((out / "hair_params.json").read_text())["hairs"] == 2000
-    assert read_shells(out / "shells.exr").shape == (4, 64, 64, 8)
+    assert read_image(str(out / "shells.exr")).require().channels(SHELL_CHANNELS).shape == (4, 64, 64, 8)
 
 
 def test_fin_texture_roots_at_the_bottom():

@@ -64,7 +64,7 @@ def test_obj_keeps_seams_and_pairs_texture():
 
 def test_gltf_flips_t_and_reads_embedded_texture():
     fox = load(shared("Fox.glb"))[0]
-    assert "albedo_data" in fox.extra and fox.extra["albedo_data"][:4] == b"\x89PNG"
+    assert fox.albedo_data is not None and fox.albedo_data[:4] == b"\x89PNG"
     g = build_geometry(fox)
     assert g.mesh.n_points == 290   # welded: closes the unindexed triangles
     assert g.clean_report.orientable

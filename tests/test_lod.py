@@ -79,7 +79,7 @@ def test_oblique_correction_keeps_coverage_across_shell_counts(ctx, torus_asset)
     from furpipe.preview.gl import RenderOptions
     from furpipe.preview.render import Renderer
     r = Renderer(torus_asset, ctx=ctx)
-    assert r.index.prims[next(iter(r.index.prims))].params["hair_radius"] > 0
+    assert r.index.prims[next(iter(r.index.prims))].params.hair_radius > 0
     cam = r.default_camera(azimuth=30.0, elevation=35.0)
     skin = r.render(cam, (128, 128), RenderOptions(fur=False), background=None)[..., 3]
     region = skin > 0.5                                # over the body, where the fur hides the skin

@@ -138,6 +138,35 @@ def test_density_zero_is_bald_and_half_halves_the_hairs(ctx, plane):
     assert 0.3 < ratio < 0.7, ratio
 
 
+def test_zero_values_are_values_in_the_renderer(ctx, plane):
+    """fur:density = 0 draws no fur; fur:windFrequency = 0 freezes the gusts (neither is taken
+    for its fallback, 1)."""
+    from pxr import Gf
+
+    from furpipe import furapi as fa
+    from furpipe.preview.camera import Camera
+    from furpipe.preview.gl import RenderOptions
+    r = renderer(ctx, plane)
+    cam = Camera(np.array([0.5, 0.5, 2.0]), np.array([0.5, 0.5, 0.0]), np.array([0.0, 1.0, 0.0]), 30.0, 0.1, 10)
+    opts = RenderOptions(shells=4)
+    skin = r.render(cam, (96, 96), RenderOptions(fur=False), background=None)
+    prim = [p for p in r.stage.Traverse() if p.GetTypeName() == "Mesh"][0]
+    prim.GetAttribute(fa.WIND).Set(Gf.Vec3f(1.2, 0.0, 0.0))
+    prim.GetAttribute(fa.WIND_GUSTINESS).Set(1.0)
+
+    def at(tc):
+        r.set_time(tc)
+        return r.render(cam, (96, 96), opts, background=None)
+    assert np.abs(at(0.0) - at(9.0)).max() > 0.05            # frequency 1: the gusts move the fur
+    prim.GetAttribute(fa.WIND_FREQUENCY).Set(0.0)
+    np.testing.assert_array_equal(at(0.0), at(9.0))           # frequency 0: still in time
+    fur = lambda img: (np.abs(img[..., :3] - skin[..., :3]).sum(-1) > 0.01)[16:80, 52:80].mean()  # noqa: E731
+    assert fur(at(0.0)) > 0.15                                # ... with fur drawn (right half: density 1)
+    prim.GetAttribute(fa.DENSITY).Set(0.0)
+    assert fur(at(0.0)) < 0.003                               # bald: only the last hair of a tile may pass
+    assert r.index.prims[str(prim.GetPath())].params.density == 0.0
+
+
 def test_far_from_origin_renders_like_near(ctx, tmp_path):
     from furpipe.preview.camera import frame_bounds
     t = torus(24, 12, name="t")
@@ -193,7 +222,7 @@ def test_fur_length_is_a_uniform_in_the_gl_delegate(ctx, assets):
     cam = r.default_camera()
     a = r.render(cam, (96, 96))
     stage_prim = r.stage.GetPrimAtPath(prim.path)
-    stage_prim.GetAttribute("fur:length").Set(prim.params["length"] * 3)
+    stage_prim.GetAttribute("fur:length").Set(prim.params.length * 3)
     b = r.render(cam, (96, 96))
     assert {k: bb.glo for k, bb in prim.buf.items()} == ids        # no buffer replaced
     assert np.abs(a - b).mean() > 1e-3                              # and the fur grew

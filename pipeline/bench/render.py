@@ -58,7 +58,7 @@ def main(argv=None) -> None:
         # fur length changing every frame: a uniform, against CPU extrusion + upload of every shell
         prim = next(iter(r.index.prims.values()))
         n = 16
-        base = prim.params["length"]
+        base = prim.params.length
         lengths = base * (1 + 0.5 * np.sin(np.arange(a.frames + 2)))
         opts = RenderOptions(shells=n)
         holder = {}
@@ -109,12 +109,14 @@ def main(argv=None) -> None:
 
         # animation against the static frame: wind (uniforms only), and a skinned Fox (points per frame)
         from pxr import Gf
+
+        from furpipe import furapi as fa
         r = Renderer(asset)
         cam = r.default_camera(azimuth=150.0)
         static = _median_frame(r, cam, size, RenderOptions(), a.frames)
         mesh = [q for q in r.stage.Traverse() if q.GetTypeName() == "Mesh"][0]
-        mesh.GetAttribute("fur:wind").Set(Gf.Vec3f(0.6, 0.0, 0.3))
-        mesh.GetAttribute("fur:windGustiness").Set(0.8)
+        mesh.GetAttribute(fa.WIND).Set(Gf.Vec3f(0.6, 0.0, 0.3))
+        mesh.GetAttribute(fa.WIND_GUSTINESS).Set(0.8)
         windy = _median_frame(r, cam, size, RenderOptions(), a.frames)
         r.release()
         rows = [("static (spot)", static, 1.0), ("wind and gusts (spot, uniforms only)", windy, windy / static)]

@@ -1,4 +1,5 @@
-"""Fur textures on disk, through OpenImageIO: shells.exr (one part per layer), fins.exr.
+"""Writing the fur textures through OpenImageIO: shells.exr (one part per layer), fins.exr
+(furpipe.asset reads them).
 
 EXR sorts channel names, so channels are always looked up by name. Values are written as half
 floats: thinning then has about 2048 steps near 1, finer than any density map it is compared to.
@@ -9,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
 from .raster import FIN_CHANNELS, SHELL_CHANNELS
 
 
@@ -55,54 +55,6 @@ def write_fins(path: Path, fins: np.ndarray, half: bool = True) -> None:
             raise OSError(f"{path}: cannot write ({out.geterror()})")
     finally:
         out.close()
-
-
-def _read_part(inp, path, want) -> np.ndarray:
-    import OpenImageIO as oiio
-    spec = inp.spec()
-    names = list(spec.channelnames)
-    missing = [c for c in want if c not in names]
-    if missing:
-        raise InputError(path, f"part '{spec.getattribute('name') or inp.current_subimage()}' lacks "
-                               f"channel(s) {', '.join(missing)} (has {', '.join(names)})")
-    px = inp.read_image(oiio.FLOAT)
-    if px is None:
-        from ..errors import oiio_error
-        raise InputError(path, f"cannot read pixels ({oiio_error()})")
-    px = np.asarray(px).reshape(spec.height, spec.width, spec.nchannels)
-    return px[..., [names.index(c) for c in want]]
-
-
-def read_shells(path: Path) -> np.ndarray:
-    """(L, H, W, 8) float32 in SHELL_CHANNELS order, one layer per part."""
-    import OpenImageIO as oiio
-    from ..errors import oiio_error
-    inp = oiio.ImageInput.open(str(path))
-    if inp is None:
-        raise InputError(path, f"not a readable image ({oiio_error()})")
-    try:
-        layers, k = [], 0
-        while inp.seek_subimage(k, 0):
-            layers.append(_read_part(inp, path, SHELL_CHANNELS))
-            k += 1
-    finally:
-        inp.close()
-    if not layers or len({x.shape for x in layers}) != 1:
-        raise InputError(path, "shell parts are missing or differ in size")
-    return np.stack(layers)
-
-
-def read_fins(path: Path) -> np.ndarray:
-    """(H, W, 7) float32 in FIN_CHANNELS order."""
-    import OpenImageIO as oiio
-    from ..errors import oiio_error
-    inp = oiio.ImageInput.open(str(path))
-    if inp is None:
-        raise InputError(path, f"not a readable image ({oiio_error()})")
-    try:
-        return _read_part(inp, path, FIN_CHANNELS)
-    finally:
-        inp.close()
 
 
 def contact_sheet(layers: np.ndarray, fins: np.ndarray, path: Path, max_layers: int = 8) -> None:

@@ -12,10 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..furapi import FIN_CHANNELS, SHELL_CHANNELS   # the contract's channel order
 from .hairs import Hairs, centre_and_tangent, wrap_delta
-
-SHELL_CHANNELS = ("dir.x", "dir.y", "dir.z", "opacity", "src.s", "src.t", "thinning", "coverage")
-FIN_CHANNELS = ("dir.x", "dir.y", "dir.z", "opacity", "src.u", "thinning", "coverage")
 
 
 def _resolve(n_pix: int, pix: np.ndarray, hid: np.ndarray) -> np.ndarray:

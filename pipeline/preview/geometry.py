@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import TOL
+from ..topology import st_gradients
 
 
 def gpu_vertices(faces: np.ndarray, st_indices: np.ndarray):
@@ -44,14 +45,7 @@ def tangent_frames(points, faces, st, st_indices, normals, vert_point, tris) -> 
     islands. A vertex whose st has no gradient (degenerate st) gets any unit T orthogonal to N.
     """
     nv = len(vert_point)
-    p = points[faces]
-    t = st[st_indices]
-    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
-    d1, d2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
-    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
-    r = np.divide(1.0, det, out=np.zeros_like(det), where=np.abs(det) > TOL.uv_zero_area)
-    sdir = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * r[:, None]
-    tdir = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * r[:, None]
+    sdir, tdir = st_gradients(points, faces, st[st_indices])
     idx = (tris.astype(np.int64)[:, :, None] * 3 + np.arange(3)).reshape(-1)
     T = np.bincount(idx, weights=np.repeat(sdir[:, None, :], 3, 1).reshape(-1), minlength=3 * nv).reshape(nv, 3)
     B = np.bincount(idx, weights=np.repeat(tdir[:, None, :], 3, 1).reshape(-1), minlength=3 * nv).reshape(nv, 3)

@@ -8,12 +8,14 @@ their precision in float32.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import IntEnum
 from importlib import resources
 
 import numpy as np
 
 from .geometry import silhouette_fins
 from .index import FurMeshPrim
+
 
 def shader_source(name: str) -> str:
     return resources.files("furpipe.shaders").joinpath(name).read_text()
@@ -41,7 +43,80 @@ class RenderOptions:
     fin_cull: bool = True            # draw only the fins near the silhouette (same image, less work)
 
 
+class Unit(IntEnum):
+    """Texture units, one per sampler the programs declare."""
+
+    ALBEDO = 0       # u_albedo: every program
+    SHELL_A = 1      # u_shell_a: dir.xyz, opacity
+    SHELL_B = 2      # u_shell_b: src.st, thinning, coverage
+    FIN_A = 3        # u_fin_a: dir.xyz, opacity
+    FIN_B = 4        # u_fin_b: src.u, thinning, coverage
+
+
+SAMPLERS = {"albedo": ("u_albedo", Unit.ALBEDO), "shell_a": ("u_shell_a", Unit.SHELL_A),
+            "shell_b": ("u_shell_b", Unit.SHELL_B), "fin_a": ("u_fin_a", Unit.FIN_A), "fin_b": ("u_fin_b", Unit.FIN_B)}
+
+
+@dataclass(frozen=True)
+class Lighting:
+    """The preview's lights: directions in camera space (right, up, towards the camera), colours
+    scene-linear. The same rig lights skin, shells, fins and the strand reference."""
+
+    key_dir: tuple = (-0.45, 0.65, 0.6)
+    key_color: tuple = (2.3, 2.2, 2.05)
+    fill_dir: tuple = (0.7, 0.05, 0.45)
+    fill_color: tuple = (0.45, 0.5, 0.6)
+    ambient: tuple = (0.14, 0.14, 0.16)
+
+    def uniforms(self, camera) -> dict:
+        """The programs' light uniforms for a camera (world-space unit directions)."""
+        r, u, f = camera.basis()
+
+        def world(d):
+            v = r * d[0] + u * d[1] - f * d[2]
+            return (v / np.linalg.norm(v)).astype(np.float32)
+        c = lambda x: np.asarray(x, np.float32)  # noqa: E731
+        return {"u_key_dir": world(self.key_dir), "u_key_color": c(self.key_color),
+                "u_fill_dir": world(self.fill_dir), "u_fill_color": c(self.fill_color),
+                "u_ambient": c(self.ambient)}
+
+
+LIGHTING = Lighting()
+
+
+def set_uniforms(prog, values: dict) -> None:
+    """Set the uniforms a program declares (others are skipped: the compiler drops unused ones)."""
+    for name, value in values.items():
+        if name in prog:
+            u = prog[name]
+            if isinstance(value, np.ndarray):
+                u.write(np.ascontiguousarray(value, np.float32).tobytes())
+            else:
+                u.value = value
+
+
+def camera_relative_model(transform: np.ndarray, eye: np.ndarray) -> np.ndarray:
+    """(4, 4) float32, GL (column-major) order: the model matrix with its translation taken
+    relative to the eye in float64, so far-away assets keep their precision in float32."""
+    m = transform.copy()
+    m[:3, 3] -= eye
+    return m.T.astype(np.float32)
+
+
+@dataclass(frozen=True)
+class Frame:
+    """What every pass of one frame shares."""
+
+    camera: object
+    size: tuple
+    opts: "RenderOptions"
+    time: float
+    common: dict             # uniforms every program takes: view-projection, eye, lights
+
+
 class GLFurMesh(FurMeshPrim):
+    """GPU resources of one fur mesh: buffers, textures and the vertex arrays over them."""
+
     def __init__(self, delegate, path):
         super().__init__(path)
         self.d = delegate
@@ -50,6 +125,7 @@ class GLFurMesh(FurMeshPrim):
         self.tex = {}
         self.vao = {}
         self.layers = 1
+        self.fins_drawn = 0
 
     def _buffer(self, key, data):
         data = np.ascontiguousarray(data)
@@ -88,34 +164,32 @@ class GLFurMesh(FurMeshPrim):
         for k in ("position", "normal", "edge_normal", "edge_dir", "stiffness"):
             self._buffer("fin_" + k, arrays[k].astype(np.float32))
 
-    def upload_textures(self, t):
+    def _texture(self, key, pixels, repeat: tuple, array: bool = False):
+        """A half-float RGBA texture (or 2D array: layers never mix in the mip chain), mipmapped."""
         ctx = self.ctx
+        data = np.ascontiguousarray(pixels).astype("f2").tobytes()
+        if array:
+            L, H, W, _ = pixels.shape
+            tx = ctx.texture_array((W, H, L), 4, data, dtype="f2")
+        else:
+            tx = ctx.texture((pixels.shape[1], pixels.shape[0]), 4, data, dtype="f2")
+        tx.build_mipmaps()
+        tx.repeat_x, tx.repeat_y = repeat
+        tx.filter = (ctx.LINEAR_MIPMAP_LINEAR, ctx.LINEAR)
+        self.tex[key] = tx
+
+    def upload_textures(self, t):
         for tx in self.tex.values():
             tx.release()
         # files are in picture order (row 0 = top, t near 1); GL's row 0 is t = 0
-        sh = np.ascontiguousarray(t["shells"][:, ::-1])
-        L, H, W, _ = sh.shape
-        self.layers = L
-        for key, sl in (("shell_a", slice(0, 4)), ("shell_b", slice(4, 8))):
-            tx = ctx.texture_array((W, H, L), 4, np.ascontiguousarray(sh[..., sl]).astype("f2").tobytes(), dtype="f2")
-            tx.build_mipmaps()
-            tx.repeat_x = tx.repeat_y = True
-            tx.filter = (ctx.LINEAR_MIPMAP_LINEAR, ctx.LINEAR)
-            self.tex[key] = tx
-        fn = np.ascontiguousarray(t["fins"][::-1])
-        fb = np.concatenate([fn[..., 4:7], np.zeros_like(fn[..., :1])], -1)
-        for key, arr in (("fin_a", fn[..., 0:4]), ("fin_b", fb)):
-            tx = ctx.texture((fn.shape[1], fn.shape[0]), 4, np.ascontiguousarray(arr).astype("f2").tobytes(), dtype="f2")
-            tx.build_mipmaps()
-            tx.repeat_x, tx.repeat_y = True, False
-            tx.filter = (ctx.LINEAR_MIPMAP_LINEAR, ctx.LINEAR)
-            self.tex[key] = tx
-        al = np.ascontiguousarray(t["albedo"][::-1])
-        tx = ctx.texture((al.shape[1], al.shape[0]), 4, al.astype("f2").tobytes(), dtype="f2")
-        tx.build_mipmaps()
-        tx.repeat_x = tx.repeat_y = False
-        tx.filter = (ctx.LINEAR_MIPMAP_LINEAR, ctx.LINEAR)
-        self.tex["albedo"] = tx
+        sh = t["shells"][:, ::-1]
+        self.layers = sh.shape[0]
+        self._texture("shell_a", sh[..., 0:4], (True, True), array=True)
+        self._texture("shell_b", sh[..., 4:8], (True, True), array=True)
+        fn = t["fins"][::-1]
+        self._texture("fin_a", fn[..., 0:4], (True, False))
+        self._texture("fin_b", np.concatenate([fn[..., 4:7], np.zeros_like(fn[..., :1])], -1), (True, False))
+        self._texture("albedo", t["albedo"][::-1], (False, False))
 
     def set_params(self, params):
         self.params = params          # uniforms, set at draw time: nothing to upload
@@ -123,7 +197,15 @@ class GLFurMesh(FurMeshPrim):
     def set_transform(self, m):
         self.transform = m
 
-    def _vaos(self):
+    def bind(self, prog, *keys) -> None:
+        """Bind this mesh's textures to their units and point the program's samplers at them."""
+        for k in keys:
+            name, unit = SAMPLERS[k]
+            self.tex[k].use(int(unit))
+            set_uniforms(prog, {name: int(unit)})
+
+    def vertex_arrays(self) -> dict:
+        """{'skin', 'shell', 'fin'?}: vertex arrays over the current buffers (made once per upload)."""
         if self.vao:
             return self.vao
         b, d = self.buf, self.d
@@ -143,6 +225,14 @@ class GLFurMesh(FurMeshPrim):
                 b["fin_index"], index_element_size=4)
         return self.vao
 
+    def select_fins(self, keep: np.ndarray) -> int:
+        """Write the index list of the fins `keep` (k,) to the front of the full-size index
+        buffer; returns the index count to draw."""
+        idx = ((keep * 4).astype(np.uint32)[:, None] + np.array([0, 1, 2, 0, 2, 3], np.uint32)).ravel()
+        self.buf["fin_index"].write(idx.tobytes())
+        self.fins_drawn = len(keep)
+        return idx.size
+
     def release(self):
         self._drop_vaos()
         for x in list(self.buf.values()) + list(self.tex.values()):
@@ -150,24 +240,22 @@ class GLFurMesh(FurMeshPrim):
         self.buf, self.tex = {}, {}
 
 
-def _set(prog, name, value):
-    if name in prog:
-        u = prog[name]
-        if isinstance(value, np.ndarray):
-            u.write(np.ascontiguousarray(value, np.float32).tobytes())
-        else:
-            u.value = value
-
-
 class ModernGLRenderDelegate:
-    """Renders fur meshes with the shell, fin and skin programs into the bound framebuffer."""
+    """Renders fur meshes with the shell, fin and skin programs into the bound framebuffer.
 
-    def __init__(self, ctx):
+    A frame is three passes: the opaque skin (depth written), the shells (one instanced draw
+    per mesh) and the fins near the silhouette, both blended premultiplied with depth writes off.
+    """
+
+    PROGRAMS = ("skin", "shell", "fin")
+
+    def __init__(self, ctx, lighting: Lighting = LIGHTING):
         self.ctx = ctx
+        self.lighting = lighting
         self.prims: list[GLFurMesh] = []
         self.prog = {}
         ctx.includes["common.glsl"] = shader_source("common.glsl")
-        for name in ("skin", "shell", "fin"):
+        for name in self.PROGRAMS:
             vs, fs = program_sources(f"{name}.glsl")
             self.prog[name] = ctx.program(vertex_shader=vs, fragment_shader=fs)
 
@@ -178,23 +266,16 @@ class ModernGLRenderDelegate:
 
     def commit_resources(self):
         for p in self.prims:
-            p._vaos()
+            p.vertex_arrays()
 
-    def lights(self, camera):
-        r, u, f = camera.basis()
-        to_cam = -f
+    def lights(self, camera) -> dict:
+        return self.lighting.uniforms(camera)
 
-        def d(x, y, z):
-            v = r * x + u * y + to_cam * z
-            return (v / np.linalg.norm(v)).astype(np.float32)
-        return {"u_key_dir": d(-0.45, 0.65, 0.6), "u_key_color": np.array([2.3, 2.2, 2.05], np.float32),
-                "u_fill_dir": d(0.7, 0.05, 0.45), "u_fill_color": np.array([0.45, 0.5, 0.6], np.float32),
-                "u_ambient": np.array([0.14, 0.14, 0.16], np.float32)}
-
+    # -- measures the passes use (public: LOD tests and the bench read them) ----------------
     @staticmethod
     def fur_length(prim, opts: RenderOptions) -> float:
         """The drawn fur length: the option's override, else fur:length."""
-        return opts.fur_length if opts.fur_length is not None else prim.params["length"]
+        return opts.fur_length if opts.fur_length is not None else prim.params.length
 
     def projected_fur_pixels(self, prim, camera, size, opts: RenderOptions) -> float:
         """The fur length in pixels at the prim's centre (the LOD measure)."""
@@ -206,7 +287,7 @@ class ModernGLRenderDelegate:
 
     def shells_for(self, prim, camera, size, opts: RenderOptions) -> int:
         """Drawn shell count: the option, or LOD from the fur's projected length in pixels."""
-        full = min(prim.params["shell_count"], prim.layers)
+        full = min(prim.params.shell_count, prim.layers)
         if opts.shells is not None:
             return int(np.clip(opts.shells, 1, full))
         if not opts.lod:
@@ -221,101 +302,103 @@ class ModernGLRenderDelegate:
         radius r) seen at angle theta covers (1 + ratio tan theta) times its cross-section, the
         disk the shell texture holds. 0 (no correction) where the hair radius is unknown."""
         length = ModernGLRenderDelegate.fur_length(prim, opts)
-        r = prim.params.get("hair_radius", 0.0)
+        r = prim.params.hair_radius
         if not (r > 0 and np.isfinite(length) and length > 0):
             return 0.0
         return float(min(2.0 * length / max(n, 1) / (np.pi * r), 1e4))
 
-    def _motion(self, p, time: float) -> dict:
+    @staticmethod
+    def motion_uniforms(p, time: float) -> dict:
         """Motion uniforms; values the validator would flag (NaN, Inf) become 'still' here, so
         a bad asset shows unmoving fur, never NaN pixels."""
         q = p.params
         vec = lambda v: np.nan_to_num(np.asarray(v, np.float32), nan=0.0, posinf=0.0, neginf=0.0)  # noqa: E731
         num = lambda v, d: float(v) if np.isfinite(v) else d  # noqa: E731
-        return {"u_gravity": vec(q.get("gravity", (0, 0, 0))), "u_wind": vec(q.get("wind", (0, 0, 0))),
-                "u_gust": float(np.clip(num(q.get("gustiness", 0.0), 0.0), 0, 1)),
-                "u_wind_freq": num(q.get("wind_frequency", 1.0), 1.0),
+        return {"u_gravity": vec(q.gravity), "u_wind": vec(q.wind),
+                "u_gust": float(np.clip(num(q.wind_gustiness, 0.0), 0, 1)),
+                "u_wind_freq": num(q.wind_frequency, 1.0),
                 "u_wind_scale": float(getattr(p, "wind_scale", 1.0)), "u_time": num(time, 0.0)}
 
-    def _fur_uniforms(self, p, opts: RenderOptions, time: float, common: dict) -> dict:
+    def fur_uniforms(self, p, frame: Frame) -> dict:
         """Uniforms the shell and fin programs share: they must place hairs identically."""
-        length = self.fur_length(p, opts)
-        return {**common, **self._motion(p, time), "u_model": p._model, "u_fur_length": float(length),
-                "u_density": float(p.params["density"]), "u_spec_exp": float(p.params["specular_exponent"])}
+        return {**frame.common, **self.motion_uniforms(p, frame.time),
+                "u_model": camera_relative_model(p.transform, frame.camera.eye),
+                "u_fur_length": float(self.fur_length(p, frame.opts)),
+                "u_density": float(p.params.density), "u_spec_exp": float(p.params.specular_exponent)}
 
+    # -- the frame ----------------------------------------------------------------------------
     def render(self, camera, size, opts: RenderOptions = RenderOptions(), time: float = 0.0) -> dict:
         """Draw every prim into the bound framebuffer at `time` (seconds, for wind gusts).
         Returns {path: shells drawn}."""
-        ctx = self.ctx
         w, h = size
         vp = camera.projection(w / h) @ camera.view_rotation()
-        common = {"u_view_proj": vp.T, "u_eye": np.zeros(3, np.float32), **self.lights(camera)}
+        frame = Frame(camera, tuple(size), opts, time,
+                      {"u_view_proj": vp.T, "u_eye": np.zeros(3, np.float32), **self.lights(camera)})
+        self.skin_pass(frame)
         drawn = {}
-        ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
-        ctx.depth_mask = True
-        ctx.disable(ctx.BLEND)
-        for p in self.prims:
-            model = p.transform.copy()
-            model[:3, 3] -= camera.eye            # camera-relative, in float64
-            p._model = model.T
-            prog = self.prog["skin"]
-            for k, v in {**common, "u_model": p._model}.items():
-                _set(prog, k, v)
-            _set(prog, "u_skin_darken", float(opts.skin_darken))
-            p.tex["albedo"].use(0)
-            _set(prog, "u_albedo", 0)
-            p._vaos()["skin"].render()
         if opts.fur:
+            ctx = self.ctx
             ctx.enable(ctx.BLEND)
             ctx.blend_func = ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA     # premultiplied
             ctx.depth_mask = False
-            for p in self.prims:
-                n = self.shells_for(p, camera, size, opts)
-                drawn[p.path] = n
-                prog = self.prog["shell"]
-                for k, v in {**self._fur_uniforms(p, opts, time, common), "u_shells": n, "u_layers": p.layers,
-                             "u_tiling": float(p.params["tiling"]),
-                             "u_slab": self.slab_ratio(p, n, opts) if opts.oblique else 0.0}.items():
-                    _set(prog, k, v)
-                p.tex["shell_a"].use(1)
-                p.tex["shell_b"].use(2)
-                p.tex["albedo"].use(0)
-                _set(prog, "u_albedo", 0)
-                _set(prog, "u_shell_a", 1)
-                _set(prog, "u_shell_b", 2)
-                ctx.enable(ctx.CULL_FACE)
-                p._vaos()["shell"].render(instances=n)
+            drawn = self.shell_pass(frame)
             if opts.fins:
-                ctx.disable(ctx.CULL_FACE)
-                for p in self.prims:
-                    if "fin" not in p._vaos():
-                        continue
-                    if opts.lod and self.projected_fur_pixels(p, camera, size, opts) < opts.lod_fin_pixels:
-                        p.fins_drawn = 0
-                        continue
-                    prog = self.prog["fin"]
-                    for k, v in {**self._fur_uniforms(p, opts, time, common),
-                                 "u_fade": np.array(opts.fin_fade, np.float32)}.items():
-                        _set(prog, k, v)
-                    keep = (silhouette_fins(p.fin_centre, p.fin_normal, p.fin_half, p.transform, camera.eye,
-                                            abs(float(self.fur_length(p, opts))), float(opts.fin_fade[1]))
-                            if opts.fin_cull else np.arange(len(p.fin_centre)))
-                    idx = ((keep * 4).astype(np.uint32)[:, None] + np.array([0, 1, 2, 0, 2, 3], np.uint32)).ravel()
-                    p.buf["fin_index"].write(idx.tobytes())      # the front of the full-size buffer
-                    n_index = idx.size
-                    p.fins_drawn = len(keep)
-                    if n_index == 0:
-                        continue
-                    p.tex["fin_a"].use(3)
-                    p.tex["fin_b"].use(4)
-                    p.tex["albedo"].use(0)
-                    _set(prog, "u_fin_a", 3)
-                    _set(prog, "u_fin_b", 4)
-                    _set(prog, "u_albedo", 0)
-                    p._vaos()["fin"].render(vertices=n_index)
+                self.fin_pass(frame)
             ctx.depth_mask = True
             ctx.disable(ctx.BLEND)
         return drawn
+
+    def skin_pass(self, frame: Frame) -> None:
+        """The opaque bald skin, depth written: the fur is tested against it."""
+        ctx = self.ctx
+        ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
+        ctx.depth_mask = True
+        ctx.disable(ctx.BLEND)
+        prog = self.prog["skin"]
+        for p in self.prims:
+            set_uniforms(prog, {**frame.common, "u_model": camera_relative_model(p.transform, frame.camera.eye),
+                                "u_skin_darken": float(frame.opts.skin_darken)})
+            p.bind(prog, "albedo")
+            p.vertex_arrays()["skin"].render()
+
+    def shell_pass(self, frame: Frame) -> dict:
+        """All shells of each mesh in one instanced draw (gl_InstanceID = layer), back faces
+        culled. Returns {path: shells drawn}."""
+        ctx, opts = self.ctx, frame.opts
+        ctx.enable(ctx.CULL_FACE)
+        prog = self.prog["shell"]
+        drawn = {}
+        for p in self.prims:
+            n = self.shells_for(p, frame.camera, frame.size, opts)
+            drawn[p.path] = n
+            set_uniforms(prog, {**self.fur_uniforms(p, frame), "u_shells": n, "u_layers": p.layers,
+                                "u_tiling": float(p.params.tiling),
+                                "u_slab": self.slab_ratio(p, n, opts) if opts.oblique else 0.0})
+            p.bind(prog, "albedo", "shell_a", "shell_b")
+            p.vertex_arrays()["shell"].render(instances=n)
+        return drawn
+
+    def fin_pass(self, frame: Frame) -> None:
+        """The fins near the silhouette (chosen on the CPU each frame), both sides drawn; none
+        where LOD finds the fur too short on screen."""
+        ctx, opts = self.ctx, frame.opts
+        ctx.disable(ctx.CULL_FACE)
+        prog = self.prog["fin"]
+        for p in self.prims:
+            if "fin" not in p.vertex_arrays():
+                continue
+            if opts.lod and self.projected_fur_pixels(p, frame.camera, frame.size, opts) < opts.lod_fin_pixels:
+                p.fins_drawn = 0
+                continue
+            keep = (silhouette_fins(p.fin_centre, p.fin_normal, p.fin_half, p.transform, frame.camera.eye,
+                                    abs(float(self.fur_length(p, opts))), float(opts.fin_fade[1]))
+                    if opts.fin_cull else np.arange(len(p.fin_centre)))
+            n_index = p.select_fins(keep)
+            if n_index == 0:
+                continue
+            set_uniforms(prog, {**self.fur_uniforms(p, frame), "u_fade": np.array(opts.fin_fade, np.float32)})
+            p.bind(prog, "albedo", "fin_a", "fin_b")
+            p.vertex_arrays()["fin"].render(vertices=n_index)
 
     def release(self):
         for p in self.prims:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import furapi as fa
 from ..normals import vertex_normals
 from .geometry import fin_quads, gpu_vertices, tangent_frames
 from .scene import DirtyBits
@@ -44,11 +45,11 @@ class FurMeshPrim:
             self.points = scene.get_points(self.path)
             t = self.topo
             self.normals = vertex_normals(self.points, t["faces"])
-            off = scene.get_vertex_primvar(self.path, "fur:normalOffset", 3)
+            off = scene.get_vertex_primvar(self.path, fa.NORMAL_OFFSET, 3)
             if off is not None and off.shape == self.normals.shape and np.isfinite(off).all():
                 # vertex tweening: the extrusion direction is normalize(normal + offset)
                 self.normals = vertex_normals_offset(self.normals, off)
-            stiff = scene.get_vertex_primvar(self.path, "fur:stiffness", 1)
+            stiff = scene.get_vertex_primvar(self.path, fa.STIFFNESS, 1)
             self.stiffness = (np.clip(np.nan_to_num(stiff), 0, 1) if stiff is not None and len(stiff) == len(self.points)
                               else np.zeros(len(self.points)))
             lo, hi = self.points.min(axis=0), self.points.max(axis=0)

@@ -1,6 +1,8 @@
 """A CPU-only render delegate that records what it is asked to do (for contract tests)."""
 from __future__ import annotations
 
+from dataclasses import asdict
+
 from .index import FurMeshPrim
 
 
@@ -17,7 +19,7 @@ class NullPrim(FurMeshPrim):
     def upload_fins(self, static): self._rec("upload_fins", vertices=len(static["fin_uv"]))
     def upload_fin_points(self, arrays): self._rec("upload_fin_points", vertices=len(arrays["position"]))
     def upload_textures(self, textures): self._rec("upload_textures", layers=len(textures["shells"]))
-    def set_params(self, params): self._rec("set_params", **params)
+    def set_params(self, params): self._rec("set_params", **asdict(params))
     def set_transform(self, m): self._rec("set_transform")
 
 

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..asset import open_asset
 from ..errors import InputError
 from .camera import Camera, frame_bounds
 from .gl import ModernGLRenderDelegate, RenderOptions
@@ -43,9 +44,7 @@ class Renderer:
     """Everything needed to draw one asset: stage, scene delegate, render index, GL delegate."""
 
     def __init__(self, asset: str | Path, ctx=None):
-        from ..validate.run import open_stage, resolve_asset
-        self.root = resolve_asset(asset)
-        self.stage = open_stage(self.root)
+        self.root, self.stage = open_asset(asset)
         self.scene = UsdSceneDelegate(self.stage)
         if not self.scene.fur_meshes():
             raise InputError(self.root, "no Mesh with FurAPI to draw")
@@ -64,7 +63,7 @@ class Renderer:
         los, his = [], []
         for p in self.index.prims.values():
             w = p.points @ p.transform[:3, :3].T + p.transform[:3, 3]
-            pad = p.params["length"] if with_fur else 0.0
+            pad = p.params.length if with_fur else 0.0
             los.append(w.min(axis=0) - pad)
             his.append(w.max(axis=0) + pad)
         return np.min(los, axis=0), np.max(his, axis=0)
@@ -73,7 +72,8 @@ class Renderer:
         lo, hi = self.bounds()
         return frame_bounds(lo, hi, self.up_axis, azimuth, elevation)
 
-    def _framebuffer(self, size):
+    def framebuffer(self, size):
+        """The float RGBA + depth framebuffer of this size (made once, kept for reuse)."""
         if size not in self._fbo:
             ctx = self.ctx
             self._fbo[size] = ctx.framebuffer(color_attachments=[ctx.texture(size, 4, dtype="f4")],
@@ -84,7 +84,7 @@ class Renderer:
         """Draw a frame into this renderer's framebuffer and wait for it: what a frame costs,
         without reading it back. Returns {prim path: shells drawn}."""
         self.index.sync()
-        fbo = self._framebuffer(tuple(size))
+        fbo = self.framebuffer(tuple(size))
         fbo.use()
         self.ctx.viewport = (0, 0, *size)
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
@@ -99,7 +99,7 @@ class Renderer:
         The background is composited in; alpha keeps the asset's coverage.
         """
         self.draw(camera, size, opts)
-        return over_background(read_rgba(self._framebuffer(tuple(size))), background)
+        return over_background(read_rgba(self.framebuffer(tuple(size))), background)
 
     def set_time(self, time_code: float) -> None:
         """Move the stage's time: animated points, tweened normals and motion follow."""

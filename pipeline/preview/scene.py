@@ -5,11 +5,12 @@ and turns USD change notices into dirty bits, like Hydra's UsdImaging scene dele
 """
 from __future__ import annotations
 
-import tempfile
 from enum import IntFlag
-from pathlib import Path
 
 import numpy as np
+
+from .. import furapi as fa
+from ..asset import fur_prims, read_fur_textures
 
 
 class DirtyBits(IntFlag):
@@ -23,74 +24,25 @@ class DirtyBits(IntFlag):
     ALL = 63
 
 
+_P = fa.primvar_attr
 PROPERTY_BITS = {
     "points": DirtyBits.POINTS,
     "faceVertexIndices": DirtyBits.TOPOLOGY, "faceVertexCounts": DirtyBits.TOPOLOGY,
-    "primvars:st": DirtyBits.TOPOLOGY, "primvars:st:indices": DirtyBits.TOPOLOGY,
-    "fur:length": DirtyBits.FUR_PARAMS, "fur:shellCount": DirtyBits.FUR_PARAMS,
-    "fur:tiling": DirtyBits.FUR_PARAMS, "fur:density": DirtyBits.FUR_PARAMS,
-    "fur:specularExponent": DirtyBits.FUR_PARAMS, "fur:hairRadius": DirtyBits.FUR_PARAMS,
-    "fur:shellTexture": DirtyBits.TEXTURES, "fur:finTexture": DirtyBits.TEXTURES,
-    "fur:albedoTexture": DirtyBits.TEXTURES,
-    "fur:finTiling": DirtyBits.FINS, "fur:finEdges": DirtyBits.FINS, "fur:finFaces": DirtyBits.FINS,
-    "fur:finSt": DirtyBits.FINS, "fur:finAlbedoDuDv": DirtyBits.FINS,
-    "fur:gravity": DirtyBits.FUR_PARAMS, "fur:wind": DirtyBits.FUR_PARAMS,
-    "fur:windGustiness": DirtyBits.FUR_PARAMS, "fur:windFrequency": DirtyBits.FUR_PARAMS,
-    "primvars:fur:stiffness": DirtyBits.POINTS, "primvars:fur:normalOffset": DirtyBits.POINTS,
+    _P(fa.ST): DirtyBits.TOPOLOGY, _P(fa.ST) + ":indices": DirtyBits.TOPOLOGY,
+    **{n: DirtyBits.FUR_PARAMS for n in fa.ATTRIBUTE_OF.values()},
+    fa.FIN_TILING: DirtyBits.FINS,       # the fins' texture u: a vertex array, not a uniform
+    **{n: DirtyBits.TEXTURES for n in fa.TEXTURES},
+    **{n: DirtyBits.FINS for n in fa.FIN_ARRAYS},
+    _P(fa.STIFFNESS): DirtyBits.POINTS, _P(fa.NORMAL_OFFSET): DirtyBits.POINTS,
 }
-MOTION_ATTRS = ("fur:gravity", "fur:wind", "fur:windGustiness", "fur:windFrequency")
-
-
-def _finite_or(v, default: float) -> float:
-    """v as a float where finite and >= 0 (what the validator accepts), else the default."""
-    try:
-        v = float(v)
-    except (TypeError, ValueError):
-        return default
-    return v if np.isfinite(v) and v >= 0 else default
+# what can vary over time and must be re-read when the time moves
+TIME_VARYING = ("points", _P(fa.NORMAL_OFFSET), _P(fa.STIFFNESS), *fa.MOTION)
 
 
 def property_bits(name: str) -> DirtyBits:
     if name.startswith("xformOp"):
         return DirtyBits.TRANSFORM
     return PROPERTY_BITS.get(name, DirtyBits.CLEAN)
-
-
-def _read_image_parts(resolved: str) -> list[tuple[list[str], np.ndarray]]:
-    """(channel names, pixels (H, W, C) float32) per part; usdz members through Ar."""
-    import OpenImageIO as oiio
-    from pxr import Ar
-
-    def read(path):
-        inp = oiio.ImageInput.open(path)
-        if inp is None:
-            from ..errors import oiio_error
-            raise RuntimeError(f"cannot read texture {resolved}: {oiio_error()}")
-        parts = []
-        try:
-            while inp.seek_subimage(len(parts), 0):
-                spec = inp.spec()
-                px = np.asarray(inp.read_image(oiio.FLOAT), np.float32).reshape(spec.height, spec.width, spec.nchannels)
-                parts.append((list(spec.channelnames), px))
-        finally:
-            inp.close()
-        return parts
-
-    if "[" in resolved and resolved.endswith("]"):
-        asset = Ar.GetResolver().OpenAsset(Ar.ResolvedPath(resolved))
-        with tempfile.TemporaryDirectory() as tmp:
-            f = Path(tmp) / Path(resolved[resolved.rindex("[") + 1:-1]).name
-            f.write_bytes(asset.GetBuffer())
-            return read(str(f))
-    return read(resolved)
-
-
-def _channels(parts, want) -> np.ndarray:
-    out = []
-    for names, px in parts:
-        out.append(np.stack([px[..., names.index(c)] if c in names else np.ones(px.shape[:2], np.float32)
-                             for c in want], -1))
-    return np.stack(out)
 
 
 class UsdSceneDelegate:
@@ -130,7 +82,7 @@ class UsdSceneDelegate:
         self.time = Usd.TimeCode(time)
         for path in self.fur_meshes():
             p = self._prim(path)
-            for name in ("points", "primvars:fur:normalOffset", "primvars:fur:stiffness", *MOTION_ATTRS):
+            for name in TIME_VARYING:
                 a = p.GetAttribute(name)
                 if a and a.ValueMightBeTimeVarying():
                     self._mark(path, property_bits(name))
@@ -145,9 +97,7 @@ class UsdSceneDelegate:
 
     # -- queries --------------------------------------------------------------------------
     def fur_meshes(self) -> list[str]:
-        from pxr import Usd, UsdGeom
-        return [str(p.GetPath()) for p in Usd.PrimRange(self.stage.GetPseudoRoot())
-                if p.IsA(UsdGeom.Mesh) and "FurAPI" in p.GetAppliedSchemas()]
+        return [str(p.GetPath()) for p in fur_prims(self.stage)]
 
     def _prim(self, path):
         return self.stage.GetPrimAtPath(path)
@@ -179,38 +129,25 @@ class UsdSceneDelegate:
         counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get(), np.int64)
         idx = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(), np.int64)
         corners, _ = triangulate_polygons(counts, idx)
-        pv = UsdGeom.PrimvarsAPI(mesh).GetPrimvar("st")
+        pv = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(fa.ST)
         st = np.asarray(pv.Get(), np.float64).reshape(-1, 2)
         sti = np.asarray(pv.GetIndices(), np.int64) if pv.IsIndexed() else np.arange(len(st))
         if pv.GetInterpolation() in ("vertex", "varying"):
             sti = sti[idx]
         return {"faces": idx[corners], "st": st, "st_indices": sti[corners]}
 
-    def get_fur_params(self, path: str) -> dict:
-        p = self._prim(path)
-        g = lambda n, d=None: (p.GetAttribute(n).Get(self.time) if p.GetAttribute(n) else None) or d  # noqa: E731
-        return {"length": float(g("fur:length", 0.02)), "shell_count": int(g("fur:shellCount", 16)),
-                "tiling": float(g("fur:tiling", 8.0)), "density": float(p.GetAttribute("fur:density").Get(self.time)
-                                                                         if p.GetAttribute("fur:density") else 1.0),
-                "specular_exponent": float(g("fur:specularExponent", 40.0)),
-                "gravity": tuple(g("fur:gravity", (0, 0, 0))), "wind": tuple(g("fur:wind", (0, 0, 0))),
-                "gustiness": float(g("fur:windGustiness", 0.0)), "wind_frequency": float(g("fur:windFrequency", 1.0)),
-                "hair_radius": _finite_or(g("fur:hairRadius", 0.0), 0.0)}
+    def get_fur_params(self, path: str) -> fa.FurParams:
+        """The prim's FurParams at the current time (schema fallbacks where unauthored)."""
+        return fa.FurParams.read(self._prim(path), self.time)
 
     def get_fins(self, path: str) -> dict:
+        """Fin arrays (empty where unauthored) and fur:finTiling."""
         p = self._prim(path)
-        g = lambda n: p.GetAttribute(n).Get(self.time)  # noqa: E731
-        return {"edges": np.asarray(g("fur:finEdges"), np.int64).reshape(-1, 2),
-                "faces": np.asarray(g("fur:finFaces"), np.int64).reshape(-1, 2),
-                "st": np.asarray(g("fur:finSt"), np.float64).reshape(-1, 2),
-                "dudv": np.asarray(g("fur:finAlbedoDuDv"), np.float64).reshape(-1, 2),
-                "tiling": float(g("fur:finTiling"))}
+        a = fa.FinArrays.read(p, self.time)
+        z = lambda v, dt: np.zeros((0, 2), dt) if v is None else v  # noqa: E731
+        return {"edges": z(a.edges, np.int64), "faces": z(a.faces, np.int64), "st": z(a.st, np.float64),
+                "dudv": z(a.dudv, np.float64), "tiling": fa.FurParams.read(p, self.time).fin_tiling}
 
     def get_textures(self, path: str) -> dict:
         """shells (L, H, W, 8), fins (H, W, 7), albedo (H, W, 4): float32, picture order."""
-        from ..furtex.raster import FIN_CHANNELS, SHELL_CHANNELS
-        p = self._prim(path)
-        res = lambda n: p.GetAttribute(n).Get().resolvedPath  # noqa: E731
-        return {"shells": _channels(_read_image_parts(res("fur:shellTexture")), SHELL_CHANNELS),
-                "fins": _channels(_read_image_parts(res("fur:finTexture")), FIN_CHANNELS)[0],
-                "albedo": _channels(_read_image_parts(res("fur:albedoTexture")), ("R", "G", "B", "A"))[0]}
+        return read_fur_textures(self._prim(path))

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..furtex.hairs import Hairs, centre_and_tangent, wrap_delta
+from ..topology import st_gradients
 
 
 @dataclass(frozen=True)
@@ -101,14 +102,8 @@ def grow(points, faces, st, st_indices, normals, hairs: Hairs, tiling: float, fu
     N = np.einsum("kc,kcd->kd", bary, normals[f])
     N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
     # st gradients of each root's triangle: world offset per unit of s and of t
-    p = points[f]
-    t = st_tri[face]
-    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
-    d1, d2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
-    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
-    r = np.divide(1.0, det, out=np.zeros_like(det), where=np.abs(det) > 1e-20)
-    dPds = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * r[:, None]
-    dPdt = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * r[:, None]
+    dPds, dPdt = st_gradients(points, faces, st_tri)
+    dPds, dPdt = dPds[face], dPdt[face]
     # a sliver in st has huge gradients: clamp them to 4x the tile's world scale so such a
     # triangle's hairs stay hair-sized (the shells' texture is as stretched there, but bounded)
     scale = 4.0 * tile_size * tiling
@@ -177,7 +172,7 @@ class StrandRenderer:
         for prim in renderer.index.prims.values():
             t = prim.topo
             s = grow(prim.points, t["faces"], t["st"], t["st_indices"], prim.normals, hairs,
-                     prim.params["tiling"], prim.params["length"], tile, segments)
+                     prim.params.tiling, prim.params.length, tile, segments)
             self.count += len(s.thinning)
             a = ribbon_arrays(s)
             bufs = [(ctx.buffer(a[k].tobytes()), f, "in_" + k) for k, f in
@@ -189,11 +184,11 @@ class StrandRenderer:
 
     def draw(self, camera, size, supersample: int = 2) -> None:
         """Draw skin + strands at `supersample` x `size` into the renderer's framebuffer and wait."""
-        from .gl import RenderOptions, _set
+        from .gl import RenderOptions, set_uniforms
         r = self.r
         big = (size[0] * supersample, size[1] * supersample)
         r.index.sync()
-        fbo = r._framebuffer(big)
+        fbo = r.framebuffer(big)
         fbo.use()
         r.ctx.viewport = (0, 0, *big)
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
@@ -210,12 +205,11 @@ class StrandRenderer:
             model[:3, 3] -= camera.eye
             dist = np.linalg.norm(prim.centre + prim.transform[:3, 3] - camera.eye)
             uni = {"u_view_proj": vp.T, "u_model": model.T, "u_eye": np.zeros(3, np.float32),
-                   "u_min_width": float(0.5 * px * dist), "u_density": float(prim.params["density"]),
-                   "u_spec_exp": float(prim.params["specular_exponent"]), "u_albedo": 0,
+                   "u_min_width": float(0.5 * px * dist), "u_density": float(prim.params.density),
+                   "u_spec_exp": float(prim.params.specular_exponent),
                    **r.delegate.lights(camera)}
-            for k, v in uni.items():
-                _set(self.prog, k, v)
-            prim.tex["albedo"].use(0)
+            set_uniforms(self.prog, uni)
+            prim.bind(self.prog, "albedo")
             vao.render()
         ctx.finish()
 
@@ -223,6 +217,6 @@ class StrandRenderer:
         """(H, W, 4) scene-linear image of skin + strands, supersampled then box-filtered."""
         from .render import over_background, read_rgba
         self.draw(camera, size, supersample)
-        img = read_rgba(self.r._framebuffer((size[0] * supersample, size[1] * supersample)), copy=False)
+        img = read_rgba(self.r.framebuffer((size[0] * supersample, size[1] * supersample)), copy=False)
         img = img.reshape(size[1], supersample, size[0], supersample, 4).mean(axis=(1, 3), dtype=np.float32)
         return over_background(img, background)

@@ -1,12 +1,101 @@
-"""`furpipe view`: the same renderer in a window (glfw), with an orbit camera and fur controls."""
+"""`furpipe view`: the same renderer in a window (glfw), with an orbit camera and fur controls.
+
+A small viewer class with event methods, in moderngl-window's style: glfw calls `on_key`,
+`on_button`, `on_move` and `on_scroll`; `draw` renders one frame; `run` loops until closed.
+"""
 from __future__ import annotations
 
 import os
 from dataclasses import replace
 
-
-
 from ..errors import InputError
+from .render import BACKGROUND
+
+LENGTH_STEP = 1.15      # Up/Down multiply or divide the fur length by this
+ORBIT_DEG_PER_PX = 0.4
+DOLLY_PER_NOTCH = 0.9
+
+
+class Viewer:
+    """An asset in a window: drag to orbit, scroll to zoom; Up/Down fur length, +/- shells,
+    L level of detail, F fins, Esc quits. Plays the stage's animation in real time."""
+
+    def __init__(self, glfw, window, renderer, camera):
+        from .gl import RenderOptions
+        self.glfw, self.win, self.r = glfw, window, renderer
+        self.camera = camera
+        self.opts = RenderOptions()
+        self.prim = next(iter(renderer.index.prims.values()))
+        self.length = self.prim.params.length
+        self.shells = min(self.prim.params.shell_count, self.prim.layers)
+        self.drag = None
+        self.frames = 0
+        start, end, tps = renderer.scene.time_range()
+        self.time_range = (start, end, tps) if end > start else None
+        glfw.set_key_callback(window, self.on_key)
+        glfw.set_mouse_button_callback(window, self.on_button)
+        glfw.set_cursor_pos_callback(window, self.on_move)
+        glfw.set_scroll_callback(window, self.on_scroll)
+
+    # -- events ---------------------------------------------------------------------------------
+    def on_key(self, win, key, scancode, action, mods) -> None:
+        g = self.glfw
+        if action not in (g.PRESS, g.REPEAT):
+            return
+        if key == g.KEY_ESCAPE:
+            g.set_window_should_close(win, True)
+        elif key == g.KEY_UP:
+            self.length *= LENGTH_STEP
+        elif key == g.KEY_DOWN:
+            self.length /= LENGTH_STEP
+        elif key in (g.KEY_EQUAL, g.KEY_KP_ADD):
+            self.shells = min(self.shells + 1, self.prim.layers)
+        elif key in (g.KEY_MINUS, g.KEY_KP_SUBTRACT):
+            self.shells = max(self.shells - 1, 1)
+        elif key == g.KEY_F:
+            self.opts = replace(self.opts, fins=not self.opts.fins)
+        elif key == g.KEY_L:
+            self.opts = replace(self.opts, lod=not self.opts.lod)
+
+    def on_button(self, win, button, action, mods) -> None:
+        self.drag = self.glfw.get_cursor_pos(win) if action == self.glfw.PRESS else None
+
+    def on_move(self, win, x, y) -> None:
+        if self.drag is not None:
+            x0, y0 = self.drag
+            self.camera = self.camera.orbit(-(x - x0) * ORBIT_DEG_PER_PX, (y - y0) * ORBIT_DEG_PER_PX)
+            self.drag = (x, y)
+
+    def on_scroll(self, win, dx, dy) -> None:
+        self.camera = self.camera.dolly(DOLLY_PER_NOTCH ** dy)
+
+    # -- frames ---------------------------------------------------------------------------------
+    def draw(self) -> None:
+        """One frame into the window's framebuffer, at the animation's current time."""
+        g, r, ctx = self.glfw, self.r, self.r.ctx
+        w, h = g.get_framebuffer_size(self.win)
+        ctx.screen.use()
+        ctx.viewport = (0, 0, w, h)
+        ctx.clear(*BACKGROUND, 1.0, depth=1.0)
+        opts = replace(self.opts, fur_length=self.length, shells=None if self.opts.lod else self.shells)
+        if self.time_range is not None:
+            start, end, tps = self.time_range
+            r.set_time(start + ((g.get_time() * tps) % max(end - start, 1e-9)))
+        r.index.sync()
+        drawn = r.delegate.render(self.camera, (max(w, 1), max(h, 1)), opts, r.scene.time_seconds())
+        n = drawn.get(self.prim.path, self.shells)
+        g.set_window_title(self.win, f"furpipe view  length {self.length:.4g}  shells {n}"
+                                     f"{' (LOD)' if opts.lod else ''}  fins {'on' if opts.fins else 'off'}")
+        g.swap_buffers(self.win)
+        self.frames += 1
+
+    def run(self, max_frames: int | None = None) -> int:
+        """Draw until the window closes (or max_frames, for tests). Returns frames drawn."""
+        g = self.glfw
+        while not g.window_should_close(self.win) and (max_frames is None or self.frames < max_frames):
+            self.draw()
+            g.poll_events()
+        return self.frames
 
 
 def run_window(asset, size=(960, 720), max_frames: int | None = None) -> int:
@@ -23,7 +112,6 @@ def run_window(asset, size=(960, 720), max_frames: int | None = None) -> int:
                                f"{os.environ.get('DISPLAY', '')!r}. Use furpipe preview -o out.png instead.")
     import moderngl
 
-    from .gl import RenderOptions
     from .render import Renderer
     try:
         glfw.window_hint(glfw.CONTEXT_VERSION_MAJOR, 3)
@@ -34,72 +122,7 @@ def run_window(asset, size=(960, 720), max_frames: int | None = None) -> int:
         if not win:
             raise InputError(None, "furpipe view could not create an OpenGL 3.3 window on this display")
         glfw.make_context_current(win)
-        ctx = moderngl.create_context(require=330)
-        r = Renderer(asset, ctx=ctx)
-        cam = r.default_camera()
-        prim = next(iter(r.index.prims.values()))
-        state = {"opts": RenderOptions(), "cam": cam, "drag": None,
-                 "length": prim.params["length"], "shells": min(prim.params["shell_count"], prim.layers)}
-
-        def on_key(w, key, sc, action, mods):
-            if action not in (glfw.PRESS, glfw.REPEAT):
-                return
-            o = state["opts"]
-            if key == glfw.KEY_ESCAPE:
-                glfw.set_window_should_close(w, True)
-            elif key == glfw.KEY_UP:
-                state["length"] *= 1.15
-            elif key == glfw.KEY_DOWN:
-                state["length"] /= 1.15
-            elif key in (glfw.KEY_EQUAL, glfw.KEY_KP_ADD):
-                state["shells"] = min(state["shells"] + 1, prim.layers)
-            elif key in (glfw.KEY_MINUS, glfw.KEY_KP_SUBTRACT):
-                state["shells"] = max(state["shells"] - 1, 1)
-            elif key == glfw.KEY_F:
-                state["opts"] = replace(o, fins=not o.fins)
-            elif key == glfw.KEY_L:
-                state["opts"] = replace(o, lod=not o.lod)
-
-        def on_button(w, button, action, mods):
-            state["drag"] = glfw.get_cursor_pos(w) if action == glfw.PRESS else None
-
-        def on_move(w, x, y):
-            if state["drag"] is not None:
-                x0, y0 = state["drag"]
-                state["cam"] = state["cam"].orbit(-(x - x0) * 0.4, (y - y0) * 0.4)
-                state["drag"] = (x, y)
-
-        def on_scroll(w, dx, dy):
-            state["cam"] = state["cam"].dolly(0.9 ** dy)
-
-        glfw.set_key_callback(win, on_key)
-        glfw.set_mouse_button_callback(win, on_button)
-        glfw.set_cursor_pos_callback(win, on_move)
-        glfw.set_scroll_callback(win, on_scroll)
-        start, end, tps = r.scene.time_range()
-        animated = end > start
-        frames = 0
-        while not glfw.window_should_close(win) and (max_frames is None or frames < max_frames):
-            w, h = glfw.get_framebuffer_size(win)
-            ctx.screen.use()
-            ctx.viewport = (0, 0, w, h)
-            ctx.clear(0.045, 0.05, 0.06, 1.0, depth=1.0)
-            opts = replace(state["opts"], fur_length=state["length"],
-                           shells=None if state["opts"].lod else state["shells"])
-            r.index.sync()
-            if animated:   # play the stage's time range in real time
-                tc = start + ((glfw.get_time() * tps) % max(end - start, 1e-9))
-                r.set_time(tc)
-                r.index.sync()
-            drawn = r.delegate.render(state["cam"], (max(w, 1), max(h, 1)), opts, r.scene.time_seconds())
-            n = drawn.get(prim.path, state["shells"])
-            glfw.set_window_title(win, f"furpipe view  length {state['length']:.4g}  shells {n}"
-                                       f"{' (LOD)' if opts.lod else ''}  fins {'on' if opts.fins else 'off'}")
-            glfw.swap_buffers(win)
-            glfw.poll_events()
-            frames += 1
-        return frames
+        r = Renderer(asset, ctx=moderngl.create_context(require=330))
+        return Viewer(glfw, win, r, r.default_camera()).run(max_frames)
     finally:
         glfw.terminate()
-
-

@@ -14,16 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import furapi as fa
+from ..params import TOL
 from .textures import TextureCache
 
 KEYWORD = "furpipe"
-SHELL_CH = ("dir.x", "dir.y", "dir.z", "opacity", "src.s", "src.t", "thinning", "coverage")
-FIN_CH = ("dir.x", "dir.y", "dir.z", "opacity", "src.u", "thinning", "coverage")
-ALBEDO_CH = ("R", "G", "B", "A")
-TEXTURES = {"fur:shellTexture": SHELL_CH, "fur:finTexture": FIN_CH, "fur:albedoTexture": ALBEDO_CH}
-SCALARS = ("fur:length", "fur:shellCount", "fur:tiling", "fur:finTiling", "fur:density", "fur:specularExponent")
-OPTIONAL_SCALARS = ("fur:hairRadius",)      # additions with a fallback (schemas/README.md)
-ARRAYS = ("fur:finEdges", "fur:finFaces", "fur:finSt", "fur:finAlbedoDuDv")
 
 
 @dataclass(frozen=True)
@@ -51,9 +46,7 @@ def rule(name: str, kind: str = "prim", severity: str = "error"):
 
 # -- helpers ---------------------------------------------------------------------------------
 
-def _get(prim, name):
-    a = prim.GetAttribute(name)
-    return a.Get() if a and a.HasValue() else None
+_get = fa.authored
 
 
 def _np(v, dtype=np.float64):
@@ -78,11 +71,8 @@ def _triangles(counts, idx):
 
 
 def _fins(prim):
-    e = _np(_get(prim, "fur:finEdges"), np.int64)
-    f = _np(_get(prim, "fur:finFaces"), np.int64)
-    s = _np(_get(prim, "fur:finSt"))
-    d = _np(_get(prim, "fur:finAlbedoDuDv"))
-    return e, f, s, d
+    a = fa.FinArrays.read(prim)
+    return a.edges, a.faces, a.st, a.dudv
 
 
 def _valid_edges(prim, e):
@@ -92,15 +82,7 @@ def _valid_edges(prim, e):
     return (e >= 0).all(axis=1) & (e < n).all(axis=1) & (e[:, 0] != e[:, 1])
 
 
-def asset_root(stage) -> Path:
-    """The asset's folder: where its root layer lives (for a usdz, where the package lives)."""
-    p = stage.GetRootLayer().realPath or stage.GetRootLayer().identifier
-    return Path(p.split("[")[0]).resolve().parent
-
-
-def _resolved(prim, name):
-    v = _get(prim, name)
-    return None if v is None else (v.resolvedPath or "")
+_resolved = fa.texture_path
 
 
 # -- rules -----------------------------------------------------------------------------------
@@ -119,7 +101,7 @@ def attributes_present(prim):
     """Every contract attribute has a value (authored, or the schema's fallback)."""
     if prim.GetTypeName() != "Mesh":
         return []
-    missing = [n for n in SCALARS + tuple(TEXTURES) + ARRAYS if _get(prim, n) is None]
+    missing = [n for n in fa.SCALARS + fa.TEXTURES + fa.FIN_ARRAYS if _get(prim, n) is None]
     return [(f"{prim.GetPath()}: {n} has no value (expected by the fur contract)", prim.GetPath().AppendProperty(n))
             for n in missing]
 
@@ -130,7 +112,7 @@ def attributes_finite(prim):
     if prim.GetTypeName() != "Mesh":
         return []
     out = []
-    for n in SCALARS + OPTIONAL_SCALARS:
+    for n in fa.SCALARS + fa.OPTIONAL_SCALARS:
         v = _get(prim, n)
         if v is not None and not math.isfinite(float(v)):
             out.append((f"{prim.GetPath()}.{n} = {v}: expected a finite number", prim.GetPath().AppendProperty(n)))
@@ -142,10 +124,10 @@ def attribute_ranges(prim):
     """length > 0, shellCount in 1..256, tilings > 0, density >= 0, specularExponent > 0, hairRadius >= 0."""
     if prim.GetTypeName() != "Mesh":
         return []
-    ranges = {"fur:length": (lambda v: v > 0, "> 0"), "fur:shellCount": (lambda v: 1 <= v <= 256, "in 1..256"),
-              "fur:tiling": (lambda v: v > 0, "> 0"), "fur:finTiling": (lambda v: v > 0, "> 0"),
-              "fur:density": (lambda v: v >= 0, ">= 0"), "fur:specularExponent": (lambda v: v > 0, "> 0"),
-              "fur:hairRadius": (lambda v: v >= 0, ">= 0")}
+    ranges = {fa.LENGTH: (lambda v: v > 0, "> 0"), fa.SHELL_COUNT: (lambda v: 1 <= v <= 256, "in 1..256"),
+              fa.TILING: (lambda v: v > 0, "> 0"), fa.FIN_TILING: (lambda v: v > 0, "> 0"),
+              fa.DENSITY: (lambda v: v >= 0, ">= 0"), fa.SPECULAR_EXPONENT: (lambda v: v > 0, "> 0"),
+              fa.HAIR_RADIUS: (lambda v: v >= 0, ">= 0")}
     out = []
     for n, (ok, want) in ranges.items():
         v = _get(prim, n)
@@ -158,7 +140,7 @@ def attribute_ranges(prim):
 def texture_readable(prim):
     """Each fur texture is an image OpenImageIO can read whole."""
     out = []
-    for n in TEXTURES:
+    for n in fa.TEXTURES:
         r = _resolved(prim, n)
         if r:
             t = CACHE.get(r)
@@ -171,14 +153,14 @@ def texture_readable(prim):
 def texture_channels(prim):
     """Each fur texture (every part of shells.exr) has the contract's channels."""
     out = []
-    for n, want in TEXTURES.items():
+    for n, want in fa.CHANNELS.items():
         r = _resolved(prim, n)
         t = CACHE.get(r) if r else None
         if t is None or not t.ok:
             continue
         for i, (pname, chans, _) in enumerate(t.parts):
-            miss = [c for c in want if c not in chans and not (n == "fur:albedoTexture" and c == "A")]
-            if n == "fur:albedoTexture" and not {"R", "G", "B"} <= set(chans):
+            miss = [c for c in want if c not in chans and not (n == fa.ALBEDO_TEXTURE and c == "A")]
+            if n == fa.ALBEDO_TEXTURE and not {"R", "G", "B"} <= set(chans):
                 miss = ["R", "G", "B"]
             if miss:
                 out.append((f"{prim.GetPath()}.{n}: part {pname or i} lacks channel(s) {', '.join(miss)} "
@@ -190,7 +172,7 @@ def texture_channels(prim):
 def texture_finite(prim):
     """Fur textures hold no NaN or Inf."""
     out = []
-    for n in TEXTURES:
+    for n in fa.TEXTURES:
         r = _resolved(prim, n)
         t = CACHE.get(r) if r else None
         if t is None or not t.ok:
@@ -204,14 +186,14 @@ def texture_finite(prim):
 @rule("ShellCountMatchesTexture")
 def shell_count_matches(prim):
     """fur:shellCount equals the number of parts in shells.exr."""
-    r = _resolved(prim, "fur:shellTexture")
-    n = _get(prim, "fur:shellCount")
+    r = _resolved(prim, fa.SHELL_TEXTURE)
+    n = _get(prim, fa.SHELL_COUNT)
     t = CACHE.get(r) if r else None
     if t is None or not t.ok or n is None:
         return []
     if len(t.parts) != n:
-        return [(f"{prim.GetPath()}.fur:shellCount = {n}, but {Path(r).name} has {len(t.parts)} part(s)",
-                 prim.GetPath().AppendProperty("fur:shellCount"))]
+        return [(f"{prim.GetPath()}.{fa.SHELL_COUNT} = {n}, but {Path(r).name} has {len(t.parts)} part(s)",
+                 prim.GetPath().AppendProperty(fa.SHELL_COUNT))]
     return []
 
 
@@ -223,7 +205,7 @@ def fin_array_lengths(prim):
         return []
     k = len(e)
     out = []
-    for n, arr, want in (("fur:finFaces", f, k), ("fur:finSt", s, 2 * k), ("fur:finAlbedoDuDv", d, k)):
+    for n, arr, want in ((fa.FIN_FACES, f, k), (fa.FIN_ST, s, 2 * k), (fa.FIN_ALBEDO_DUDV, d, k)):
         if arr is not None and len(arr) != want:
             out.append((f"{prim.GetPath()}.{n} has {len(arr)} entries, expected {want} for {k} fins",
                         prim.GetPath().AppendProperty(n)))
@@ -241,21 +223,21 @@ def fin_edges_valid(prim):
     if not ok.all():
         i = int(np.flatnonzero(~ok)[0])
         pts, _, _ = _mesh_arrays(prim)
-        out.append((f"{prim.GetPath()}.fur:finEdges: {int((~ok).sum())} fin(s) index past the last point or "
+        out.append((f"{prim.GetPath()}.{fa.FIN_EDGES}: {int((~ok).sum())} fin(s) index past the last point or "
                     f"repeat a point (first: fin {i} = {tuple(e[i])}, {0 if pts is None else len(pts)} points)",
-                    prim.GetPath().AppendProperty("fur:finEdges")))
+                    prim.GetPath().AppendProperty(fa.FIN_EDGES)))
     key = np.sort(e, axis=1)
     _, counts = np.unique(key, axis=0, return_counts=True)
     if (counts > 1).any():
-        out.append((f"{prim.GetPath()}.fur:finEdges: {int((counts > 1).sum())} edge(s) appear more than once",
-                    prim.GetPath().AppendProperty("fur:finEdges")))
+        out.append((f"{prim.GetPath()}.{fa.FIN_EDGES}: {int((counts > 1).sum())} edge(s) appear more than once",
+                    prim.GetPath().AppendProperty(fa.FIN_EDGES)))
     return out
 
 
 @rule("FinFacesConsistent")
 def fin_faces_consistent(prim):
     """finFaces name the faces on each side of each fin's edge (-1 only on boundaries)."""
-    from ..topology import unique_edges
+    from ..topology import edge_keys, unique_edges
     e, f, _, _ = _fins(prim)
     pts, counts, idx = _mesh_arrays(prim)
     tris = _triangles(counts, idx)
@@ -278,8 +260,8 @@ def fin_faces_consistent(prim):
     # -1 only where the edge really is a boundary (one face)
     edges, inv = unique_edges(tris, len(pts))
     cnt = np.bincount(inv, minlength=len(edges))
-    key = np.minimum(e[:, 0], e[:, 1]) * max(len(pts), 1) + np.maximum(e[:, 0], e[:, 1])
-    ukey = edges[:, 0] * max(len(pts), 1) + edges[:, 1]
+    key = edge_keys(e[:, 0], e[:, 1], len(pts))
+    ukey = edge_keys(edges[:, 0], edges[:, 1], len(pts))
     pos = np.clip(np.searchsorted(ukey, key), 0, len(ukey) - 1)
     found = ukey[pos] == key
     nfaces = np.where(found, cnt[pos], 0)
@@ -287,9 +269,9 @@ def fin_faces_consistent(prim):
     bad |= ok_e & ~found
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        return [(f"{prim.GetPath()}.fur:finFaces: {int(bad.sum())} fin(s) name faces that do not hold their edge "
+        return [(f"{prim.GetPath()}.{fa.FIN_FACES}: {int(bad.sum())} fin(s) name faces that do not hold their edge "
                  f"(first: fin {i}, edge {tuple(e[i])}, faces {tuple(f[i])})",
-                 prim.GetPath().AppendProperty("fur:finFaces"))]
+                 prim.GetPath().AppendProperty(fa.FIN_FACES))]
     return []
 
 
@@ -298,7 +280,7 @@ def fin_data_finite(prim):
     """finSt and finAlbedoDuDv are finite."""
     _, _, s, d = _fins(prim)
     out = []
-    for n, arr in (("fur:finSt", s), ("fur:finAlbedoDuDv", d)):
+    for n, arr in ((fa.FIN_ST, s), (fa.FIN_ALBEDO_DUDV, d)):
         if arr is not None and not np.isfinite(arr).all():
             out.append((f"{prim.GetPath()}.{n}: {int((~np.isfinite(arr)).any(axis=-1).sum())} entries are NaN or Inf",
                         prim.GetPath().AppendProperty(n)))
@@ -309,7 +291,7 @@ def fin_data_finite(prim):
 def fin_dudv_formula(prim):
     """finAlbedoDuDv = (finSt[2i+1] - finSt[2i]) / (edge length * fur:finTiling)."""
     e, _, s, d = _fins(prim)
-    ft = _get(prim, "fur:finTiling")
+    ft = _get(prim, fa.FIN_TILING)
     pts, _, _ = _mesh_arrays(prim)
     if e is None or s is None or d is None or ft is None or pts is None or len(s) != 2 * len(e) \
             or len(d) != len(e) or not (math.isfinite(ft) and ft > 0):
@@ -321,12 +303,13 @@ def fin_dudv_formula(prim):
     s2 = s.reshape(-1, 2, 2)
     expect = (s2[ok, 1] - s2[ok, 0]) / (length[ok, None] * ft)
     # stored as float32: allow its rounding on top of the formula's tolerance
-    tol = np.maximum(np.abs(expect) * 1e-4, 1e-6 * np.abs(s2[ok]).max(axis=(1, 2))[:, None] / (length[ok, None] * ft))
+    tol = np.maximum(np.abs(expect) * TOL.dudv_stored_rtol,
+                     TOL.float32_eps * np.abs(s2[ok]).max(axis=(1, 2))[:, None] / (length[ok, None] * ft))
     bad = (np.abs(d[ok] - expect) > tol).any(axis=1)
     if bad.any():
         i = int(np.flatnonzero(ok)[np.flatnonzero(bad)[0]])
-        return [(f"{prim.GetPath()}.fur:finAlbedoDuDv: {int(bad.sum())} fin(s) disagree with the formula "
-                 f"(first: fin {i}, {tuple(d[i])} stored)", prim.GetPath().AppendProperty("fur:finAlbedoDuDv"))]
+        return [(f"{prim.GetPath()}.{fa.FIN_ALBEDO_DUDV}: {int(bad.sum())} fin(s) disagree with the formula "
+                 f"(first: fin {i}, {tuple(d[i])} stored)", prim.GetPath().AppendProperty(fa.FIN_ALBEDO_DUDV))]
     return []
 
 
@@ -336,12 +319,13 @@ def st_present(prim):
     from pxr import UsdGeom
     if prim.GetTypeName() != "Mesh":
         return []
-    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar("st")
+    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(fa.ST)
     if not pv or not pv.HasValue():
         return [(f"{prim.GetPath()} has no primvars:st (fur tiling and albedo need it)", prim.GetPath())]
     v = _np(pv.Get())
     if v is None or not np.isfinite(v).all():
-        return [(f"{prim.GetPath()}.primvars:st has NaN or Inf values", prim.GetPath().AppendProperty("primvars:st"))]
+        return [(f"{prim.GetPath()}.{fa.primvar_attr(fa.ST)} has NaN or Inf values",
+                 prim.GetPath().AppendProperty(fa.primvar_attr(fa.ST)))]
     return []
 
 
@@ -371,11 +355,11 @@ def motion_params(prim):
     from ..motion import check_motion_values
     if prim.GetTypeName() != "Mesh":
         return []
-    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar("fur:stiffness")
+    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(fa.STIFFNESS)
     stiff = pv.Get() if pv and pv.HasValue() else None
-    g, w = _get(prim, "fur:gravity"), _get(prim, "fur:wind")
+    g, w = _get(prim, fa.GRAVITY), _get(prim, fa.WIND)
     msgs = check_motion_values(None if g is None else tuple(g), None if w is None else tuple(w),
-                               _get(prim, "fur:windGustiness"), _get(prim, "fur:windFrequency"),
+                               _get(prim, fa.WIND_GUSTINESS), _get(prim, fa.WIND_FREQUENCY),
                                None if stiff is None else np.asarray(stiff))
     return [(f"{prim.GetPath()}: {m}", prim.GetPath()) for m in msgs]
 

@@ -8,22 +8,14 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from ..errors import InputError
+from .. import furapi as fa
+from ..asset import asset_root, fur_prims, open_asset
+from .findings import Finding
 from .rules import CACHE, KEYWORD, RULES, RUN, Rule, broken_layers
 
 LAYERS_RULE = f"{KEYWORD}:LayersParse"     # checked before the registered validators run
 
 SEVERITY = {"Error": "error", "Warn": "warning", "Info": "info", "None": "none"}
-
-
-@dataclass(frozen=True)
-class Finding:
-    """One problem: the rule that found it, how bad, where (a prim, property or layer), what."""
-
-    rule: str
-    severity: str           # "error", "warning" or "info"
-    site: str
-    message: str
 
 
 @dataclass
@@ -103,26 +95,9 @@ def list_rules(render: bool = False) -> list[dict]:
     rows.append({"rule": LAYERS_RULE, "doc": "Every layer the asset uses (sublayers, references, payloads) parses.",
                  "from": "furpipe"})
     if render:
-        from ..preview.checks import RENDER_RULES
+        from .render import RENDER_RULES
         rows += [{"rule": k, "doc": v, "from": "furpipe"} for k, v in RENDER_RULES.items()]
     return rows
-
-
-def resolve_asset(path: str | Path) -> Path:
-    """The root layer of an asset given as a layer, a usdz, or the asset's folder."""
-    p = Path(path)
-    if p.is_dir():
-        cands = [p / f"{p.name}.usda", p / f"{p.name}.usd", p / f"{p.name}.usdc"]
-        for c in cands:
-            if c.is_file():
-                return c
-        layers = sorted(p.glob("*.usd*"))
-        if len(layers) == 1:
-            return layers[0]
-        raise InputError(p, "folder holds no root layer named after it (NAME/NAME.usda)")
-    if not p.exists():
-        raise InputError(p, "no such file")
-    return p
 
 
 def _site(err) -> str:
@@ -136,30 +111,11 @@ def _site(err) -> str:
     return ""
 
 
-def open_stage(path: Path):
-    from pxr import Sdf, Tf, Usd
-    if Path(path).suffix.lower() == ".usdz":
-        from ..limits import check_usdz
-        check_usdz(Path(path))
-    try:
-        if Sdf.Layer.FindOrOpen(str(path)) is None:
-            raise InputError(path, "not a USD layer USD can read")
-        stage = Usd.Stage.Open(str(path))
-    except Tf.ErrorException as e:
-        from ..errors import safe_message
-        raise InputError(path, f"not a readable USD layer ({safe_message(e, 'parse error')})") from None
-    if stage is None:
-        raise InputError(path, "not a readable USD layer")
-    return stage
-
-
 def validate_asset(path: str | Path, render_dir: Path | None = None) -> AssetReport:
     """Validate one asset with USD's validators and furpipe's rules (and, with render_dir, the
     render checks, whose views and contact sheet go to render_dir/NAME/)."""
-    from .rules import asset_root
-    root = resolve_asset(path)
     t0 = time.perf_counter()
-    stage = open_stage(root)
+    root, stage = open_asset(path)
     t_open = time.perf_counter() - t0
     usd, fur = all_validators()
     CACHE.clear()
@@ -189,7 +145,7 @@ def validate_asset(path: str | Path, render_dir: Path | None = None) -> AssetRep
     CACHE.clear()
     RUN.clear()
     if render_dir is not None:
-        from ..preview.checks import RENDER_RULES, render_checks
+        from .render import RENDER_RULES, render_checks
         t0 = time.perf_counter()
         found, images = render_checks(root, Path(render_dir) / root.stem)
         rep.timings["render checks"] = time.perf_counter() - t0
@@ -205,19 +161,15 @@ def _figures(stage) -> dict:
     from pxr import UsdGeom
     faces = fins = 0
     shells, sizes = None, {}
-    for p in stage.Traverse():
-        if not p.IsA(UsdGeom.Mesh) or "FurAPI" not in p.GetAppliedSchemas():
-            continue
+    for p in fur_prims(stage):
         faces += len(UsdGeom.Mesh(p).GetFaceVertexCountsAttr().Get() or [])
-        fe = p.GetAttribute("fur:finEdges")
-        fins += len(fe.Get() or []) if fe else 0
-        sc = p.GetAttribute("fur:shellCount")
-        shells = sc.Get() if sc else shells
-        for n in ("fur:shellTexture", "fur:finTexture", "fur:albedoTexture"):
-            a = p.GetAttribute(n)
-            v = a.Get() if a else None
-            if v is not None and v.resolvedPath:
-                t = CACHE.get(v.resolvedPath)
+        fins += len(fa.authored(p, fa.FIN_EDGES) or [])
+        sc = fa.authored(p, fa.SHELL_COUNT)
+        shells = shells if sc is None else sc
+        for n in fa.TEXTURES:
+            path = fa.texture_path(p, n)
+            if path:
+                t = CACHE.get(path)
                 if t.ok and t.parts:
                     h, w = t.parts[0][2].shape[:2]
                     sizes[n.split(":")[1]] = f"{w}x{h}" + (f" x {len(t.parts)}" if len(t.parts) > 1 else "")

@@ -37,11 +37,12 @@ def _ingest(ext):
 
 
 def texture(data: bytes) -> None:
-    from furpipe.furtex.io import read_fins, read_shells
-    p = _file(data, ".exr")
-    for fn in (read_shells, read_fins):
+    from furpipe.asset import read_image
+    from furpipe.furapi import FIN_CHANNELS, SHELL_CHANNELS
+    img = read_image(str(_file(data, ".exr")))
+    for want in (SHELL_CHANNELS, FIN_CHANNELS):
         try:
-            fn(p)
+            img.require().channels(want)
         except InputError:
             pass
 

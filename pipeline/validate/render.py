@@ -19,9 +19,9 @@ VIEWS = (35.0, 155.0, 275.0)     # azimuths, degrees
 
 def render_checks(asset, out_dir: Path | None, size=(256, 256)):
     """Findings (rule, severity, site, message) and the written image paths."""
-    from ..validate.run import Finding
-    from .gl import RenderOptions
-    from .render import Renderer, contact_sheet, display_transform, write_png
+    from ..preview.gl import RenderOptions
+    from ..preview.render import BACKGROUND, Renderer, contact_sheet, display_transform, over_background, write_png
+    from .findings import Finding
     findings, written = [], []
     try:
         r = Renderer(asset)
@@ -47,10 +47,7 @@ def render_checks(asset, out_dir: Path | None, size=(256, 256)):
         disp = display_transform(np.nan_to_num(full))
         if fur_px.any():
             lum.append(float((disp[fur_px] @ np.array([0.2126, 0.7152, 0.0722])).mean()))
-        bg = np.asarray((0.045, 0.05, 0.06), np.float32)
-        comp = np.nan_to_num(full).copy()
-        comp[..., :3] += bg * (1 - comp[..., 3:4])
-        views.append(display_transform(comp))
+        views.append(display_transform(over_background(np.nan_to_num(full), BACKGROUND)))
     err = r.gl_error()
     r.release()
     site = str(r.root)

@@ -1,6 +1,6 @@
 """Build samples/good and samples/bad: one small bad asset per rule, each failing only its rule.
 
-    python -m furpipe.validate.samples [SAMPLES_DIR]
+    python -m furpipe.samplegen [SAMPLES_DIR]
 
 Every sample is a tiny torus asset made by `furpipe convert`, then (for bad ones) changed in
 one way. samples/bad/EXPECTED.json maps each bad sample to the rule it must fail.
@@ -15,11 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
+from . import furapi as fa
+
 TINY = {"hairs": 300, "resolution": 16, "shells": 4, "fin_width": 16, "fin_height": 8}
 
 
 def _convert(src: Path, out: Path, name: str, usdz: bool = False) -> Path:
-    from ..convert import ConvertOptions, convert
+    from .convert import ConvertOptions, convert
     rep = convert(src, out, ConvertOptions(name=name, overrides=TINY, usdz=usdz, fur_color=(0.6, 0.45, 0.3)))
     return rep.asset
 
@@ -51,15 +53,21 @@ def _get_attr(asset: Path, name: str):
 
 
 def _rewrite_texture(path: Path, fn) -> None:
+    """Read every part (furpipe.asset's reader), change them with fn, write them back."""
     import OpenImageIO as oiio
-    inp = oiio.ImageInput.open(str(path))
+
+    from .asset import read_image
     parts = []
-    while inp.seek_subimage(len(parts), 0):
-        spec = inp.spec()
-        px = np.asarray(inp.read_image(oiio.FLOAT)).reshape(spec.height, spec.width, spec.nchannels)
-        parts.append((oiio.ImageSpec(spec), px))
-    inp.close()
+    for name, chans, px in read_image(str(path)).require().parts:
+        spec = oiio.ImageSpec(px.shape[1], px.shape[0], px.shape[2], oiio.HALF)
+        spec.channelnames = tuple(chans)
+        spec.attribute("compression", "zip")
+        if name:
+            spec.attribute("name", name)
+        parts.append((spec, px))
     parts = fn(parts)
+    for spec, _ in parts:
+        spec.attribute("DateTime", "")      # same input, same bytes
     out = oiio.ImageOutput.create(str(path))
     out.open(str(path), [s for s, _ in parts])
     for i, (s, px) in enumerate(parts):
@@ -77,7 +85,7 @@ def _mutations():
         from pxr import Sdf
         layer, prim = _fur_prim(a)
         top = layer.rootPrims[0]
-        top.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["FurAPI"]))
+        top.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=[fa.API]))
         layer.Save()
 
     def truncate(a):
@@ -107,35 +115,35 @@ def _mutations():
         _rewrite_texture(a / "textures" / "shells.exr", fn)
 
     def fin_past_last_point(a):
-        e = np.array(_get_attr(a, "fur:finEdges"))
+        e = np.array(_get_attr(a, fa.FIN_EDGES))
         e[5, 1] = 100000
-        _set_attr(a, "fur:finEdges", Vt.Vec2iArray.FromNumpy(e.astype(np.int32)))
+        _set_attr(a, fa.FIN_EDGES, Vt.Vec2iArray.FromNumpy(e.astype(np.int32)))
 
     def wrong_fin_face(a):
-        f = np.array(_get_attr(a, "fur:finFaces"))
+        f = np.array(_get_attr(a, fa.FIN_FACES))
         f[7, 0] = (f[7, 0] + 40) % len(f)        # a face that does not hold fin 7's edge
-        _set_attr(a, "fur:finFaces", Vt.Vec2iArray.FromNumpy(f.astype(np.int32)))
+        _set_attr(a, fa.FIN_FACES, Vt.Vec2iArray.FromNumpy(f.astype(np.int32)))
 
     def short_dudv(a):
-        d = np.array(_get_attr(a, "fur:finAlbedoDuDv"))[:-1]
-        _set_attr(a, "fur:finAlbedoDuDv", Vt.Vec2fArray.FromNumpy(d.astype(np.float32)))
+        d = np.array(_get_attr(a, fa.FIN_ALBEDO_DUDV))[:-1]
+        _set_attr(a, fa.FIN_ALBEDO_DUDV, Vt.Vec2fArray.FromNumpy(d.astype(np.float32)))
 
     def nan_fin_st(a):
-        s = np.array(_get_attr(a, "fur:finSt"))
+        s = np.array(_get_attr(a, fa.FIN_ST))
         s[4, 0] = np.nan
-        _set_attr(a, "fur:finSt", Vt.Vec2fArray.FromNumpy(s.astype(np.float32)))
+        _set_attr(a, fa.FIN_ST, Vt.Vec2fArray.FromNumpy(s.astype(np.float32)))
 
     def wrong_dudv(a):
-        d = np.array(_get_attr(a, "fur:finAlbedoDuDv"))
+        d = np.array(_get_attr(a, fa.FIN_ALBEDO_DUDV))
         d[3] = d[3] * 2 + 0.01
-        _set_attr(a, "fur:finAlbedoDuDv", Vt.Vec2fArray.FromNumpy(d.astype(np.float32)))
+        _set_attr(a, fa.FIN_ALBEDO_DUDV, Vt.Vec2fArray.FromNumpy(d.astype(np.float32)))
 
     def nan_st(a):
         from pxr import Usd, UsdGeom
         stage = Usd.Stage.Open(str(a / f"{a.name}.usda"))
         mesh = [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)][0]
         stage.SetEditTarget(Usd.EditTarget(Sdf.Layer.FindOrOpen(str(a / "fur.usda"))))
-        pv = UsdGeom.PrimvarsAPI(mesh).GetPrimvar("st")
+        pv = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(fa.ST)
         v = np.array(pv.Get())
         v[0, 0] = np.nan
         pv.Set(Vt.Vec2fArray.FromNumpy(v.astype(np.float32)))
@@ -153,14 +161,14 @@ def _mutations():
         stage.SetEditTarget(Usd.EditTarget(Sdf.Layer.FindOrOpen(str(a / "fur.usda"))))
         mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(pts.astype(np.float32)))
         p32 = pts.astype(np.float32).astype(np.float64)
-        e = np.array(_get_attr_stage(mesh, "fur:finEdges"))
-        s = np.array(_get_attr_stage(mesh, "fur:finSt"), np.float64).reshape(-1, 2, 2)
-        ft = mesh.GetPrim().GetAttribute("fur:finTiling").Get()
+        fins = fa.FinArrays.read(mesh.GetPrim())
+        e, s = fins.edges, fins.st.reshape(-1, 2, 2)
+        ft = fa.authored(mesh.GetPrim(), fa.FIN_TILING)
         length = np.linalg.norm(p32[e[:, 1]] - p32[e[:, 0]], axis=1)
         d = np.zeros((len(e), 2))
         ok = length > 0
         d[ok] = (s[ok, 1] - s[ok, 0]) / (length[ok, None] * ft)
-        mesh.GetPrim().GetAttribute("fur:finAlbedoDuDv").Set(Vt.Vec2fArray.FromNumpy(d.astype(np.float32)))
+        mesh.GetPrim().GetAttribute(fa.FIN_ALBEDO_DUDV).Set(Vt.Vec2fArray.FromNumpy(d.astype(np.float32)))
         ext = np.stack([pts.min(axis=0), pts.max(axis=0)]).astype(np.float32)
         mesh.GetExtentAttr().Set(Vt.Vec3fArray.FromNumpy(ext))
         stage.GetEditTarget().GetLayer().Save()
@@ -168,10 +176,10 @@ def _mutations():
     def escaping_path(a):
         outside = a.parent / "outside_fins.exr"
         shutil.copyfile(a / "textures" / "fins.exr", outside)
-        _set_attr(a, "fur:finTexture", Sdf.AssetPath("../outside_fins.exr"), Sdf.ValueTypeNames.Asset)
+        _set_attr(a, fa.FIN_TEXTURE, Sdf.AssetPath("../outside_fins.exr"), Sdf.ValueTypeNames.Asset)
 
     def missing_texture(a):
-        _set_attr(a, "fur:finTexture", Sdf.AssetPath("./textures/missing.exr"), Sdf.ValueTypeNames.Asset)
+        _set_attr(a, fa.FIN_TEXTURE, Sdf.AssetPath("./textures/missing.exr"), Sdf.ValueTypeNames.Asset)
 
     def no_up_axis(a):
         layer = Sdf.Layer.FindOrOpen(str(a / f"{a.name}.usda"))
@@ -189,7 +197,7 @@ def _mutations():
         n = len(mesh.GetAttribute("points").Get())
         stiff = np.full(n, 0.3, np.float32)
         stiff[2] = -0.5
-        UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("fur:stiffness", Sdf.ValueTypeNames.FloatArray,
+        UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(fa.STIFFNESS, Sdf.ValueTypeNames.FloatArray,
                                                 UsdGeom.Tokens.vertex).Set(Vt.FloatArray.FromNumpy(stiff))
         stage.GetEditTarget().GetLayer().Save()
 
@@ -197,10 +205,10 @@ def _mutations():
     i32 = Sdf.ValueTypeNames.Int
     return {
         "api_on_xform": ("furpipe:FurApiOnMesh", api_on_xform),
-        "missing_fin_tiling": ("furpipe:AttributesPresent", lambda a: _set_attr(a, "fur:finTiling", None)),
-        "nan_tiling": ("furpipe:AttributesFinite", lambda a: _set_attr(a, "fur:tiling", float("nan"), f32)),
-        "negative_length": ("furpipe:AttributeRanges", lambda a: _set_attr(a, "fur:length", -0.01, f32)),
-        "shell_count_mismatch": ("furpipe:ShellCountMatchesTexture", lambda a: _set_attr(a, "fur:shellCount", 5, i32)),
+        "missing_fin_tiling": ("furpipe:AttributesPresent", lambda a: _set_attr(a, fa.FIN_TILING, None)),
+        "nan_tiling": ("furpipe:AttributesFinite", lambda a: _set_attr(a, fa.TILING, float("nan"), f32)),
+        "negative_length": ("furpipe:AttributeRanges", lambda a: _set_attr(a, fa.LENGTH, -0.01, f32)),
+        "shell_count_mismatch": ("furpipe:ShellCountMatchesTexture", lambda a: _set_attr(a, fa.SHELL_COUNT, 5, i32)),
         "truncated_shells": ("furpipe:TextureReadable", truncate),
         "fins_missing_channel": ("furpipe:TextureChannels", drop_channel),
         "nan_in_shells": ("furpipe:TextureFinite", nan_texture),
@@ -215,18 +223,14 @@ def _mutations():
         "missing_texture": ("usdUtilsValidators:MissingReferenceValidator", missing_texture),
         "no_up_axis": ("usdGeomValidators:StageMetadataChecker", no_up_axis),
         "broken_layer": ("furpipe:LayersParse", broken_layer),
-        "nan_wind": ("furpipe:MotionParams", lambda a: _set_attr(a, "fur:wind", Gf.Vec3f(float("nan"), 0, 0),
+        "nan_wind": ("furpipe:MotionParams", lambda a: _set_attr(a, fa.WIND, Gf.Vec3f(float("nan"), 0, 0),
                                                                 Sdf.ValueTypeNames.Vector3f)),
         "negative_stiffness": ("furpipe:MotionParams", negative_stiffness),
     }
 
 
-def _get_attr_stage(mesh, name):
-    return mesh.GetPrim().GetAttribute(name).Get()
-
-
 def build(samples: Path) -> dict:
-    from ..shapes import torus, write_obj
+    from .shapes import torus, write_obj
     samples = Path(samples)
     with tempfile.TemporaryDirectory() as tmp:
         src = Path(tmp) / "torus.obj"
@@ -250,6 +254,6 @@ def build(samples: Path) -> dict:
 
 
 if __name__ == "__main__":
-    root = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[2] / "samples"
+    root = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[1] / "samples"
     for k, v in build(root).items():
         print(f"{k}: {v}")
