@@ -134,11 +134,15 @@ def _stage_progress():
 
 def _convert_summary(rep) -> None:
     t = Table(title=f"asset {rep.asset}", title_justify="left")
-    for c in ("mesh", "points", "faces", "fins", "st", "charts", "tiling"):
+    for c in ("mesh", "points", "faces", "fins", "albedo st", "fur coordinates", "density p95/p5: st -> fur"):
         t.add_column(c)
     for m in rep.meshes:
-        t.add_row(m["name"], str(m["points"]), str(m["faces"]), str(m["fins"]), m["uv"]["source"],
-                  str(m["uv"]["charts"]), f"{m['tiling']:.3g}")
+        d = m["density"]
+        fur = d["fur_st"]
+        coords = "the st" if fur["source"] == "st" else f"{fur['charts']} charts, {fur['seam_edges']} seam edges"
+        before = f"{d['st']['spread']:.3g}" if d["st"] else "-"
+        t.add_row(escape(m["name"]), str(m["points"]), str(m["faces"]), str(m["fins"]), m["uv"]["source"],
+                  coords, f"{before} -> {fur['spread']:.3g}")
     out.print(t)
     tt = Table(title="stages", title_justify="left")
     tt.add_column("stage")
@@ -176,6 +180,7 @@ def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OF
             wind_frequency: Optional[float] = typer.Option(None, help="wind gusts per second (default 1)"),
             stiffness_map: Optional[Path] = typer.Option(None, help="greyscale image over st: 1 = stiff hair"),
             no_animation: bool = typer.Option(False, "--no-animation", help="drop skinned/deforming animation"),
+            fur_coords: str = typer.Option("auto", "--fur-coords", help="auto: the fur's own even charts (primvars:fur:st) unless st is already even; st: the fur on the albedo st (v1 assets)"),
             json_out: Optional[Path] = typer.Option(None, "--json", help="write the report as JSON here")):
     """Convert a mesh into a fur-ready USD asset."""
     from .convert import convert as run_convert
@@ -188,7 +193,7 @@ def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OF
             "density": density, "up_axis": up_axis, "meters_per_unit": meters_per_unit, "usdz": usdz,
             "prims": prims, "drop_bald_fins": drop_bald_fins, "gravity": gravity, "wind": wind,
             "gustiness": gustiness, "wind_frequency": wind_frequency, "stiffness_map": stiffness_map,
-            "animation": not no_animation})
+            "animation": not no_animation, "fur_coords": fur_coords})
         prog, tick, done = _stage_progress()
         with prog:
             rep = run_convert(input, output, opts, progress=tick)

@@ -60,10 +60,15 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
         return r
 
     meshes = timed("ingest", load, src, opts.prims)
+    if opts.density_map and not opts.force_xatlas:
+        from .maps import require_st
+        for m in meshes:
+            require_st(m, opts.density_map, "density map")
     from .limits import check_memory
     check_memory(sum(m.n_faces for m in meshes), preset(opts.preset, dict(opts.overrides),
                                                         [Path(p) for p in opts.preset_files]))
-    gp = GeometryParams(clean=opts.clean, tile_size=opts.tile_size, force_xatlas=opts.force_xatlas)
+    gp = GeometryParams(clean=opts.clean, tile_size=opts.tile_size, force_xatlas=opts.force_xatlas,
+                        fur_on_st=opts.fur_coords == "st")
     # one tile size for the whole asset, so the fur has one world scale on every mesh
     if gp.tile_size is None:
         gp = dataclasses.replace(gp, tile_size=max(default_tile_size(m) for m in meshes))
@@ -109,7 +114,7 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
         mesh_info.append({"name": nm, "source": m.source, "points": g.mesh.n_points, "faces": g.mesh.n_faces,
                           "fins": g.fins.count, "tiling": g.tiling, "fin_tiling": g.fin_tiling,
                           "uv": g.uv_report.as_dict(), "cleaning": g.clean_report.as_dict(),
-                          "albedo": a.source, "notes": list(m.notes)})
+                          "albedo": a.source, "notes": list(m.notes), "density": g.fur_report})
     up = (opts.up_axis or meshes[0].up_axis).upper()
     mpu = opts.meters_per_unit if opts.meters_per_unit is not None else meshes[0].meters_per_unit
     provenance = {"version": __version__, "source": src.name, "preset": opts.preset,
@@ -136,16 +141,9 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
 
 def _stiffness(mesh, path) -> np.ndarray:
     """(n,) stiffness per point from a greyscale map, sampled (nearest) at each point's st."""
-    from .colour import _read
-    img, _ = _read(Path(path))
-    if not np.isfinite(img).all():
-        raise InputError(path, "the stiffness map has NaN or Inf pixels")
-    h, w = img.shape[:2]
-    st = np.zeros((mesh.n_points, 2))
-    st[mesh.faces.reshape(-1)] = mesh.st[mesh.st_indices.reshape(-1)]     # one corner's st per point
-    col = np.clip((st[:, 0] * w).astype(np.int64), 0, w - 1)
-    row = np.clip(((1 - st[:, 1]) * h).astype(np.int64), 0, h - 1)
-    return np.clip(img[row, col, 0], 0.0, 1.0)
+    from .maps import read_map, require_st, sample_at_points
+    require_st(mesh, path, "stiffness map")
+    return np.clip(sample_at_points(mesh, read_map(path, "stiffness map"))[:, 0], 0.0, 1.0)
 
 
 def bundled_sample() -> Path:

@@ -50,8 +50,9 @@ def build_fins(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices
     ----------
     points : (n, 3) float64
     faces : (m, 3) int
-    st : (k, 2) float
-    st_indices : (m, 3) int
+    st : (k, 2) float, or None for a mesh without albedo st (then finSt and du/dv are 0: the
+        albedo is uniform)
+    st_indices : (m, 3) int, or None
     fin_tiling : repeats of the fin texture per stage unit of edge length (> 0)
 
     Returns
@@ -59,6 +60,8 @@ def build_fins(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices
     FinData
     """
     m = len(faces)
+    if st is None or st_indices is None:
+        st, st_indices = np.zeros((1, 2)), np.zeros((m, 3), np.int64)
     if m == 0:
         z = np.zeros((0, 2), np.int64)
         return FinData(z, z.copy(), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))

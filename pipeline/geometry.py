@@ -1,4 +1,5 @@
-"""The geometry half of the pipeline: ingest -> clean -> normals -> parameterize -> fins."""
+"""The geometry half of the pipeline: ingest -> clean -> normals -> parameterize -> fur
+coordinates -> fins."""
 from __future__ import annotations
 
 import time
@@ -9,10 +10,11 @@ import numpy as np
 from .clean import CleanReport, clean
 from .errors import InputError
 from .fins import FinData, build_fins
+from .furcoords import FurCoords, coordinate_quality, fur_coordinates
 from .meshdata import MeshData
 from .normals import vertex_normals
-from .params import GeometryParams
-from .parameterize import UVReport, fur_tiling, parameterize
+from .params import TOL, FurCoordParams, GeometryParams
+from .parameterize import UVReport, parameterize, st_tiling
 from .topology import bbox_diagonal
 
 
@@ -23,11 +25,13 @@ class GeometryResult:
     mesh: MeshData
     normals: np.ndarray          # (n, 3) float64 unit
     fins: FinData
-    tiling: float                # fur:tiling, repeats per st unit
+    tiling: float                # fur:tiling, repeats per unit of fur:st (or of st, where fur_st is None)
     fin_tiling: float            # fur:finTiling, repeats per stage unit
     tile_size: float             # stage units
     clean_report: CleanReport
     uv_report: UVReport
+    fur_st: FurCoords | None     # the fur's own coordinates; None: the input st already is even
+    fur_report: dict = field(default_factory=dict)    # density of st and of the fur's coordinates
     timings: dict = field(default_factory=dict)
 
 
@@ -64,7 +68,23 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
     tile = params.tile_size if params.tile_size else default_tile_size(mesh)
     if not (tile > 0 and np.isfinite(tile)):
         raise InputError(mesh.source, f"tile size must be a positive number, got {tile}")
-    tiling = fur_tiling(mesh, tile)
+    st_q = coordinate_quality(mesh.points, mesh.faces, mesh.st, mesh.st_indices) if mesh.has_st else None
+    report = {"st": st_q.as_dict() if st_q else None}
+    if params.fur_on_st and not mesh.has_st:
+        raise InputError(mesh.source, "--fur-coords st needs the mesh's own texture coordinates, and it has none")
+    if st_q is not None and (params.fur_on_st or even_enough(st_q, params.fur_coords)):
+        fc, tiling = None, st_tiling(mesh, tile)       # the input st already spreads the fur evenly
+        report["fur_st"] = {"source": "st", **st_q.as_dict()}
+    else:
+        fc = timed("fur coordinates", fur_coordinates, mesh.points, mesh.faces, params.fur_coords)
+        tiling = 1.0 / tile                           # fur:st is in stage units
+        report["fur_st"] = {"source": "fur coordinates", **fc.report()}
     fin_tiling = 1.0 / tile
     fins = timed("fins", build_fins, mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling)
-    return GeometryResult(mesh, nrm, fins, tiling, fin_tiling, tile, rep, uvrep, t)
+    return GeometryResult(mesh, nrm, fins, tiling, fin_tiling, tile, rep, uvrep, fc, report, t)
+
+
+def even_enough(q, p: FurCoordParams) -> bool:
+    """Coordinates that already meet the fur coordinates' own bounds (density, angles, winding)."""
+    return q.off_2x <= p.accept_off_2x and q.spread <= p.accept_spread and q.angle_deg <= p.accept_angle_deg \
+        and q.flipped <= TOL.uv_bad_share

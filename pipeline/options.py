@@ -42,6 +42,7 @@ class ConvertOptions:
     wind_frequency: float | None = None
     stiffness_map: str | None = None        # greyscale image: 1 = stiff (sampled at each point's st)
     animation: bool = True                  # carry skinned/deforming animation as time samples
+    fur_coords: str = "auto"                # "auto": the fur's own charts unless st is even; "st": v1
 
     def fur_values(self) -> dict:
         """The FurParams fields these options set (those left None take the schema's fallback)."""
@@ -64,6 +65,8 @@ class ConvertOptions:
             require_positive("--tile-size", self.tile_size)
         if self.meters_per_unit is not None:
             require_positive("--meters-per-unit", self.meters_per_unit)
+        if self.fur_coords not in ("auto", "st"):
+            raise InputError(None, f"--fur-coords must be auto or st, got {self.fur_coords!r}")
         if self.up_axis is not None and self.up_axis.upper() not in ("Y", "Z"):
             raise InputError(None, f"--up-axis must be Y or Z, got {self.up_axis}")
         bad = check_motion_values(self.gravity, self.wind, self.wind_gustiness, self.wind_frequency)
@@ -171,6 +174,7 @@ OPTIONS = {
     "wind_frequency": ("wind_frequency", _float),
     "stiffness_map": ("stiffness_map", lambda v, w: str(v)),
     "animation": ("animation", _bool),
+    "fur_coords": ("fur_coords", lambda v, w: str(v)),
 }
 PATH_OPTIONS = ("density_map", "stiffness_map", "presets")    # relative to a manifest's folder
 assert {f for f, _ in OPTIONS.values()} <= {f.name for f in fields(ConvertOptions)}

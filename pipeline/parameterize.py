@@ -1,4 +1,5 @@
-"""Parameterize: keep valid input st, else unwrap with xatlas; report distortion; fur tiling."""
+"""The albedo's coordinates: keep the input st (the albedo was painted for it), or unwrap with
+xatlas when asked; report their quality. The fur's own coordinates are furpipe.furcoords'."""
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
@@ -8,6 +9,7 @@ import numpy as np
 from .errors import InputError
 from .meshdata import MeshData
 from .params import TOL
+from .furcoords import corner_angles
 from .topology import bbox_diagonal, face_areas_doubled
 
 
@@ -38,20 +40,6 @@ def _signed_st_area(st: np.ndarray, st_idx: np.ndarray) -> np.ndarray:
     return 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
 
 
-def _corner_angles(p: np.ndarray) -> np.ndarray:
-    """(m, 3) corner angles of triangles p (m, 3, d), d = 2 or 3; stable (atan2, no acos)."""
-    out = np.zeros(p.shape[:2])
-    for c in range(3):
-        a = p[:, (c + 1) % 3] - p[:, c]
-        b = p[:, (c + 2) % 3] - p[:, c]
-        if p.shape[2] == 2:
-            cr = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
-        else:
-            cr = np.linalg.norm(np.cross(a, b), axis=1)
-        out[:, c] = np.arctan2(cr, np.einsum("ij,ij->i", a, b))
-    return out
-
-
 def st_quality(mesh: MeshData) -> tuple[UVReport, bool, str]:
     """Measure the mesh's st. Returns (report with source 'input', valid?, reason)."""
     from .clean import face_components
@@ -76,8 +64,8 @@ def st_quality(mesh: MeshData) -> tuple[UVReport, bool, str]:
         # TOL.stat_sample faces measures it to well under a tenth of a degree
         gi = np.flatnonzero(good)
         gi = gi[:: max(1, len(gi) // TOL.stat_sample)]
-        ang = np.abs(_corner_angles(mesh.points[mesh.faces[gi]] - mesh.points.mean(axis=0))
-                     - _corner_angles(st[si[gi]]))
+        ang = np.abs(corner_angles(mesh.points[mesh.faces[gi]] - mesh.points.mean(axis=0))
+                     - corner_angles(st[si[gi]]))
         angle = float(np.degrees(ang.mean()))
     else:
         spread, angle = float("inf"), 90.0
@@ -150,27 +138,28 @@ def unwrap_xatlas(mesh: MeshData) -> MeshData:
 
 
 def parameterize(mesh: MeshData, force_xatlas: bool = False) -> tuple[MeshData, UVReport]:
-    """Keep the input st where valid, else unwrap with xatlas. Returns (mesh with st, report)."""
+    """The albedo's st: the input's, whatever its quality (the albedo was painted for it; the
+    fur no longer depends on it), or xatlas's when forced. A mesh without st keeps none.
+    Returns (mesh, report)."""
     if mesh.n_faces == 0:
         return mesh, UVReport("none", "no faces", 0, 0.0, 0.0, 0, 1.0, 0.0)
     if mesh.has_st and not force_xatlas:
         rep, valid, reason = st_quality(mesh)
-        if valid:
-            return mesh, rep
-    else:
-        reason = "forced by option" if mesh.has_st else "input has no st"
+        reason = "input st kept" if valid else f"input st kept for the albedo ({reason})"
+        return mesh, UVReport("input", reason, rep.charts, rep.degenerate_share, rep.flipped_share,
+                              rep.mirrored_charts, rep.area_ratio_spread, rep.angle_distortion_deg)
+    if not force_xatlas:
+        return mesh, UVReport("none", "input has no st (the fur has its own coordinates)", 0, 0.0, 0.0, 0, 1.0, 0.0)
     out = unwrap_xatlas(mesh)
     rep, _, _ = st_quality(out)
-    return out, UVReport("xatlas", f"xatlas: {reason}", rep.charts, rep.degenerate_share,
+    return out, UVReport("xatlas", "xatlas: forced by option", rep.charts, rep.degenerate_share,
                          rep.flipped_share, rep.mirrored_charts, rep.area_ratio_spread,
                          rep.angle_distortion_deg)
 
 
-def fur_tiling(mesh: MeshData, tile_size: float) -> float:
-    """Repeats of the fur tile per st unit so one tile spans `tile_size` stage units.
-
-    The world length of one st unit is sqrt(3D area / st area), over the whole mesh.
-    """
+def st_tiling(mesh: MeshData, tile_size: float) -> float:
+    """Repeats of the fur tile per st unit so one tile spans `tile_size` stage units, where the
+    fur uses st itself (v1): the world length of one st unit is sqrt(3D area / st area)."""
     a3 = float(face_areas_doubled(mesh.points, mesh.faces).sum() * 0.5)
     ast = float(np.abs(_signed_st_area(mesh.st, mesh.st_indices)).sum())
     if not (a3 > 0 and ast > 0 and tile_size > 0):

@@ -18,6 +18,9 @@ class Tolerances:
     uv_bad_share: float = 0.02           # tolerated share of degenerate or flipped st triangles
     uv_ratio_spread: float = 1e3         # tolerated p95/p5 of st-area / 3D-area over faces
     stat_sample: int = 100_000           # faces sampled (even stride) for report-only statistics
+    # hair density (coordinate area / surface area) the validator tolerates before it warns
+    density_spread: float = 2.0          # p95 / p5 over the surface
+    density_off_2x: float = 0.05         # share of the surface off the mean by more than 2x
     # Division guard for unit vectors: a vector shorter than this (relative to its scale) has no
     # direction and takes a documented fallback instead of being normalized.
     tiny: float = 1e-300
@@ -32,6 +35,25 @@ TOL = Tolerances()
 
 
 @dataclass(frozen=True)
+class FurCoordParams:
+    """The fur coordinates' charts (furpipe.furcoords); defaults from docs/benchmarks."""
+
+    cone_deg: float = 70.0        # a chart's faces stay within this angle of its mean normal ...
+    cone_share: float = 0.05      # ... all but this share of its area
+    chart_faces: int = 16384      # seeds are spaced for charts of about this many faces
+    bend_penalty: float = 20.0    # growing across a fold costs (1 + this x (1 - cos)) x distance
+    max_rounds: int = 40          # splitting rounds (each a graph search over the bad charts only)
+    solve_vertices: int = 50_000  # chart vertices per sparse solve: bounds fill-in and memory
+    density_ratio: float = 1.3    # after flattening, a chart splits where more than density_share
+    density_share: float = 0.02   # ... of its area has a density off its mean by more than this
+    density_rounds: int = 4
+    # input st good enough to be the fur's coordinates too (the bounds fur coordinates meet)
+    accept_off_2x: float = 0.01   # share of the area with density off the mean by > 2x
+    accept_spread: float = 1.5    # p95 / p5 of density
+    accept_angle_deg: float = 3.0  # mean angle distortion
+
+
+@dataclass(frozen=True)
 class GeometryParams:
     """Options of the geometry half of the pipeline (ingest .. fins)."""
 
@@ -39,3 +61,5 @@ class GeometryParams:
     weld_relative: float = TOL.weld_relative
     tile_size: float | None = None        # world size of one fur tile (stage units); None: 1/20 of the diagonal
     force_xatlas: bool = False            # ignore input st and unwrap anyway
+    fur_coords: FurCoordParams = FurCoordParams()
+    fur_on_st: bool = False               # the fur uses the albedo st (v1 assets), even where uneven

@@ -138,19 +138,35 @@ def _mutations():
         d[3] = d[3] * 2 + 0.01
         _set_attr(a, fa.FIN_ALBEDO_DUDV, Vt.Vec2fArray.FromNumpy(d.astype(np.float32)))
 
-    def nan_st(a):
+    def edit_primvar(a, name, values=None, indices=None, interpolation=None):
+        """Override a coordinate primvar in fur.usda: values(v) / indices(i) return new arrays."""
         from pxr import Usd, UsdGeom
         stage = Usd.Stage.Open(str(a / f"{a.name}.usda"))
         mesh = [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)][0]
         stage.SetEditTarget(Usd.EditTarget(Sdf.Layer.FindOrOpen(str(a / "fur.usda"))))
-        pv = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(fa.ST)
-        v = np.array(pv.Get())
-        v[0, 0] = np.nan
-        pv.Set(Vt.Vec2fArray.FromNumpy(v.astype(np.float32)))
+        pv = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(name)
+        if values:
+            pv.Set(Vt.Vec2fArray.FromNumpy(values(np.array(pv.Get(), np.float64)).astype(np.float32)))
+        if indices:
+            pv.SetIndices(Vt.IntArray.FromNumpy(indices(np.array(pv.GetIndices())).astype(np.int32)))
+        if interpolation:
+            pv.SetInterpolation(interpolation)
         stage.GetEditTarget().GetLayer().Save()
 
+    def with_nan(v):
+        v[0, 0] = np.nan
+        return v
+
+    def past_the_end(i):
+        i[5] = 100000
+        return i
+
+    def nan_st(a):
+        edit_primvar(a, fa.ST, values=with_nan)
+
     def collapse_one_ring(a):
-        """All faces around point 0 degenerate; fin du/dv recomputed so only the normals are wrong."""
+        """All faces around point 0 degenerate; fin du/dv and the fur coordinates recomputed so
+        only the normals are wrong."""
         from pxr import Usd, UsdGeom
         stage = Usd.Stage.Open(str(a / f"{a.name}.usda"))
         mesh = UsdGeom.Mesh([p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)][0])
@@ -169,6 +185,11 @@ def _mutations():
         ok = length > 0
         d[ok] = (s[ok, 1] - s[ok, 0]) / (length[ok, None] * ft)
         mesh.GetPrim().GetAttribute(fa.FIN_ALBEDO_DUDV).Set(Vt.Vec2fArray.FromNumpy(d.astype(np.float32)))
+        from .furcoords import fur_coordinates
+        fc = fur_coordinates(p32, f)
+        pv = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(fa.FUR_ST)
+        pv.Set(Vt.Vec2fArray.FromNumpy(fc.st.astype(np.float32)))
+        pv.SetIndices(Vt.IntArray.FromNumpy(fc.st_indices.reshape(-1).astype(np.int32)))
         ext = np.stack([pts.min(axis=0), pts.max(axis=0)]).astype(np.float32)
         mesh.GetExtentAttr().Set(Vt.Vec3fArray.FromNumpy(ext))
         stage.GetEditTarget().GetLayer().Save()
@@ -218,6 +239,12 @@ def _mutations():
         "nan_fin_st": ("furpipe:FinDataFinite", nan_fin_st),
         "wrong_dudv": ("furpipe:FinDuDvFormula", wrong_dudv),
         "nan_st": ("furpipe:StPresent", nan_st),
+        "nan_fur_st": ("furpipe:FurStValid", lambda a: edit_primvar(a, fa.FUR_ST, values=with_nan)),
+        "fur_st_past_the_end": ("furpipe:FurStValid", lambda a: edit_primvar(a, fa.FUR_ST, indices=past_the_end)),
+        "fur_st_uniform": ("furpipe:FurStValid", lambda a: edit_primvar(a, fa.FUR_ST, interpolation="uniform")),
+        # s^3 squeezes the fur towards one side of every chart: density varies by far more than 2x
+        "uneven_fur_density": ("furpipe:FurDensity", lambda a: edit_primvar(
+            a, fa.FUR_ST, values=lambda v: np.stack([np.sign(v[:, 0]) * np.abs(v[:, 0] / 0.3) ** 3 * 0.3, v[:, 1]], 1))),
         "degenerate_normals": ("furpipe:ExtrusionNormals", collapse_one_ring),
         "escaping_path": ("furpipe:AssetPathInsidePackage", escaping_path),
         "missing_texture": ("usdUtilsValidators:MissingReferenceValidator", missing_texture),

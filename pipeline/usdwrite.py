@@ -68,10 +68,14 @@ def _define_mesh(stage, path: str, am: AssetMesh, albedo_file: str, looks: str):
     mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)   # polygonal: fur sits on these triangles
     if origin is not None:
         mesh.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*map(float, origin)))
-    pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(fa.ST, Sdf.ValueTypeNames.TexCoord2fArray,
-                                                 UsdGeom.Tokens.faceVarying)
-    pv.Set(Vt.Vec2fArray.FromNumpy(m.st.astype(np.float32)))
-    pv.SetIndices(Vt.IntArray.FromNumpy(m.st_indices.reshape(-1).astype(np.int32)))
+    coords = [(fa.ST, m.st, m.st_indices)] if m.has_st else []
+    if g.fur_st is not None:
+        coords.append((fa.FUR_ST, g.fur_st.st, g.fur_st.st_indices))
+    for name, st, idx in coords:
+        pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(name, Sdf.ValueTypeNames.TexCoord2fArray,
+                                                     UsdGeom.Tokens.faceVarying)
+        pv.Set(Vt.Vec2fArray.FromNumpy(st.astype(np.float32)))
+        pv.SetIndices(Vt.IntArray.FromNumpy(idx.reshape(-1).astype(np.int32)))
 
     mat = UsdShade.Material.Define(stage, f"{looks}/{am.name}_albedo")
     surf = UsdShade.Shader.Define(stage, f"{mat.GetPath()}/PreviewSurface")

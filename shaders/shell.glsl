@@ -12,10 +12,14 @@ uniform int u_shells;          // layers drawn (LOD may draw fewer than the text
 uniform int u_layers;          // layers in the texture
 in vec3 in_position;
 in vec3 in_normal;
-in vec4 in_tangent;            // xyz: T from st's s; w: +1 or -1, B = w * cross(N, T) (mirrored st)
-in vec2 in_texcoord_0;
+in vec4 in_tangent;            // xyz: T from the fur coordinates' s; w: +1 or -1, B = w * cross(N, T)
+in vec2 in_texcoord_0;         // albedo st
+in vec2 in_texcoord_1;         // fur coordinates: primvars:fur:st (st on v1 assets)
+in vec4 in_st_jacobian;        // d(st)/d(fur:st), columns xy and zw (identity on v1 assets)
 in float in_stiffness;         // primvars:fur:stiffness (0 where the asset has none)
 out vec2 v_st;
+out vec2 v_fur_st;
+out vec4 v_jac;
 out vec3 v_t;
 out vec3 v_b;
 out vec3 v_n;
@@ -35,6 +39,8 @@ void main() {
     v_t = t;
     v_b = (in_tangent.w < 0.0 ? -1.0 : 1.0) * cross(n, safe_normalize(t - n * dot(n, t), t));
     v_st = in_texcoord_0;
+    v_fur_st = in_texcoord_1;
+    v_jac = in_st_jacobian;
     vec4 world = u_model * vec4(in_position, 1.0);
     world.xyz += fur_offset(n0, h, u_fur_length, in_position, in_stiffness);
     v_world = world.xyz;
@@ -44,13 +50,15 @@ void main() {
 uniform sampler2DArray u_shell_a;   // dir.x dir.y dir.z opacity
 uniform sampler2DArray u_shell_b;   // src.s src.t thinning coverage
 uniform sampler2D u_albedo;         // rgb scene-linear, a = density
-uniform float u_tiling;
+uniform float u_tiling;             // tiles per unit of the fur coordinates
 uniform float u_density;
 uniform float u_spec_exp;
 uniform vec3 u_eye;                 // camera position, same space as v_world
 uniform float u_slab;               // 2 h / (pi r): slab height over hair radius (0: off)
 uniform int u_shells;               // shells drawn
 in vec2 v_st;
+in vec2 v_fur_st;
+in vec4 v_jac;
 in vec3 v_t;
 in vec3 v_b;
 in vec3 v_n;
@@ -59,11 +67,12 @@ flat in float v_layer;
 flat in float v_height;
 out vec4 f_color;
 void main() {
-    vec3 tile = vec3(v_st * u_tiling, v_layer);
+    vec3 tile = vec3(v_fur_st * u_tiling, v_layer);
     vec4 a = texture(u_shell_a, tile);
     vec4 b = texture(u_shell_b, tile);
-    // colour sourcing: every hair takes its root's albedo over its whole length
-    vec4 alb = texture(u_albedo, v_st + b.xy / max(u_tiling, 1e-6));
+    // colour sourcing: every hair takes its root's albedo over its whole length; the root is
+    // src away in the fur's coordinates, mapped into the albedo's by their Jacobian
+    vec4 alb = texture(u_albedo, v_st + mat2(v_jac.xy, v_jac.zw) * (b.xy / max(u_tiling, 1e-6)));
     float density = alb.a * u_density;
     if (b.z > density || a.w < 0.004) discard;
     vec3 n = safe_normalize(v_n, vec3(0.0, 0.0, 1.0));

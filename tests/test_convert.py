@@ -105,6 +105,22 @@ def test_fallbacks_come_from_the_schema(spot_asset):
     assert mesh.GetAttribute("fur:hairRadius").Get() == pytest.approx(want, rel=1e-6) and want > 0
 
 
+def _even(mesh, name: str) -> bool:
+    """The fur coordinates' bounds (issue: density off 2x on at most 1%, p95/p5 at most 1.5,
+    mean angle distortion at most 3 degrees), measured on the asset as written."""
+    from pxr import UsdGeom
+
+    from furpipe.furcoords import coordinate_quality
+    from furpipe.topology import triangulate_polygons
+    pv = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(name)
+    counts = np.array(mesh.GetAttribute("faceVertexCounts").Get())
+    idx = np.array(mesh.GetAttribute("faceVertexIndices").Get())
+    corners, _ = triangulate_polygons(counts, idx)
+    q = coordinate_quality(np.array(mesh.GetAttribute("points").Get(), np.float64), idx[corners],
+                           np.array(pv.Get(), np.float64), np.array(pv.GetIndices())[corners])
+    return q.off_2x <= 0.01 and q.spread <= 1.5 and q.angle_deg <= 3.0
+
+
 def check_asset(root_layer: Path):
     """Every referenced texture exists inside the asset, shells.exr has shellCount parts,
     fin arrays have the contract's lengths."""
@@ -134,8 +150,14 @@ def check_asset(root_layer: Path):
         assert len(m.GetAttribute("fur:finAlbedoDuDv").Get()) == e
         pts = np.array(m.GetAttribute("points").Get())
         assert np.isfinite(pts).all()
-        st = UsdGeom.PrimvarsAPI(m).GetPrimvar("st")
-        assert st.GetInterpolation() == "faceVarying" and np.isfinite(np.array(st.Get())).all()
+        api = UsdGeom.PrimvarsAPI(m)
+        coords = [n for n in ("st", "fur:st") if api.GetPrimvar(n) and api.GetPrimvar(n).HasValue()]
+        assert coords and coords != ["st"] or _even(m, "st"), coords     # the fur has even coordinates
+        for n in coords:
+            pv = api.GetPrimvar(n)
+            assert pv.GetInterpolation() == "faceVarying" and np.isfinite(np.array(pv.Get())).all()
+        if "fur:st" in coords:
+            assert _even(m, "fur:st")
     for layer in stage.GetUsedLayers():
         for dep in layer.GetCompositionAssetDependencies():
             assert not Path(dep).is_absolute() and ".." not in Path(dep).parts
@@ -193,10 +215,13 @@ def test_failure_in_usd_stage_leaves_no_partial_asset(tmp_path, monkeypatch):
 def test_killed_convert_leaves_no_asset_and_next_run_cleans_up(tmp_path):
     import signal
     import time
-    src = shared("skull.obj")           # slow enough (xatlas) to be killed mid-run
+    src = shared("skull.obj")
     p = subprocess.Popen([sys.executable, "-m", "furpipe", "convert", str(src), "-o", str(tmp_path)],
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    time.sleep(4)
+    t0 = time.time()      # killed while the asset is being written into its staging folder
+    while not list(tmp_path.glob(".skull.tmp-*")) and p.poll() is None and time.time() - t0 < 120:
+        time.sleep(0.002)
+    assert p.poll() is None, "the convert finished before it could be killed mid-write"
     p.send_signal(signal.SIGKILL)
     p.wait()
     assert not (tmp_path / "skull").exists()

@@ -40,8 +40,10 @@ def check_fin_contract(g):
     f1 = m.faces[fins.faces[has1, 1]]
     e1 = fins.edges[has1]
     assert ((f1 == e1[:, :1]).any(axis=1) & (f1 == e1[:, 1:]).any(axis=1)).all()
-    for arr in (g.normals, m.st, fins.albedo_dudv, fins.st):
+    for arr in (g.normals, fins.albedo_dudv, fins.st) + ((m.st,) if m.has_st else ()):
         assert np.isfinite(arr).all()
+    if g.fur_st is not None:
+        assert np.isfinite(g.fur_st.st).all() and g.fur_st.st_indices.shape == m.faces.shape
     np.testing.assert_allclose(np.linalg.norm(g.normals, axis=1), 1.0, atol=1e-9)
 
 
@@ -51,7 +53,10 @@ def test_shared_mesh_through_geometry(name):
     for mesh in load(path):
         g = build_geometry(mesh)
         check_fin_contract(g)
-        assert g.mesh.has_st and g.tiling > 0
+        assert g.tiling > 0 and g.mesh.has_st == mesh.has_st          # the albedo keeps its own st
+        fur = g.fur_report["fur_st"]           # the fur's coordinates are even on every mesh
+        assert fur["off_2x"] <= 0.01 and fur["spread"] <= 1.5 and fur["angle_deg"] <= 3.0, fur
+        assert (g.fur_st is None) == (fur["source"] == "st")
 
 
 def test_obj_keeps_seams_and_pairs_texture():
@@ -86,8 +91,16 @@ def test_translated_and_scaled_give_same_relative_results(offset, scale):
     # the input itself carries float64 rounding of offset * eps, relative to the mesh's size
     tol = max(1e-6, 100 * np.finfo(float).eps * offset / scale)
     np.testing.assert_allclose(moved.normals, base.normals, atol=tol)
+    # tiles across the object are unchanged: per st unit where the fur uses st, per stage unit
+    # (scaling with the object) where it has coordinates of its own
+    k = scale if moved.fur_st is not None else 1.0
+    np.testing.assert_allclose(moved.tiling * k, base.tiling, rtol=max(1e-6, tol))
+    if base.fur_st is not None:     # ties in a symmetric mesh may break another way: the same quality
+        for g in (base, moved):
+            q = g.fur_st.quality
+            assert q.off_2x <= 0.01 and q.spread <= 1.5 and q.angle_deg <= 3.0 and np.isfinite(g.fur_st.st).all()
+        assert abs(moved.fur_st.charts - base.fur_st.charts) <= 0.3 * base.fur_st.charts + 1
     # du/dv is per stage unit: with the tile scaled too, it is unchanged
-    np.testing.assert_allclose(moved.tiling, base.tiling, rtol=max(1e-6, tol))
     np.testing.assert_allclose(moved.fins.albedo_dudv, base.fins.albedo_dudv, rtol=max(1e-5, tol), atol=1e-9)
 
 
@@ -95,8 +108,8 @@ def test_xatlas_far_from_origin_matches_near():
     p, f, _ = grid(12)
     z = np.sin(p[:, 0] * 3)[:, None] * 0.2
     p = np.concatenate([p[:, :2], z], 1)
-    near, _ = parameterize(_mesh(p, f))
-    far, _ = parameterize(_mesh(p + 1e6, f))
+    near, _ = parameterize(_mesh(p, f), force_xatlas=True)
+    far, _ = parameterize(_mesh(p + 1e6, f), force_xatlas=True)
     assert near.st_indices.max() == far.st_indices.max()  # same charts, same seams
 
 
@@ -208,10 +221,11 @@ def test_single_triangle():
     assert g.fins.count == 3 and (g.fins.faces[:, 1] == -1).all()
 
 
-def test_every_st_equal_is_replaced_by_xatlas():
+def test_every_st_equal_keeps_the_albedo_st_and_gives_the_fur_its_own():
     p, f, st, si = uv_sphere()
     g = build_geometry(_mesh(p, f, np.full_like(st, 0.5), si))
-    assert g.uv_report.source == "xatlas" and "degenerate" in g.uv_report.reason
+    assert g.uv_report.source == "input" and "degenerate" in g.uv_report.reason
+    assert g.fur_st is not None and g.fur_report["fur_st"]["spread"] <= 1.5
     check_fin_contract(g)
 
 

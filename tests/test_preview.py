@@ -28,9 +28,12 @@ def assets(tmp_path_factory):
     out = tmp_path_factory.mktemp("assets")
     t = torus(32, 16, name="torus")
     write_obj(t, out / "torus.obj")
-    convert(out / "torus.obj", out, ConvertOptions(preset="long", overrides=SMALL, fur_color=(0.7, 0.5, 0.3)))
-    convert(ROOT / "samples" / "spot" / "spot_triangulated.obj", out,
-            ConvertOptions(name="spot", preset="long", overrides=dict(SMALL, resolution=128)))
+    for suffix, coords in (("", "auto"), ("_v1", "st")):     # v1: the fur on the albedo st
+        convert(out / "torus.obj", out, ConvertOptions(name="torus" + suffix, preset="long", overrides=SMALL,
+                                                       fur_color=(0.7, 0.5, 0.3), fur_coords=coords))
+        convert(ROOT / "samples" / "spot" / "spot_triangulated.obj", out,
+                ConvertOptions(name="spot" + suffix, preset="long", overrides=dict(SMALL, resolution=128),
+                               fur_coords=coords))
     return out
 
 
@@ -56,12 +59,15 @@ def compare_ref(name: str, img: np.ndarray):
     assert d.max() <= 0.012 + 1e-6, f"{name}: a value differs by {d.max():.4f} (> 0.012)"
 
 
-@pytest.mark.parametrize("name,az", [("torus", 20.0), ("spot", 150.0)])
-def test_golden_images(ctx, assets, name, az):
+@pytest.mark.parametrize("name,az,ref", [("torus_v1", 20.0, "torus_az20"), ("spot_v1", 150.0, "spot_az150"),
+                                         ("torus", 20.0, "torus_furst_az20"), ("spot", 150.0, "spot_furst_az150")])
+def test_golden_images(ctx, assets, name, az, ref):
+    """v1 assets (the fur on st) render exactly as before fur:st existed; assets with their own
+    fur coordinates have references of their own."""
     from furpipe.preview.render import display_transform
     r = renderer(ctx, assets / name)
     img = r.render(r.default_camera(azimuth=az, elevation=20.0), (192, 192))
-    compare_ref(f"{name}_az{int(az)}", display_transform(img))
+    compare_ref(ref, display_transform(img))
 
 
 def test_properties_fur_beyond_skin_no_nan_fins_at_silhouettes(ctx, assets):

@@ -10,23 +10,50 @@ from ..params import TOL
 from ..topology import st_gradients
 
 
-def gpu_vertices(faces: np.ndarray, st_indices: np.ndarray):
-    """One GPU vertex per distinct (point, st index) pair, so st seams split but points do not.
+def gpu_vertices(faces: np.ndarray, *index_sets: np.ndarray):
+    """One GPU vertex per distinct (point, index, index, ...) corner, so every coordinate set's
+    seams split vertices but points do not.
 
-    Returns
-    -------
-    vert_point : (v,) int64, the point of each GPU vertex
-    vert_st : (v,) int64, its st index
-    tris : (m, 3) uint32, triangles over GPU vertices
+    faces, index_sets : (m, 3) int. Returns vert_point (v,) int64, the point of each GPU vertex;
+    one (v,) int64 array per index set, its index there; tris (m, 3) uint32 over GPU vertices.
     """
-    key = faces.astype(np.int64).reshape(-1) * (int(st_indices.max()) + 1 if st_indices.size else 1) \
-        + st_indices.astype(np.int64).reshape(-1)
-    uk, inv = np.unique(key, return_inverse=True)
-    corner = np.zeros(len(uk), np.int64)
-    corner[inv] = np.arange(len(key))
+    inv = faces.astype(np.int64).reshape(-1)
+    for ix in index_sets:           # one set at a time, so no key overflows int64
+        ix = ix.astype(np.int64).reshape(-1)
+        _, inv = np.unique(inv * (int(ix.max()) + 1 if ix.size else 1) + ix, return_inverse=True)
+    corner = np.zeros(int(inv.max()) + 1 if inv.size else 0, np.int64)
+    corner[inv] = np.arange(len(inv))
     vert_point = faces.reshape(-1)[corner].astype(np.int64)
-    vert_st = st_indices.reshape(-1)[corner].astype(np.int64)
-    return vert_point, vert_st, inv.reshape(-1, 3).astype(np.uint32)
+    return (vert_point, *[ix.reshape(-1)[corner].astype(np.int64) for ix in index_sets],
+            inv.reshape(-1, 3).astype(np.uint32))
+
+
+def st_jacobian(st, st_indices, fur_st, fur_st_indices, tris, n_verts: int) -> np.ndarray:
+    """(v, 4) float32 d(st)/d(fur:st) per GPU vertex, columns (d st/d u, d st/d v): how an offset
+    in the fur's coordinates moves in the albedo's, for colour sourcing (FUR-SCHEMA v2).
+
+    Per face J = E_st E_fur^-1 (E: the face's two edge vectors in each coordinate set); per GPU
+    vertex the mean of its faces' J weighted by their fur:st area (a vertex belongs to one chart
+    of each set, so no seam is averaged across). A face degenerate in fur:st contributes nothing;
+    a vertex with none keeps 0 (the hair takes the albedo where it stands).
+    """
+    t = st[st_indices]
+    f = fur_st[fur_st_indices]
+    es = np.stack([t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]], -1)     # (m, 2, 2), columns = edges
+    ef = np.stack([f[:, 1] - f[:, 0], f[:, 2] - f[:, 0]], -1)
+    det = ef[:, 0, 0] * ef[:, 1, 1] - ef[:, 0, 1] * ef[:, 1, 0]
+    ok = np.abs(det) > TOL.uv_zero_area
+    sdet = np.where(ok, det, 1.0)
+    inv = np.stack([np.stack([ef[:, 1, 1], -ef[:, 0, 1]], -1), np.stack([-ef[:, 1, 0], ef[:, 0, 0]], -1)], 1) / sdet[:, None, None]
+    J = np.einsum("mij,mjk->mik", es, inv)                       # (m, 2, 2)
+    w = np.where(ok, np.abs(det), 0.0)
+    flat = np.concatenate([J[:, :, 0], J[:, :, 1]], 1) * w[:, None]   # columns: (dst/du, dst/dv)
+    idx = tris.astype(np.int64).reshape(-1)
+    acc = np.zeros((n_verts, 4))
+    for c in range(4):
+        acc[:, c] = np.bincount(idx, weights=np.repeat(flat[:, c], 3), minlength=n_verts)
+    wsum = np.bincount(idx, weights=np.repeat(w, 3), minlength=n_verts)
+    return np.divide(acc, wsum[:, None], out=np.zeros_like(acc), where=wsum[:, None] > 0).astype(np.float32)
 
 
 def face_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:

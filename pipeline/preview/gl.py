@@ -143,8 +143,10 @@ class GLFurMesh(FurMeshPrim):
             v.release()
         self.vao = {}
 
-    def upload_topology(self, st, tris):
+    def upload_topology(self, st, fur_st, jacobian, tris):
         self._buffer("st", st.astype(np.float32))
+        self._buffer("fur_st", fur_st.astype(np.float32))
+        self._buffer("jacobian", jacobian.astype(np.float32))
         self._buffer("index", tris.astype(np.uint32))
         self.n_index = tris.size
 
@@ -215,6 +217,7 @@ class GLFurMesh(FurMeshPrim):
         self.vao["shell"] = self.ctx.vertex_array(d.prog["shell"], [
             (b["position"], "3f", "in_position"), (b["normal"], "3f", "in_normal"),
             (b["tangent"], "4f", "in_tangent"), (b["st"], "2f", "in_texcoord_0"),
+            (b["fur_st"], "2f", "in_texcoord_1"), (b["jacobian"], "4f", "in_st_jacobian"),
             (b["stiffness"], "1f", "in_stiffness")], b["index"], index_element_size=4)
         if "fin_index" in b and self.n_fin_index:
             self.vao["fin"] = self.ctx.vertex_array(d.prog["fin"], [

@@ -10,7 +10,7 @@ import numpy as np
 
 from .. import furapi as fa
 from ..normals import vertex_normals
-from .geometry import fin_quads, gpu_vertices, tangent_frames
+from .geometry import fin_quads, gpu_vertices, st_jacobian, tangent_frames
 from .scene import DirtyBits
 
 
@@ -35,9 +35,12 @@ class FurMeshPrim:
     def sync(self, scene, bits: DirtyBits) -> None:
         if bits & DirtyBits.TOPOLOGY:
             self.topo = scene.get_topology(self.path)
-            vp, vs, tris = gpu_vertices(self.topo["faces"], self.topo["st_indices"])
+            t = self.topo
+            vp, vs, vf, tris = gpu_vertices(t["faces"], t["st_indices"], t["fur_st_indices"])
             self.vert_point, self.vert_st, self.tris = vp, vs, tris
-            self.upload_topology(self.topo["st"][vs].astype(np.float32), tris)
+            jac = (st_jacobian(t["st"], t["st_indices"], t["fur_st"], t["fur_st_indices"], tris, len(vp))
+                   if t["has_fur_st"] else np.tile(np.array([1.0, 0.0, 0.0, 1.0], np.float32), (len(vp), 1)))
+            self.upload_topology(t["st"][vs].astype(np.float32), t["fur_st"][vf].astype(np.float32), jac, tris)
             bits |= DirtyBits.POINTS | DirtyBits.FINS
         if bits & DirtyBits.FINS:
             self.fins = scene.get_fins(self.path)
@@ -55,7 +58,7 @@ class FurMeshPrim:
             lo, hi = self.points.min(axis=0), self.points.max(axis=0)
             self.centre = self.points.mean(axis=0)          # object space: where LOD measures from
             self.wind_scale = 2.0 / max(float(np.linalg.norm(hi - lo)), 1e-9)   # ~2 gusts across the object
-            tan = tangent_frames(self.points, t["faces"], t["st"], t["st_indices"], self.normals,
+            tan = tangent_frames(self.points, t["faces"], t["fur_st"], t["fur_st_indices"], self.normals,
                                  self.vert_point, self.tris)
             self.upload_points(self.points[self.vert_point].astype(np.float32),
                                self.normals[self.vert_point].astype(np.float32), tan,
@@ -82,7 +85,7 @@ class FurMeshPrim:
             self.set_transform(self.transform)
 
     # -- what a render delegate provides ---------------------------------------------------
-    def upload_topology(self, st, tris): raise NotImplementedError
+    def upload_topology(self, st, fur_st, jacobian, tris): raise NotImplementedError
     def upload_points(self, positions, normals, tangents, stiffness): raise NotImplementedError
     def upload_fins(self, static): raise NotImplementedError
     def upload_fin_points(self, arrays): raise NotImplementedError

@@ -11,6 +11,7 @@ import numpy as np
 
 from .. import furapi as fa
 from ..asset import fur_prims, read_fur_textures
+from ..errors import InputError
 
 
 class DirtyBits(IntFlag):
@@ -29,6 +30,7 @@ PROPERTY_BITS = {
     "points": DirtyBits.POINTS,
     "faceVertexIndices": DirtyBits.TOPOLOGY, "faceVertexCounts": DirtyBits.TOPOLOGY,
     _P(fa.ST): DirtyBits.TOPOLOGY, _P(fa.ST) + ":indices": DirtyBits.TOPOLOGY,
+    _P(fa.FUR_ST): DirtyBits.TOPOLOGY, _P(fa.FUR_ST) + ":indices": DirtyBits.TOPOLOGY,
     **{n: DirtyBits.FUR_PARAMS for n in fa.ATTRIBUTE_OF.values()},
     fa.FIN_TILING: DirtyBits.FINS,       # the fins' texture u: a vertex array, not a uniform
     **{n: DirtyBits.TEXTURES for n in fa.TEXTURES},
@@ -122,6 +124,10 @@ class UsdSceneDelegate:
         return v.reshape(-1, width) if width > 1 else v.reshape(-1)
 
     def get_topology(self, path: str) -> dict:
+        """Triangles and both coordinate sets, per triangle corner:
+        faces (m, 3); st (k, 2) + st_indices (m, 3), the albedo's (one (0, 0) where the mesh has
+        none: its albedo is uniform); fur_st + fur_st_indices, the fur's (st where the asset has
+        no primvars:fur:st, as v1 assets); has_fur_st."""
         from pxr import UsdGeom
 
         from ..topology import triangulate_polygons
@@ -129,12 +135,33 @@ class UsdSceneDelegate:
         counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get(), np.int64)
         idx = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(), np.int64)
         corners, _ = triangulate_polygons(counts, idx)
-        pv = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(fa.ST)
-        st = np.asarray(pv.Get(), np.float64).reshape(-1, 2)
-        sti = np.asarray(pv.GetIndices(), np.int64) if pv.IsIndexed() else np.arange(len(st))
-        if pv.GetInterpolation() in ("vertex", "varying"):
-            sti = sti[idx]
-        return {"faces": idx[corners], "st": st, "st_indices": sti[corners]}
+        faces = idx[corners]
+        st, sti = self._coordinates(mesh, fa.ST, idx, corners)
+        if st is None:
+            st, sti = np.zeros((1, 2)), np.zeros_like(faces)
+        fst, fsti = self._coordinates(mesh, fa.FUR_ST, idx, corners)
+        has = fst is not None
+        if not has:
+            fst, fsti = st, sti
+        return {"faces": faces, "st": st, "st_indices": sti, "fur_st": fst, "fur_st_indices": fsti,
+                "has_fur_st": has}
+
+    def _coordinates(self, mesh, name: str, idx, corners):
+        """(values (k, 2), per-corner indices (m, 3)) of a texCoord primvar, or (None, None)."""
+        from pxr import UsdGeom
+        pv = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(name)
+        if not pv or not pv.HasValue():
+            return None, None
+        v = np.asarray(pv.Get(self.time), np.float64).reshape(-1, 2)
+        ind = np.asarray(pv.GetIndices(self.time), np.int64) if pv.IsIndexed() else np.arange(len(v))
+        if pv.GetInterpolation() in ("vertex", "varying"):      # per point: spread to the corners
+            ind = ind[idx] if len(ind) > idx.max(initial=-1) else None
+        where = f"{mesh.GetPath()}.{fa.primvar_attr(name)}"
+        if ind is None or len(ind) != len(idx) or (ind.size and (ind.min() < 0 or ind.max() >= len(v))) \
+                or not np.isfinite(v).all():
+            raise InputError(where, "does not give every face corner a finite coordinate "
+                                    "(furpipe validate names the defect)")
+        return v, ind[corners]
 
     def get_fur_params(self, path: str) -> fa.FurParams:
         """The prim's FurParams at the current time (schema fallbacks where unauthored)."""

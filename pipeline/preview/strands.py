@@ -1,9 +1,9 @@
 """Real strands: the ground truth that shells and fins approximate (Lengyel et al. 2001).
 
 The very hairs of the asset's fur tile (regenerated from the hair parameters the asset records)
-are grown on the surface: each hair's root is mapped through fur:tiling and st onto the triangle
-that holds it, and its curve follows that triangle's st gradients (dP/ds, dP/dt) and the smooth
-normal up to fur:length. They are drawn as camera-facing ribbons with the same Heidrich-Seidel
+are grown on the surface: each hair's root is mapped through fur:tiling and the fur's coordinates
+(primvars:fur:st, else st) onto the triangle that holds it, and its curve follows that triangle's
+gradients (dP/ds, dP/dt) and the smooth normal up to fur:length. They are drawn as camera-facing ribbons with the same Heidrich-Seidel
 lighting, albedo (at the root) and density test as the shells. Slow is fine: it is a reference.
 """
 from __future__ import annotations
@@ -82,10 +82,22 @@ def locate(st_tri: np.ndarray, q: np.ndarray, cells: int | None = None):
 
 
 def grow(points, faces, st, st_indices, normals, hairs: Hairs, tiling: float, fur_length: float,
-         tile_size: float, segments: int = 8) -> Strands:
-    """Grow the tile's hairs on the surface (see the module docstring)."""
-    st_tri = st[st_indices]
-    lo, hi = st_tri.min(axis=(0, 1)), st_tri.max(axis=(0, 1))
+         tile_size: float, segments: int = 8, fur_st=None, fur_st_indices=None) -> Strands:
+    """Grow the tile's hairs on the surface (see the module docstring).
+
+    The tile repeats over the fur's coordinates (fur_st, else st) chart by chart, so charts that
+    overlap in those coordinates each get their own hairs; a root's albedo st (Strands.root_st)
+    is the albedo's coordinates at the same point of its triangle.
+    """
+    from ..topology import face_components
+    if fur_st is None:
+        fur_st, fur_st_indices = st, st_indices
+    ftri = fur_st[fur_st_indices]
+    # charts apart by whole tiles (the pattern stays where it was), so no two overlap
+    _, chart = face_components(fur_st_indices, len(fur_st))
+    span = np.ceil((ftri.max(axis=(0, 1)) - ftri.min(axis=(0, 1)))[0] * tiling) + 1.0
+    ftri = ftri + (chart.astype(np.float64) * span / tiling)[:, None, None] * np.array([1.0, 0.0])
+    lo, hi = ftri.min(axis=(0, 1)), ftri.max(axis=(0, 1))
     i0, j0 = np.floor(lo * tiling).astype(int)
     i1, j1 = np.ceil(hi * tiling).astype(int)
     ii, jj = np.meshgrid(np.arange(i0, i1), np.arange(j0, j1), indexing="ij")
@@ -93,16 +105,16 @@ def grow(points, faces, st, st_indices, normals, hairs: Hairs, tiling: float, fu
     n = hairs.count
     hid = np.tile(np.arange(n), len(cells))
     tile_xy = np.repeat(cells, n, axis=0) + hairs.root[hid]
-    root_st = tile_xy / tiling
-    face, bary = locate(st_tri, root_st)
+    face, bary = locate(ftri, tile_xy / tiling)
     keep = face >= 0
-    hid, root_st, face, bary = hid[keep], root_st[keep], face[keep], bary[keep]
+    hid, face, bary = hid[keep], face[keep], bary[keep]
     f = faces[face]
     P = np.einsum("kc,kcd->kd", bary, points[f])
     N = np.einsum("kc,kcd->kd", bary, normals[f])
     N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
-    # st gradients of each root's triangle: world offset per unit of s and of t
-    dPds, dPdt = st_gradients(points, faces, st_tri)
+    root_st = np.einsum("kc,kcd->kd", bary, st[st_indices[face]])
+    # gradients of each root's triangle: world offset per unit of the fur's s and t
+    dPds, dPdt = st_gradients(points, faces, fur_st[fur_st_indices])
     dPds, dPdt = dPds[face], dPdt[face]
     # a sliver in st has huge gradients: clamp them to 4x the tile's world scale so such a
     # triangle's hairs stay hair-sized (the shells' texture is as stretched there, but bounded)
@@ -116,7 +128,7 @@ def grow(points, faces, st, st_indices, normals, hairs: Hairs, tiling: float, fu
     z = (L[:, None] * s[None, :]).reshape(-1)
     h_rep = np.repeat(hid, segments + 1)
     pos, _, rad = centre_and_tangent(hairs, z, h_rep)
-    off = wrap_delta(pos - hairs.root[h_rep]).reshape(k, segments + 1, 2) / tiling   # st units
+    off = wrap_delta(pos - hairs.root[h_rep]).reshape(k, segments + 1, 2) / tiling   # fur coordinate units
     pts = (P[:, None, :] + off[..., :1] * dPds[:, None, :] + off[..., 1:] * dPdt[:, None, :]
            + N[:, None, :] * (z.reshape(k, segments + 1) * fur_length)[..., None])
     return Strands(pts, rad.reshape(k, segments + 1) * tile_size, root_st, hairs.thinning[hid], face, bary,
@@ -172,7 +184,7 @@ class StrandRenderer:
         for prim in renderer.index.prims.values():
             t = prim.topo
             s = grow(prim.points, t["faces"], t["st"], t["st_indices"], prim.normals, hairs,
-                     prim.params.tiling, prim.params.length, tile, segments)
+                     prim.params.tiling, prim.params.length, tile, segments, t["fur_st"], t["fur_st_indices"])
             self.count += len(s.thinning)
             a = ribbon_arrays(s)
             bufs = [(ctx.buffer(a[k].tobytes()), f, "in_" + k) for k, f in

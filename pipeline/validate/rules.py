@@ -313,19 +313,89 @@ def fin_dudv_formula(prim):
     return []
 
 
+def _coordinate_problems(prim, name: str) -> list[str]:
+    """What is wrong with a texCoord primvar as the contract reads it: faceVarying (or vertex)
+    interpolation, one index per face corner, indices in range, finite values."""
+    from pxr import UsdGeom
+    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
+    _, counts, idx = _mesh_arrays(prim)
+    corners = int(counts.sum()) if counts is not None else 0
+    npts = int(idx.max()) + 1 if idx is not None and idx.size else 0
+    interp = pv.GetInterpolation()
+    v = _np(pv.Get())
+    out = []
+    if interp not in (UsdGeom.Tokens.faceVarying, UsdGeom.Tokens.vertex):
+        out.append(f"interpolation is {interp}, expected faceVarying (or vertex)")
+    if v is None or v.ndim != 2 or v.shape[-1] != 2:
+        return out + ["holds no (s, t) values"]
+    if not np.isfinite(v).all():
+        out.append(f"{int((~np.isfinite(v)).any(axis=1).sum())} value(s) are NaN or Inf")
+    ind = _np(pv.GetIndices(), np.int64) if pv.IsIndexed() else np.arange(len(v))
+    want = corners if interp == UsdGeom.Tokens.faceVarying else npts
+    if interp in (UsdGeom.Tokens.faceVarying, UsdGeom.Tokens.vertex) and len(ind) != want:
+        out.append(f"has {len(ind)} {'indices' if pv.IsIndexed() else 'values'} for {want} "
+                   f"{'face corners' if interp == UsdGeom.Tokens.faceVarying else 'points'}")
+    elif ind.size and (ind.min() < 0 or ind.max() >= len(v)):
+        out.append(f"indices span {ind.min()}..{ind.max()} for {len(v)} values")
+    return out
+
+
+def _has_primvar(prim, name: str) -> bool:
+    from pxr import UsdGeom
+    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
+    return bool(pv) and pv.HasValue()
+
+
 @rule("StPresent")
 def st_present(prim):
-    """The mesh has primvars:st, finite, with an index per face corner."""
-    from pxr import UsdGeom
+    """The albedo's primvars:st is well formed; an asset with its own fur:st may have none."""
     if prim.GetTypeName() != "Mesh":
         return []
-    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(fa.ST)
-    if not pv or not pv.HasValue():
+    site = prim.GetPath().AppendProperty(fa.primvar_attr(fa.ST))
+    if not _has_primvar(prim, fa.ST):
+        if _has_primvar(prim, fa.FUR_ST):
+            return []                   # no albedo coordinates: a uniform albedo
         return [(f"{prim.GetPath()} has no primvars:st (fur tiling and albedo need it)", prim.GetPath())]
+    return [(f"{site}: {p}", site) for p in _coordinate_problems(prim, fa.ST)]
+
+
+@rule("FurStValid")
+def fur_st_valid(prim):
+    """primvars:fur:st, where present, is faceVarying, indexed per face corner, in range, finite."""
+    if prim.GetTypeName() != "Mesh" or not _has_primvar(prim, fa.FUR_ST):
+        return []
+    site = prim.GetPath().AppendProperty(fa.primvar_attr(fa.FUR_ST))
+    return [(f"{site}: {p}", site) for p in _coordinate_problems(prim, fa.FUR_ST)]
+
+
+@rule("FurDensity", severity="warning")
+def fur_density(prim):
+    """Hair density is even: the fur's coordinates (fur:st, else st) spread it within bounds."""
+    from pxr import UsdGeom
+
+    from ..furcoords import coordinate_quality
+    if prim.GetTypeName() != "Mesh":
+        return []
+    name = fa.FUR_ST if _has_primvar(prim, fa.FUR_ST) else fa.ST
+    if not _has_primvar(prim, name) or _coordinate_problems(prim, name):
+        return []                       # StPresent / FurStValid report those
+    pts, counts, idx = _mesh_arrays(prim)
+    tris = _triangles(counts, idx)
+    if pts is None or tris is None or len(tris) == 0 or not np.isfinite(pts).all() or tris.max() >= len(pts):
+        return []
+    from ..topology import triangulate_polygons
+    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
     v = _np(pv.Get())
-    if v is None or not np.isfinite(v).all():
-        return [(f"{prim.GetPath()}.{fa.primvar_attr(fa.ST)} has NaN or Inf values",
-                 prim.GetPath().AppendProperty(fa.primvar_attr(fa.ST)))]
+    ind = _np(pv.GetIndices(), np.int64) if pv.IsIndexed() else np.arange(len(v))
+    if pv.GetInterpolation() == UsdGeom.Tokens.vertex:
+        ind = ind[idx]
+    corners, _ = triangulate_polygons(counts, idx)
+    q = coordinate_quality(pts, tris, v, ind[corners])
+    if q.spread > TOL.density_spread or q.off_2x > TOL.density_off_2x:
+        site = prim.GetPath().AppendProperty(fa.primvar_attr(name))
+        return [(f"{site}: hair density varies {q.spread:.3g}x (p95/p5) and is off its mean by more than 2x on "
+                 f"{q.off_2x:.1%} of the surface (bounds {TOL.density_spread:g}x, {TOL.density_off_2x:.0%}); "
+                 "convert without --fur-coords st gives the fur even coordinates of its own", site)]
     return []
 
 

@@ -1,0 +1,414 @@
+"""Fur coordinates (primvars:fur:st): near-isometric charts at one world scale.
+
+The fur tile repeats, so its coordinates need no packing and may overlap: they only have to be
+locally isometric, so hair density and thickness are the same everywhere. Charts grow from
+evenly spaced seeds over the face graph (a multi-source Dijkstra: each face joins its nearest
+seed, the distance weighted up where the surface bends), and a chart whose normals spread past
+a cone splits. Every chart is then flattened by a least-squares conformal map (LSCM, Levy et
+al. 2002), all charts in block-diagonal sparse solves, and scaled so its area in fur:st equals
+its area on the surface: one unit of fur:st is one stage unit everywhere. Linear in the face
+count (every step is a sort, a graph search or a sparse solve of bounded blocks).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .params import TOL, FurCoordParams
+from .topology import directed_edges, edge_keys, face_areas_doubled
+
+
+@dataclass(frozen=True)
+class CoordQuality:
+    """How evenly a coordinate set spreads the fur: density = coordinate area / surface area.
+
+    off_2x : share of the surface (by area) whose density is off the area-weighted geometric mean
+        by more than 2x either way; spread : area-weighted p95 / p5 of density;
+    angle_deg : mean |surface corner angle - coordinate corner angle|; flipped : share of faces
+        (by area) wound against their chart.
+    """
+
+    off_2x: float
+    spread: float
+    angle_deg: float
+    flipped: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class FurCoords:
+    """st (k, 2) float64 stage units; st_indices (m, 3) int64; chart (m,) int64 per face;
+    seams: edges where two faces meet with different coordinates, and their total length."""
+
+    st: np.ndarray
+    st_indices: np.ndarray
+    chart: np.ndarray
+    charts: int
+    seam_edges: int
+    seam_length: float
+    quality: CoordQuality
+
+    def report(self) -> dict:
+        return {"charts": self.charts, "seam_edges": self.seam_edges, "seam_length": self.seam_length,
+                **self.quality.as_dict()}
+
+
+# -- measuring ---------------------------------------------------------------------------------
+
+def _weighted_percentile(x: np.ndarray, w: np.ndarray, q: np.ndarray) -> np.ndarray:
+    o = np.argsort(x, kind="stable")
+    c = np.cumsum(w[o])
+    return x[o][np.clip(np.searchsorted(c, np.asarray(q) * c[-1]), 0, len(x) - 1)]
+
+
+def corner_angles(p: np.ndarray) -> np.ndarray:
+    """(m, 3) corner angles of triangles p (m, 3, d), d = 2 or 3; stable (atan2, no acos)."""
+    out = np.zeros(p.shape[:2])
+    for c in range(3):
+        a = p[:, (c + 1) % 3] - p[:, c]
+        b = p[:, (c + 2) % 3] - p[:, c]
+        cr = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]) if p.shape[2] == 2 else np.linalg.norm(np.cross(a, b), axis=1)
+        out[:, c] = np.arctan2(cr, np.einsum("ij,ij->i", a, b))
+    return out
+
+
+def signed_areas(st: np.ndarray, st_indices: np.ndarray) -> np.ndarray:
+    """(m,) signed area of each face in a coordinate set (positive: counter-clockwise)."""
+    t = st[st_indices]
+    a, b = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    return 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+
+
+def coordinate_quality(points, faces, st, st_indices, sample: int = TOL.stat_sample) -> CoordQuality:
+    """CoordQuality of any coordinate set on a mesh (see the class). The angle statistic uses an
+    even stride of at most `sample` faces: a report, measured to well under a tenth of a degree."""
+    a3 = 0.5 * face_areas_doubled(points, faces)
+    sa = signed_areas(st, st_indices)
+    diag = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0))) if len(points) else 0.0
+    good = (a3 > TOL.zero_area_relative * diag * diag) & (np.abs(sa) > 0)
+    if not good.any():
+        return CoordQuality(1.0, float("inf"), 90.0, 0.0)
+    d, w = np.abs(sa[good]) / a3[good], a3[good]
+    gmean = np.exp(np.sum(w * np.log(d)) / w.sum())
+    off = float(w[(d > 2 * gmean) | (d < gmean / 2)].sum() / w.sum())
+    p5, p95 = _weighted_percentile(d, w, [0.05, 0.95])
+    flipped = float(w[sa[good] < 0].sum() / w.sum())
+    gi = np.flatnonzero(good)
+    gi = gi[:: max(1, len(gi) // sample)]
+    ang = np.abs(corner_angles(points[faces[gi]] - points.mean(axis=0)) - corner_angles(st[st_indices[gi]]))
+    return CoordQuality(off, float(p95 / p5), float(np.degrees(ang.mean())), flipped)
+
+
+def seams(points, faces, st_indices) -> tuple[int, float]:
+    """Edges whose two faces do not share both ends' coordinates, and their total length."""
+    a, b = directed_edges(faces)
+    key = edge_keys(a, b, len(points))
+    sa, sb = directed_edges(st_indices)
+    # a corner pair (point, coordinate) on each side: equal on both sides where no seam runs
+    lo = np.where(a < b, sa, sb)
+    hi = np.where(a < b, sb, sa)
+    o = np.lexsort((hi, lo, key))
+    k = key[o]
+    same_edge = k[1:] == k[:-1]
+    differ = (lo[o][1:] != lo[o][:-1]) | (hi[o][1:] != hi[o][:-1])
+    seam = same_edge & differ
+    rows = o[1:][seam]
+    length = np.linalg.norm(np.asarray(points)[a[rows]] - np.asarray(points)[b[rows]], axis=1)
+    return int(seam.sum()), float(length.sum())
+
+
+# -- charting ----------------------------------------------------------------------------------
+
+def _face_frames(points, faces):
+    p = points[faces]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    a2 = np.linalg.norm(n, axis=1)
+    nu = np.divide(n, a2[:, None], out=np.zeros_like(n), where=a2[:, None] > TOL.tiny)
+    return nu, 0.5 * a2, p.mean(axis=1)
+
+
+def face_graph(points, faces, normals, centres, penalty: float):
+    """CSR (m, m) graph joining faces across manifold, consistently oriented edges, weighted by
+    centre distance x (1 + penalty x (1 - cos of the fold))."""
+    from scipy.sparse import csr_matrix
+    a, b = directed_edges(faces)
+    key = edge_keys(a, b, len(points))
+    o = np.argsort(key, kind="stable")
+    k = key[o]
+    pair = np.flatnonzero(k[1:] == k[:-1])
+    # exactly two faces on the edge (not three), wound against each other (one orientation)
+    two = np.ones(len(pair), bool)
+    two[1:] &= pair[1:] != pair[:-1] + 1
+    two[:-1] &= pair[:-1] + 1 != pair[1:]
+    r0, r1 = o[pair[two]], o[pair[two] + 1]
+    r0, r1 = r0[a[r0] == b[r1]], r1[a[r0] == b[r1]]
+    i, j = r0 // 3, r1 // 3
+    keep = i != j
+    i, j = i[keep], j[keep]
+    w = np.linalg.norm(centres[i] - centres[j], axis=1)
+    w *= 1.0 + penalty * (1.0 - np.einsum("ij,ij->i", normals[i], normals[j]))
+    w = np.maximum(w, 1e-12 * max(float(w.max()) if len(w) else 1.0, TOL.tiny))   # 0 would read as "no edge"
+    m = len(faces)
+    return csr_matrix((np.concatenate([w, w]), (np.concatenate([i, j]), np.concatenate([j, i]))), shape=(m, m))
+
+
+def _grid_seeds(centres, area, cell: float) -> np.ndarray:
+    """One face per occupied cell of a cube grid: the one nearest the cell's centre."""
+    lo = centres.min(axis=0)
+    q = np.floor((centres - lo) / cell).astype(np.int64)
+    q -= q.min(axis=0)
+    dims = q.max(axis=0) + 1
+    key = (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
+    dist = np.linalg.norm(centres - (lo + (q + 0.5) * cell), axis=1) + np.where(area > 0, 0.0, np.inf)
+    o = np.lexsort((dist, key))
+    first = np.concatenate([[True], key[o][1:] != key[o][:-1]])
+    return np.unique(o[first])
+
+
+def _grow(g, seeds: np.ndarray) -> np.ndarray:
+    """Label (index into seeds) of each node of g: its nearest seed; every component gets one."""
+    from scipy.sparse.csgraph import connected_components, dijkstra
+    seeds = np.unique(seeds)
+    while True:
+        _, _, src = dijkstra(g, directed=False, indices=seeds, min_only=True, return_predecessors=True)
+        lost = src < 0
+        if not lost.any():
+            return seeds, np.searchsorted(seeds, src)
+        idx = np.flatnonzero(lost)
+        _, comp = connected_components(g[idx][:, idx], directed=False)
+        _, first = np.unique(comp, return_index=True)
+        seeds = np.unique(np.concatenate([seeds, idx[first]]))
+
+
+def _split(g, active, seeds, normals, area, params: FurCoordParams, first_round_whole: bool):
+    """Grow charts over the faces `active` from `seeds` (positions in active), splitting those
+    whose normals leave the cone. Returns labels (len(active),) int64 from 0."""
+    chart = np.full(len(active), -1, np.int64)
+    pos = np.arange(len(active))               # the faces still being charted, as positions in active
+    cos_cone = np.cos(np.radians(params.cone_deg))
+    n_charts = 0
+    for rnd in range(params.max_rounds):
+        sub = g if (rnd == 0 and first_round_whole) else g[active[pos]][:, active[pos]]
+        seeds, lab = _grow(sub, seeds)
+        k = len(seeds)
+        nrm, ar = normals[active[pos]], area[active[pos]]
+        mean = np.zeros((k, 3))
+        np.add.at(mean, lab, nrm * ar[:, None])
+        ln = np.linalg.norm(mean, axis=1, keepdims=True)
+        mean = np.divide(mean, ln, out=np.zeros_like(mean), where=ln > TOL.tiny)
+        c = np.einsum("ij,ij->i", nrm, mean[lab])
+        real = ar > 0
+        tot = np.bincount(lab, weights=ar, minlength=k)
+        out_share = np.bincount(lab, weights=ar * ((c < cos_cone) & real), minlength=k) / np.maximum(tot, 1e-300)
+        folded = np.bincount(lab, weights=(c <= 0) & real, minlength=k) > 0      # would flip when flattened
+        bad = ((out_share > params.cone_share) | folded) & (np.bincount(lab, minlength=k) > 1)
+        if rnd == params.max_rounds - 1:
+            bad[:] = False
+        good = ~bad[lab]
+        if good.any():
+            _, relabel = np.unique(lab[good], return_inverse=True)
+            chart[pos[good]] = n_charts + relabel
+            n_charts += int(relabel.max()) + 1
+        if not bad.any():
+            break
+        seeds = _halves(lab, np.where(real, c, np.nan), bad)
+        keep = bad[lab]
+        seeds = (np.cumsum(keep) - 1)[seeds]          # positions in the next, smaller face set
+        pos = pos[keep]
+    return chart
+
+
+def _halves(lab, score, bad):
+    """Seeds that split each bad chart in two: its face of the highest score and of the lowest
+    (NaN scores are never chosen). Returns positions into lab."""
+    lo_s = np.where(np.isnan(score), np.inf, score)
+    hi_s = np.where(np.isnan(score), -np.inf, score)
+    o = np.lexsort((lo_s, lab))
+    starts = np.flatnonzero(np.concatenate([[True], lab[o][1:] != lab[o][:-1]]))
+    lowest = o[starts]
+    o2 = np.lexsort((hi_s, lab))
+    ends = np.concatenate([starts[1:], [len(lab)]]) - 1
+    highest = o2[ends]
+    return np.unique(np.concatenate([highest[bad], lowest[bad]]))
+
+
+def chart_faces(points, faces, params: FurCoordParams = FurCoordParams(), graph=None) -> np.ndarray:
+    """(m,) int64 chart of each face: grown from grid seeds, split where the normals spread."""
+    m = len(faces)
+    normals, area, centres = _face_frames(points, faces)
+    g = graph if graph is not None else face_graph(points, faces, normals, centres, params.bend_penalty)
+    total = float(area.sum())
+    n_seeds = max(1, m // max(params.chart_faces, 1))
+    cell = np.sqrt(total / n_seeds) if total > 0 else 1.0
+    seeds = _grid_seeds(centres, area, cell) if total > 0 else np.array([0])
+    return _split(g, np.arange(m), seeds, normals, area, params, first_round_whole=True)
+
+
+# -- flattening --------------------------------------------------------------------------------
+
+def _chart_vertices(faces, chart, n_points):
+    """One coordinate vertex per (chart, point): (vertex chart (v,), vertex point (v,), corner
+    indices (m, 3))."""
+    key = np.repeat(chart, 3) * np.int64(max(n_points, 1)) + faces.reshape(-1)
+    uk, inv = np.unique(key, return_inverse=True)
+    return uk // max(n_points, 1), uk % max(n_points, 1), inv.reshape(-1, 3)
+
+
+def _projection(points, chart, vchart, vpoint, normals, area, k):
+    """Each chart projected onto the plane of its mean normal (the LSCM pins and fallback)."""
+    mean = np.zeros((k, 3))
+    np.add.at(mean, chart, normals * area[:, None])
+    ln = np.linalg.norm(mean, axis=1, keepdims=True)
+    mean = np.where(ln > TOL.tiny, mean / np.maximum(ln, TOL.tiny), np.array([[0.0, 0.0, 1.0]]))
+    ax = np.where(np.abs(mean[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
+    t = np.cross(mean, ax)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    b = np.cross(mean, t)
+    origin = np.zeros((k, 3))
+    np.add.at(origin, vchart, points[vpoint])
+    origin /= np.maximum(np.bincount(vchart, minlength=k), 1)[:, None]
+    rel = points[vpoint] - origin[vchart]
+    return np.stack([np.einsum("ij,ij->i", rel, t[vchart]), np.einsum("ij,ij->i", rel, b[vchart])], 1)
+
+
+def _lscm_rows(points, faces, corners):
+    """The LSCM energy of every face: rows (2m,) x columns of (u | v) as COO triplets, over the
+    chart vertices named by corners (m, 3). Zero-area faces get weight 0."""
+    m = len(faces)
+    p = points[faces]
+    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    l1 = np.linalg.norm(e1, axis=1)
+    ex = np.divide(e1, l1[:, None], out=np.zeros_like(e1), where=l1[:, None] > TOL.tiny)
+    x3 = np.einsum("ij,ij->i", e2, ex)
+    y3 = np.linalg.norm(np.cross(ex, e2), axis=1)
+    a2 = l1 * y3
+    w = np.divide(1.0, np.sqrt(a2), out=np.zeros(m), where=a2 > TOL.tiny)
+    z = np.zeros(m)
+    x = np.stack([z, l1, x3], 1)
+    y = np.stack([z, z, y3], 1)
+    wr = np.stack([x[:, 2] - x[:, 1], x[:, 0] - x[:, 2], x[:, 1] - x[:, 0]], 1) * w[:, None]
+    wi = np.stack([y[:, 2] - y[:, 1], y[:, 0] - y[:, 2], y[:, 1] - y[:, 0]], 1) * w[:, None]
+    return wr, wi
+
+
+def _solve_group(wr, wi, corners, x0, pinned):
+    """LSCM for the charts of one group: minimise |A x|^2 with the pinned unknowns held at x0.
+    A tiny pull towards x0 keeps every block solvable (charts of degenerate faces)."""
+    from scipy.sparse import coo_matrix, identity
+    from scipy.sparse.linalg import spsolve
+    m, V = len(corners), len(x0) // 2
+    rows = np.repeat(np.arange(m), 3)
+    cols = corners.reshape(-1)
+    R = np.concatenate([rows, rows, rows + m, rows + m])
+    C = np.concatenate([cols, cols + V, cols, cols + V])
+    D = np.concatenate([wr.reshape(-1), -wi.reshape(-1), wi.reshape(-1), wr.reshape(-1)])
+    A = coo_matrix((D, (R, C)), shape=(2 * m, 2 * V)).tocsc()
+    free = ~pinned
+    Af = A[:, free]
+    N = (Af.T @ Af).tocsc()
+    reg = 1e-9 * max(float(N.diagonal().mean()) if N.shape[0] else 1.0, TOL.tiny)
+    rhs = -(Af.T @ (A[:, pinned] @ x0[pinned])) + reg * x0[free]
+    sol = spsolve((N + reg * identity(N.shape[0], format="csc")).tocsc(), rhs)
+    out = x0.copy()
+    out[free] = sol
+    return out
+
+
+def flatten_charts(points, faces, chart, params: FurCoordParams = FurCoordParams()) -> np.ndarray:
+    """(m, 3, 2) float64 coordinates of every face corner, stage units: each chart by LSCM
+    (pinned at the two ends of its projection), scaled so its coordinate area equals its surface
+    area; a chart whose solve is not finite keeps its projection."""
+    _, chart = np.unique(chart, return_inverse=True)
+    k = int(chart.max()) + 1 if len(chart) else 0
+    normals, area, _ = _face_frames(points, faces)
+    vchart, vpoint, corners = _chart_vertices(faces, chart, len(points))
+    proj = _projection(points, chart, vchart, vpoint, normals, area, k)
+    wr, wi = _lscm_rows(points, faces, corners)
+    st = proj.copy()
+    # groups of whole charts, about params.solve_vertices vertices each: bounded fill, bounded memory
+    vcount = np.bincount(vchart, minlength=k)
+    group = np.cumsum(vcount) // max(params.solve_vertices, 1)
+    fgroup = group[chart]
+    forder = np.argsort(fgroup, kind="stable")
+    n_groups = int(group.max()) + 1
+    fstart = np.searchsorted(fgroup[forder], np.arange(n_groups + 1))
+    vstart = np.concatenate([[0], np.cumsum(vcount)])          # vertices are sorted by chart
+    gstart = np.searchsorted(group, np.arange(n_groups + 1))
+    # pins: per chart the vertices with the least and the greatest projected s
+    o = np.lexsort((proj[:, 0], vchart))
+    s0 = np.flatnonzero(np.concatenate([[True], vchart[o][1:] != vchart[o][:-1]]))
+    s1 = np.concatenate([s0[1:], [len(o)]]) - 1
+    pin = np.zeros(len(vchart), bool)
+    pin[o[s0]] = True
+    pin[o[s1]] = True
+    for gi in range(n_groups):            # a loop over groups of charts, each solve vectorized
+        fs = forder[fstart[gi]:fstart[gi + 1]]
+        v0, v1 = vstart[gstart[gi]], vstart[gstart[gi + 1]]
+        if len(fs) == 0 or v1 <= v0:
+            continue
+        x0 = np.concatenate([proj[v0:v1, 0], proj[v0:v1, 1]])
+        pv = np.concatenate([pin[v0:v1], pin[v0:v1]])
+        x = _solve_group(wr[fs], wi[fs], corners[fs] - v0, x0, pv)
+        st[v0:v1] = np.stack([x[: v1 - v0], x[v1 - v0:]], 1)
+    ok = np.isfinite(st).all(axis=1)
+    bad_chart = np.bincount(vchart, weights=~ok, minlength=k) > 0
+    st[bad_chart[vchart]] = proj[bad_chart[vchart]]
+    # one world scale: each chart's coordinate area equals its surface area
+    sa = signed_areas(st, corners)
+    a_st = np.abs(np.bincount(chart, weights=sa, minlength=k))
+    a_3d = np.bincount(chart, weights=area, minlength=k)
+    scale = np.where((a_st > TOL.tiny) & (a_3d > 0), np.sqrt(a_3d / np.maximum(a_st, TOL.tiny)), 1.0)
+    st *= scale[vchart][:, None]
+    return st[corners]
+
+
+def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) -> FurCoords:
+    """Fur coordinates of a triangle mesh: points (n, 3) float64, faces (m, 3) int.
+
+    After the first flattening, a chart whose density still strays (more than
+    params.density_share of its area off its mean by more than params.density_ratio) splits
+    between its densest and its sparsest face, and only the split charts are solved again.
+    """
+    faces = np.asarray(faces, np.int64)
+    pts = np.asarray(points, np.float64)
+    pts = pts - (pts.max(axis=0) + pts.min(axis=0)) * 0.5 if len(pts) else pts   # float32 later
+    normals, area, centres = _face_frames(pts, faces)
+    g = face_graph(pts, faces, normals, centres, params.bend_penalty)
+    chart = chart_faces(pts, faces, params, graph=g)
+    corner_st = flatten_charts(pts, faces, chart, params)
+    todo = np.arange(len(faces))                               # faces whose charts were just solved
+    for _ in range(params.density_rounds):
+        sub_chart = chart[todo]
+        _, lab = np.unique(sub_chart, return_inverse=True)
+        k = int(lab.max()) + 1 if len(lab) else 0
+        t = corner_st[todo]
+        e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+        d = np.abs(0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])) / np.maximum(area[todo], TOL.tiny)
+        ar, real = area[todo], area[todo] > 0
+        tot = np.maximum(np.bincount(lab, weights=ar, minlength=k), TOL.tiny)
+        rel = d / np.maximum((np.bincount(lab, weights=d * ar, minlength=k) / tot)[lab], TOL.tiny)
+        stray = real & ((rel > params.density_ratio) | (rel < 1.0 / params.density_ratio))
+        bad = (np.bincount(lab, weights=ar * stray, minlength=k) / tot > params.density_share) \
+            & (np.bincount(lab, minlength=k) > 1)
+        if not bad.any():
+            break
+        keep = bad[lab]
+        sel = todo[keep]                                        # faces of the charts that split
+        _, sel_lab = np.unique(lab[keep], return_inverse=True)
+        seeds = _halves(sel_lab, np.where(real[keep], np.log(np.maximum(rel[keep], TOL.tiny)), np.nan),
+                        np.ones(int(sel_lab.max()) + 1, bool))
+        _, new = _grow(g[sel][:, sel], seeds)
+        chart = chart.copy()
+        chart[sel] = int(chart.max()) + 1 + new
+        corner_st[sel] = flatten_charts(pts, faces[sel], chart[sel], params)
+        todo = sel
+    _, chart = np.unique(chart, return_inverse=True)
+    vchart, vpoint, corners = _chart_vertices(faces, chart, len(pts))
+    st = np.zeros((len(vchart), 2))
+    st[corners.reshape(-1)] = corner_st.reshape(-1, 2)
+    n_seam, seam_len = seams(pts, faces, corners)
+    return FurCoords(st, corners, chart, int(chart.max()) + 1 if len(chart) else 0, n_seam, seam_len,
+                     coordinate_quality(pts, faces, st, corners))
