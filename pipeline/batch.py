@@ -73,8 +73,12 @@ def _rows_from_manifest(path: Path) -> list[dict]:
     return rows
 
 
-def tasks_from(source: str | Path, kind: str) -> list[Task]:
-    """Tasks from a manifest (TOML, CSV, JSON lines) or a folder of inputs."""
+def tasks_from(source: str | Path, kind: str, confine_textures: bool = True) -> list[Task]:
+    """Tasks from a manifest (TOML, CSV, JSON lines) or a folder of inputs.
+
+    confine_textures : the textures each input names must lie inside the manifest's folder (the
+    folder given), unless a row names its own texture_root: inputs may come from other people.
+    """
     src = Path(source)
     if not src.exists():
         raise InputError(src, "no such manifest or folder")
@@ -105,6 +109,8 @@ def tasks_from(source: str | Path, kind: str) -> list[Task]:
                 ps = [Path(p) for p in path_list(opts[k], k)]
                 ps = [str(p if p.is_absolute() else base / p) for p in ps]
                 opts[k] = ps if k == "presets" else ps[0]
+        if kind == "convert" and confine_textures and "texture_root" not in opts:
+            opts["texture_root"] = str(base.resolve())
         name = str(opts.pop("name", "") or (inp.stem if kind == "convert" or inp.is_file() else inp.name))
         from .ingest import safe_name
         name = safe_name(name)

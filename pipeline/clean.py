@@ -23,7 +23,7 @@ from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
 
 from .meshdata import MeshData
 from .params import TOL
-from .topology import bbox_diagonal, face_areas_doubled, face_components, unique_edges
+from .topology import bbox_diagonal, face_areas_doubled, face_components, unique_edges, weld_st
 
 __all__ = ["CleanReport", "clean", "degenerate_faces", "orientation_conflicts", "face_components",
            "orient_coherently", "orient_outward", "split_nonmanifold_edges"]
@@ -275,6 +275,10 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
     source[out_faces.reshape(-1)] = mesh.faces[src_face].reshape(-1)
     if mesh.vertex_source is not None:
         source = np.asarray(mesh.vertex_source)[source]
-    out = mesh.with_(points=out_pts + centre, faces=oriented, st=mesh.st if mesh.has_st else None,
-                     st_indices=st_idx, normals=None, vertex_source=source)
+    st = mesh.st if mesh.has_st else None
+    if st is not None:     # welded points: their corners' equal st become one (one island, not one per face)
+        st, st_idx, merged = weld_st(out_pts, oriented, st, st_idx)
+        rep.add("st", "face corners given the shared st of their point", merged)
+    out = mesh.with_(points=out_pts + centre, faces=oriented, st=st, st_indices=st_idx, normals=None,
+                     vertex_source=source)
     return out, rep

@@ -4,9 +4,12 @@ from __future__ import annotations
 import json
 import os
 import sys
+import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 from typing import List, Optional
 
+import numpy as np
 import typer
 from rich.console import Console
 from rich.markup import escape
@@ -29,12 +32,28 @@ def fail(e: BaseException) -> None:
     """One clear line, the right exit code, no traceback (FURPIPE_DEBUG=1 shows it)."""
     if os.environ.get("FURPIPE_DEBUG"):
         raise e
-    if isinstance(e, InputError):
+    if isinstance(e, (InputError, OSError)):   # OSError: the user's disk, folder or permissions
         err.print(f"[bold red]furpipe: error:[/] {escape(str(e))}", highlight=False, soft_wrap=True)
         raise typer.Exit(2)
     err.print(f"[bold red]furpipe: internal error:[/] {type(e).__name__}: {escape(str(e))}", highlight=False,
               soft_wrap=True)
     raise typer.Exit(1)
+
+
+def _density_table(d: dict) -> Table:
+    """Hair density of the mesh's st against the fur coordinates convert makes."""
+    t = Table(title="hair density (coordinate area / surface area)", title_justify="left")
+    for c in ("coordinates", "p95/p5", "area off the mean > 2x", "angle distortion", "charts", "seams"):
+        t.add_column(c)
+    for name, q in (("st", d["st"]), ("fur coordinates", d["fur coordinates"])):
+        if q is None:
+            t.add_row(name, "-", "-", "-", "-", "-")
+            continue
+        src = " (the st)" if q.get("source") == "st" and name != "st" else ""
+        t.add_row(name + src, f"{q['spread']:.3g}", f"{q['off_2x']:.1%}", f"{q['angle_deg']:.2f} deg",
+                  str(q.get("charts", "-")), f"{q['seam_edges']} edges, {q['seam_length']:.3g} long"
+                  if "seam_edges" in q else "-")
+    return t
 
 
 def _kv_table(title: str, rows) -> Table:
@@ -61,9 +80,14 @@ def inspect(mesh: Path = typer.Argument(..., help="mesh file or USD layer"),
         print(json.dumps(infos, indent=2, default=float))
         return
     for info in infos:
-        rows = [(k, v) for k, v in info.items() if k not in ("uv", "cleaning")]
+        for w in info.get("warnings", []):
+            err.print(f"[bold yellow]furpipe: warning:[/] {escape(info['source'])}: {escape(w)}", highlight=False,
+                      soft_wrap=True)
+        rows = [(k, v) for k, v in info.items() if k not in ("uv", "cleaning", "density", "warnings")]
         out.print(_kv_table(f"{info['name']}  ({info['source']})", rows))
         out.print(_kv_table("texture coordinates", info["uv"].items()))
+        if info.get("density"):
+            out.print(_density_table(info["density"]))
         t = Table(title="cleaning would change", title_justify="left")
         for c in ("step", "what", "count"):
             t.add_column(c)
@@ -118,7 +142,7 @@ def _stage_progress():
     """A Rich progress display with one line per stage; returns (progress, callback)."""
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
     prog = Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
-                    console=err, transient=False)
+                    console=err, transient=False, disable=not err.is_terminal)   # no spinner lines in logs
     state = {"task": None}
 
     def tick(stage: str) -> None:
@@ -180,6 +204,7 @@ def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OF
             wind_frequency: Optional[float] = typer.Option(None, help="wind gusts per second (default 1)"),
             stiffness_map: Optional[Path] = typer.Option(None, help="greyscale image over st: 1 = stiff hair"),
             no_animation: bool = typer.Option(False, "--no-animation", help="drop skinned/deforming animation"),
+            texture_root: Optional[Path] = typer.Option(None, help="read the textures the input names only from inside this folder"),
             fur_coords: str = typer.Option("auto", "--fur-coords", help="auto: the fur's own even charts (primvars:fur:st) unless st is already even; st: the fur on the albedo st (v1 assets)"),
             json_out: Optional[Path] = typer.Option(None, "--json", help="write the report as JSON here")):
     """Convert a mesh into a fur-ready USD asset."""
@@ -193,7 +218,7 @@ def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OF
             "density": density, "up_axis": up_axis, "meters_per_unit": meters_per_unit, "usdz": usdz,
             "prims": prims, "drop_bald_fins": drop_bald_fins, "gravity": gravity, "wind": wind,
             "gustiness": gustiness, "wind_frequency": wind_frequency, "stiffness_map": stiffness_map,
-            "animation": not no_animation, "fur_coords": fur_coords})
+            "animation": not no_animation, "fur_coords": fur_coords, "texture_root": texture_root})
         prog, tick, done = _stage_progress()
         with prog:
             rep = run_convert(input, output, opts, progress=tick)
@@ -207,19 +232,41 @@ def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OF
 
 @app.command()
 def demo(output: Path = typer.Option(Path("furpipe-demo"), "-o", "--output", help="output folder")):
-    """Convert the bundled sample (spot, public domain) and say where everything went."""
+    """The whole job on the bundled sample (spot, public domain): convert, validate with the render
+    checks, a preview picture and the HTML review page; then say what to open."""
     from .convert import ConvertOptions, bundled_sample
     from .convert import convert as run_convert
+    from .fsutil import check_output_dir
+    from .preview.render import Renderer, display_transform, write_png
+    from .report import write_validate_html
+    from .validate.run import validate_asset
     try:
-        src = bundled_sample()
+        check_output_dir(output)
         prog, tick, done = _stage_progress()
         with prog:
-            rep = run_convert(src, output, ConvertOptions(name="spot", preset="short"), progress=tick)
+            rep = run_convert(bundled_sample(), output, ConvertOptions(name="spot", preset="short"), progress=tick)
+            tick("validate + render checks")
+            report = validate_asset(rep.asset, render_dir=output / "render")
+            tick("preview")
+            r = Renderer(rep.asset)
+            picture = output / "spot_preview.png"
+            write_png(picture, display_transform(r.render(r.default_camera(150.0, 20.0), (640, 640))))
+            r.release()
+            tick("review page")
+            page = output / "review.html"
+            write_validate_html([report.as_dict()], page)
             done()
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
     _convert_summary(rep)
-    out.print("files:\n  " + "\n  ".join(str(rep.asset / f) for f in rep.files))
+    verdict = "passes" if not report.errors() else f"FAILS ({len(report.errors())} error(s))"
+    out.print(f"validation: the asset {verdict}; {len(report.findings)} finding(s), {len(report.rules)} rules "
+              "(USD's, furpipe's and the render checks)", soft_wrap=True)
+    out.print("open:\n"
+              f"  {escape(str(page))}   the review page: findings, rendered views, fur textures\n"
+              f"  {escape(str(picture))}   the preview\n"
+              f"  {escape(str(rep.root_layer))}   the asset (usdview, or: furpipe view {escape(str(rep.asset))})",
+              highlight=False, soft_wrap=True)
 
 
 @app.command()
@@ -229,7 +276,8 @@ def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset roo
              json_out: Optional[Path] = typer.Option(None, "--json", help="write findings as JSON"),
              junit: Optional[Path] = typer.Option(None, "--junit", help="write JUnit XML (a case per rule)"),
              render: bool = typer.Option(False, "--render", help="also render views and check them"),
-             render_dir: Path = typer.Option(Path("furpipe-render"), help="where --render writes views"),
+             render_dir: Optional[Path] = typer.Option(None, help="where --render writes its views (default: beside "
+                                                       "--html or --json, else nowhere: a temporary folder)"),
              html: Optional[Path] = typer.Option(None, "--html", help="write a self-contained review page")):
     """Validate fur assets with USD's validators and furpipe's rules: exit 0 clean, 1 on errors."""
     from .validate.run import junit_xml, list_rules, validate_asset, write_json
@@ -240,7 +288,8 @@ def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset roo
             return
         if not assets:
             raise InputError(None, "validate needs at least one asset (or --list-rules)")
-        reports = [validate_asset(a, render_dir=render_dir if render else None) for a in assets]
+        with _render_folder(render, render_dir, html or json_out) as views:
+            reports = [validate_asset(a, render_dir=views) for a in assets]
         if json_out:
             write_json(reports, json_out, strict)
         if junit:
@@ -264,6 +313,21 @@ def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset roo
     raise typer.Exit(1 if failed else 0)
 
 
+@contextmanager
+def _render_folder(render: bool, render_dir: Optional[Path], beside: Optional[Path]):
+    """Where --render writes its views: --render-dir, else NAME_render beside the report asked
+    for, else a temporary folder removed afterwards (never the current folder)."""
+    if not render:
+        yield None
+    elif render_dir is not None:
+        yield render_dir
+    elif beside is not None:
+        yield beside.with_name(beside.stem + "_render")
+    else:
+        with tempfile.TemporaryDirectory(prefix="furpipe-render-") as tmp:
+            yield Path(tmp)
+
+
 def _size(s: str) -> tuple[int, int]:
     try:
         w, h = (int(x) for x in s.lower().split("x"))
@@ -274,29 +338,64 @@ def _size(s: str) -> tuple[int, int]:
     return w, h
 
 
+IMAGE_EXTS = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".exr")
+
+
+def _check_output(output: Path, sequence: bool) -> None:
+    """One clear line for an output name furpipe cannot write (the format comes from the suffix)."""
+    ok = IMAGE_EXTS + ((".gif",) if sequence else ())
+    if output.is_dir():
+        raise InputError(output, "is a folder: -o takes a file name (e.g. out.png)")
+    if output.suffix.lower() not in ok:
+        raise InputError(output, f"-o needs a file name ending in {', '.join(ok)} (the format comes from it)")
+    if not output.parent.is_dir():
+        raise InputError(output, f"the folder {output.parent} does not exist")
+
+
+def _view_options(r, azimuth: float, elevation: float, distance: float, target: Optional[str], fov: float):
+    """The camera of --azimuth/--elevation/--distance/--target/--fov, checked."""
+    from .options import require_positive, three
+    require_positive("--distance", distance)
+    if not 1.0 <= fov <= 170.0:
+        raise InputError(None, f"--fov must be between 1 and 170 degrees, got {fov}")
+    tgt = None
+    if target is not None:
+        tgt = target if target.strip().startswith("/") else np.asarray(three(target, "--target"))
+    return r.default_camera(azimuth, elevation, distance=distance, target=tgt, fov=fov)
+
+
 @app.command()
 def preview(asset: Path = typer.Argument(..., help="asset root layer, usdz or folder"),
-            output: Path = typer.Option(..., "-o", "--output", help="PNG (or .gif with --turntable)"),
+            output: Path = typer.Option(..., "-o", "--output", help="an image (.png, .jpg, .tif, .exr), or .gif for a sequence"),
             size: str = typer.Option("512x512", help="WxH"),
             shells: Optional[int] = typer.Option(None, help="shells drawn (default: fur:shellCount)"),
             no_fins: bool = typer.Option(False, "--no-fins", help="draw no fins"),
-            fur_length: Optional[float] = typer.Option(None, help="override fur:length (stage units)"),
+            fur_length: Optional[float] = typer.Option(None, help="override fur:length (stage units, > 0)"),
             turntable: int = typer.Option(0, help="N frames around the asset: a GIF, or NAME_###.png frames"),
             azimuth: float = typer.Option(35.0, help="camera azimuth, degrees"),
             elevation: float = typer.Option(15.0, help="camera elevation, degrees"),
+            distance: float = typer.Option(1.0, help="camera distance, a multiple of the framing distance (0.3: a close-up)"),
+            target: Optional[str] = typer.Option(None, help="point looked at: 'x y z' (world), or a prim path"),
+            fov: float = typer.Option(30.0, help="vertical field of view, degrees"),
             lod: bool = typer.Option(False, "--lod", help="pick the shell count from the fur's size on screen"),
-            time: Optional[str] = typer.Option(None, "--time", help="time code T, or A:B for a sequence (GIF or frames)"),
+            time: Optional[str] = typer.Option(None, "--time", help="the stage's time codes (not seconds): T, or A:B "
+                                               "for a sequence stepped at time codes per second / --fps"),
             fps: float = typer.Option(12.0, help="frames per second of a --time A:B sequence")):
     """Render an asset headless with its own shell and fin shaders (scene-linear, OCIO sRGB display)."""
+    from .options import require_positive
     from .preview.gl import RenderOptions
     from .preview.render import Renderer, display_transform, write_png
     try:
         wh = _size(size)
-        if fur_length is not None and not (fur_length >= 0 and fur_length < float("inf")):
-            raise InputError(None, f"--fur-length must be a finite number >= 0, got {fur_length}")
+        if fur_length is not None:
+            require_positive("--fur-length", fur_length)
         if shells is not None and shells < 1:
             raise InputError(None, f"--shells must be >= 1, got {shells}")
+        if turntable < 0:
+            raise InputError(None, f"--turntable must be >= 0, got {turntable}")
+        _check_output(output, sequence=turntable > 0 or (time is not None and ":" in time))
         r = Renderer(asset)
+        cam = _view_options(r, azimuth, elevation, distance, target, fov)
         opts = RenderOptions(shells=shells, fins=not no_fins, fur_length=fur_length, lod=lod)
         written = []
         times = _times(time, fps, r.scene.time_range()) if time else None
@@ -304,18 +403,16 @@ def preview(asset: Path = typer.Argument(..., help="asset root layer, usdz or fo
             r.set_time(times[0])
             times = None
         if times is not None:
-            cam = r.default_camera(azimuth, elevation)
             frames = []
             for tc in times:
                 r.set_time(tc)
                 frames.append(display_transform(r.render(cam, wh, opts)))
             written += _write_frames(output, frames, fps)
         elif turntable > 0:
-            frames = [display_transform(r.render(r.default_camera(azimuth + 360.0 * i / turntable, elevation), wh, opts))
-                      for i in range(turntable)]
+            frames = [display_transform(r.render(cam.orbit(360.0 * i / turntable), wh, opts)) for i in range(turntable)]
             written += _write_frames(output, frames, 12.0)
         else:
-            write_png(output, display_transform(r.render(r.default_camera(azimuth, elevation), wh, opts)))
+            write_png(output, display_transform(r.render(cam, wh, opts)))
             written.append(output)
         err = r.gl_error()
         r.release()
@@ -345,13 +442,17 @@ def _times(spec: str, fps: float, stage_range) -> list[float]:
     try:
         parts = [float(x) for x in spec.split(":")]
     except ValueError:
-        raise InputError(None, f"--time expects T or A:B (time codes), got {spec!r}") from None
+        raise InputError(None, f"--time expects T or A:B (the stage's time codes), got {spec!r}") from None
     if len(parts) == 1:
         return parts
     if len(parts) != 2 or not parts[1] >= parts[0] or not fps > 0:
         raise InputError(None, f"--time expects A:B with A <= B and --fps > 0, got {spec!r}, {fps}")
     step = tps / fps
     n = int((parts[1] - parts[0]) / step + 1e-9) + 1
+    if n == 1:
+        raise InputError(None, f"--time {spec} gives a single frame: time codes step by {step:g} (the stage's "
+                               f"{tps:g} time codes per second at --fps {fps:g}); widen the range, raise --fps, "
+                               "or give --time T for one picture")
     if n > 2000:
         raise InputError(None, f"--time {spec} at {fps} fps is {n} frames; the limit is 2000")
     return [parts[0] + i * step for i in range(n)]
@@ -359,11 +460,16 @@ def _times(spec: str, fps: float, stage_range) -> list[float]:
 
 @app.command()
 def view(asset: Path = typer.Argument(..., help="asset root layer, usdz or folder"),
-         size: str = typer.Option("960x720", help="window size WxH")):
+         size: str = typer.Option("960x720", help="window size WxH"),
+         azimuth: float = typer.Option(35.0, help="initial camera azimuth, degrees"),
+         elevation: float = typer.Option(15.0, help="initial camera elevation, degrees"),
+         distance: float = typer.Option(1.0, help="initial distance, a multiple of the framing distance"),
+         target: Optional[str] = typer.Option(None, help="point looked at: 'x y z' (world), or a prim path"),
+         fov: float = typer.Option(30.0, help="vertical field of view, degrees")):
     """Open a window: drag to orbit, scroll to zoom; Up/Down fur length, +/- shells, L level of detail, F fins, Esc quits."""
     try:
         from .preview.window import run_window
-        run_window(asset, _size(size))
+        run_window(asset, _size(size), camera=lambda r: _view_options(r, azimuth, elevation, distance, target, fov))
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
 
@@ -386,18 +492,19 @@ batch_app = typer.Typer(no_args_is_help=True, help="Convert or validate many ass
 app.add_typer(batch_app, name="batch")
 
 
-def _run_batch(kind, source, output, jobs, scheduler, json_out, junit, render=False, html=None, timeout=None):
+def _run_batch(kind, source, output, jobs, scheduler, json_out, junit, render=False, html=None, timeout=None,
+               confine_textures=True):
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .batch import run_batch, summary, tasks_from, write_reports
     try:
-        tasks = tasks_from(source, kind)
+        tasks = tasks_from(source, kind, confine_textures)
         if not tasks:
             raise InputError(source, f"nothing to {kind} here")
         if jobs is not None and jobs < 1:
             raise InputError(None, f"--jobs must be >= 1, got {jobs}")
         with Progress(TextColumn(f"{kind}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                      TextColumn("{task.description}"), console=err) as prog:
+                      TextColumn("{task.description}"), console=err, disable=not err.is_terminal) as prog:
             bar = prog.add_task("", total=len(tasks))
 
             def tick(r):
@@ -429,9 +536,12 @@ def batch_convert(source: Path = typer.Argument(..., help="manifest (.toml/.csv/
                   json_out: Optional[Path] = typer.Option(None, "--json", help="batch report as JSON"),
                   junit: Optional[Path] = typer.Option(None, "--junit", help="batch report as JUnit XML"),
                   html: Optional[Path] = typer.Option(None, "--html", help="batch review page"),
-                  task_timeout: Optional[float] = typer.Option(None, help="seconds one asset may take")):
+                  task_timeout: Optional[float] = typer.Option(None, help="seconds one asset may take"),
+                  any_texture_path: bool = typer.Option(False, "--any-texture-path", help="let inputs name textures "
+                                                        "outside the manifest's folder (by default they may not)")):
     """Convert every input; skips assets whose inputs and options have not changed."""
-    _run_batch("convert", source, output, jobs, scheduler, json_out, junit, html=html, timeout=task_timeout)
+    _run_batch("convert", source, output, jobs, scheduler, json_out, junit, html=html, timeout=task_timeout,
+               confine_textures=not any_texture_path)
 
 
 @batch_app.command("validate")

@@ -60,6 +60,11 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
         return r
 
     meshes = timed("ingest", load, src, opts.prims)
+    if opts.texture_root is not None:
+        from .options import check_texture_root
+        for m in meshes:
+            if m.albedo:
+                check_texture_root(m.albedo, opts.texture_root)
     if opts.density_map and not opts.force_xatlas:
         from .maps import require_st
         for m in meshes:

@@ -20,7 +20,9 @@ def inspect_mesh(mesh: MeshData) -> dict:
                  "albedo": mesh.albedo or ("embedded" if mesh.albedo_data is not None else None)}
     if mesh.n_faces == 0:
         out.update(components=0, edges=0, boundary_edges=0, boundary_loops=0, nonmanifold_edges=0,
-                   degenerate_faces=0, uv={"status": "none"}, fins=0, cleaning=[])
+                   degenerate_faces=0, uv={"status": "none"}, fins=0, cleaning=[],
+                   warnings=[f"convert will refuse this mesh: it has {mesh.n_points} point(s) and no faces "
+                             "(fur grows on faces)"])
         return out
     edges, inv = unique_edges(f, n)
     cnt = np.bincount(inv, minlength=len(edges))
@@ -47,4 +49,20 @@ def inspect_mesh(mesh: MeshData) -> dict:
     out["orientable"] = crep.orientable
     e2, _ = unique_edges(cleaned.faces, cleaned.n_points) if cleaned.n_faces else (np.zeros((0, 2)), None)
     out["fins"] = int(len(e2))
+    out["density"] = density_report(cleaned) if cleaned.n_faces else None
+    out["warnings"] = ([] if cleaned.n_faces else
+                       ["convert will refuse this mesh: no faces are left after cleaning (all degenerate)"])
     return out
+
+
+def density_report(mesh: MeshData) -> dict:
+    """How evenly each coordinate set would spread the fur (furpipe.furcoords.CoordQuality):
+    the mesh's own st, and the fur coordinates convert would make (or 'st' where st is even)."""
+    from .furcoords import coordinate_quality, fur_coordinates
+    from .geometry import even_enough
+    from .params import FurCoordParams
+    st = coordinate_quality(mesh.points, mesh.faces, mesh.st, mesh.st_indices) if mesh.has_st else None
+    if st is not None and even_enough(st, FurCoordParams()):
+        return {"st": st.as_dict(), "fur coordinates": {"source": "st", **st.as_dict()}}
+    fc = fur_coordinates(mesh.points, mesh.faces)
+    return {"st": st.as_dict() if st else None, "fur coordinates": {"source": "fur coordinates", **fc.report()}}

@@ -43,6 +43,7 @@ class ConvertOptions:
     stiffness_map: str | None = None        # greyscale image: 1 = stiff (sampled at each point's st)
     animation: bool = True                  # carry skinned/deforming animation as time samples
     fur_coords: str = "auto"                # "auto": the fur's own charts unless st is even; "st": v1
+    texture_root: str | None = None         # textures the input names must lie inside this folder
 
     def fur_values(self) -> dict:
         """The FurParams fields these options set (those left None take the schema's fallback)."""
@@ -74,6 +75,8 @@ class ConvertOptions:
             raise InputError(None, "; ".join(bad))
         if self.fur_color is not None and not (len(self.fur_color) == 3 and np.isfinite(self.fur_color).all()):
             raise InputError(None, f"--fur-color needs three finite numbers, got {self.fur_color}")
+        if self.texture_root is not None and not Path(self.texture_root).is_dir():
+            raise InputError(self.texture_root, "--texture-root: no such folder")
         for flag, path in (("--density-map", self.density_map), ("--stiffness-map", self.stiffness_map)):
             if path is not None and not Path(path).is_file():
                 raise InputError(path, f"{flag}: no such file")
@@ -175,8 +178,9 @@ OPTIONS = {
     "stiffness_map": ("stiffness_map", lambda v, w: str(v)),
     "animation": ("animation", _bool),
     "fur_coords": ("fur_coords", lambda v, w: str(v)),
+    "texture_root": ("texture_root", lambda v, w: str(v)),
 }
-PATH_OPTIONS = ("density_map", "stiffness_map", "presets")    # relative to a manifest's folder
+PATH_OPTIONS = ("density_map", "stiffness_map", "presets", "texture_root")   # relative to a manifest's folder
 assert {f for f, _ in OPTIONS.values()} <= {f.name for f in fields(ConvertOptions)}
 
 
@@ -193,3 +197,13 @@ def options_from_mapping(values: dict, where=None) -> ConvertOptions:
         f, parse = OPTIONS[key]
         kw[f] = parse(v, "--" + key.replace("_", "-"))
     return ConvertOptions(**kw)
+
+
+def check_texture_root(path: str, root: str | Path) -> None:
+    """InputError naming `path` where a texture the input names lies outside `root` (a usdz
+    member is judged by its package)."""
+    p = Path(str(path).split("[")[0]).resolve()
+    r = Path(root).resolve()
+    if p != r and r not in p.parents:
+        raise InputError(path, f"the input names a texture outside --texture-root {root}; furpipe reads textures "
+                               "only from inside it (move the texture, or widen the root)")

@@ -43,7 +43,9 @@ def _signed_st_area(st: np.ndarray, st_idx: np.ndarray) -> np.ndarray:
 def st_quality(mesh: MeshData) -> tuple[UVReport, bool, str]:
     """Measure the mesh's st. Returns (report with source 'input', valid?, reason)."""
     from .clean import face_components
-    st, si = mesh.st, mesh.st_indices
+    from .topology import weld_st
+    # count islands on welded st: one st per face corner (as some exporters write) is no seam
+    st, si, _ = weld_st(mesh.points, mesh.faces, mesh.st, mesh.st_indices)
     m = mesh.n_faces
     sa = _signed_st_area(st, si)
     deg = np.abs(sa) <= TOL.uv_zero_area

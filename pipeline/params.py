@@ -40,7 +40,7 @@ class FurCoordParams:
 
     cone_deg: float = 70.0        # a chart's faces stay within this angle of its mean normal ...
     cone_share: float = 0.05      # ... all but this share of its area
-    chart_faces: int = 16384      # seeds are spaced for charts of about this many faces
+    chart_faces: int = 4096       # seeds are spaced for charts of about this many faces (docs/benchmarks)
     bend_penalty: float = 20.0    # growing across a fold costs (1 + this x (1 - cos)) x distance
     max_rounds: int = 40          # splitting rounds (each a graph search over the bad charts only)
     solve_vertices: int = 50_000  # chart vertices per sparse solve: bounds fill-in and memory

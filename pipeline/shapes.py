@@ -40,6 +40,33 @@ def torus_with_faces(n_faces: int, **kw) -> MeshData:
     return torus(2 * nv, nv, **kw)
 
 
+def blob(level: int, seed: int = 0, name: str = "blob") -> MeshData:
+    """An organic closed surface without st: an icosphere subdivided `level` times (20 x 4^level
+    faces) displaced by seeded bumps of several sizes. Not a height field: no one chart holds it.
+    """
+    from .topology import unique_edges
+    t = (1 + 5 ** 0.5) / 2
+    p = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t], [0, -1, -t], [0, 1, -t],
+                  [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]], np.float64)
+    f = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2],
+                  [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5],
+                  [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]], np.int64)
+    for _ in range(level):          # midpoint subdivision, vectorized
+        e, inv = unique_edges(f, len(p))
+        n = len(p)
+        p = np.concatenate([p, 0.5 * (p[e[:, 0]] + p[e[:, 1]])])
+        a = inv.reshape(-1, 3) + n
+        f = np.concatenate([np.stack([f[:, 0], a[:, 0], a[:, 2]], 1), np.stack([f[:, 1], a[:, 1], a[:, 0]], 1),
+                            np.stack([f[:, 2], a[:, 2], a[:, 1]], 1), a])
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    rng = np.random.default_rng(seed)
+    r = np.ones(len(p))
+    for freq, amp in ((1.5, 0.25), (4.0, 0.08), (9.0, 0.025)):
+        k = rng.normal(size=(8, 3)) * freq
+        r += amp * np.sin(p @ k.T + rng.uniform(0, 2 * np.pi, 8)).sum(axis=1) / 8 ** 0.5
+    return MeshData(points=p * r[:, None], faces=f, name=name, source=f"blob(level={level}, seed={seed})")
+
+
 def write_obj(mesh: MeshData, path) -> None:
     """Write points, st and faces as OBJ (v, vt, f v/vt), vectorized formatting."""
     with open(path, "w") as f:

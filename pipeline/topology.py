@@ -124,3 +124,36 @@ def bbox_diagonal(points: np.ndarray) -> float:
     if len(points) == 0:
         return 0.0
     return float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
+
+
+def weld_st(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices: np.ndarray):
+    """Give the corners at one position that carry equal st one index.
+
+    Exporters often write one st per face corner without indices (Blender's USD export, unwelded
+    glTF): every face is then an island of its own, and charts, mirrored islands and seams are
+    counted wrong. Corners of the same point with bit-equal st values share the smallest of their
+    indices; unused values are dropped, the rest keep their order.
+
+    points : (n, 3) float (corners at bit-equal positions count as one point, so split vertices
+    weld too); faces, st_indices : (m, 3) int; st : (k, 2) float. Returns (st, st_indices,
+    corners re-indexed); the inputs themselves where nothing merges.
+    """
+    pos = np.ascontiguousarray(np.asarray(points, np.float64) + 0.0).view(np.int64).reshape(-1, 3)
+    _, f = np.unique(pos, axis=0, return_inverse=True)
+    f = f.reshape(-1)[np.asarray(faces, np.int64).reshape(-1)]
+    si = np.asarray(st_indices, np.int64).reshape(-1)
+    if not len(f):
+        return st, st_indices, 0
+    v = np.ascontiguousarray(np.asarray(st, np.float64)[si] + 0.0)          # + 0.0: -0.0 equals 0.0
+    bits = v.view(np.int64).reshape(-1, 2)
+    o = np.lexsort((si, bits[:, 1], bits[:, 0], f))
+    same = (f[o][1:] == f[o][:-1]) & (bits[o][1:] == bits[o][:-1]).all(axis=1)
+    start = np.concatenate([[True], ~same])
+    canon = si[o][start][np.cumsum(start) - 1]             # the group's smallest index (sorted last by si)
+    moved = int((canon != si[o]).sum())
+    if moved == 0:
+        return st, st_indices, 0
+    new = np.empty_like(si)
+    new[o] = canon
+    used, inv = np.unique(new, return_inverse=True)
+    return np.asarray(st)[used], inv.reshape(np.shape(st_indices)), moved

@@ -53,7 +53,8 @@ def test_batch_on_a_local_dask_cluster(tmp_path, cluster):
     good = [n for n in SHARED_MESHES if n != "skull.obj"]      # skull gets its own test below
     m = manifest(tmp_path, good)
     out = tmp_path / "out"
-    res = run_batch(tasks_from(m, "convert"), out, scheduler=cluster.scheduler_address)
+    # the shared meshes lie outside the manifest's folder, textures too: let them be read
+    res = run_batch(tasks_from(m, "convert", confine_textures=False), out, scheduler=cluster.scheduler_address)
     by = {r.name: r for r in res}
     assert summary(res) == {"done": len(good), "skipped": 0, "failed": len(BAD)}, \
         [(r.name, r.message) for r in res if r.status == "failed"]
@@ -65,7 +66,7 @@ def test_batch_on_a_local_dask_cluster(tmp_path, cluster):
             assert validate_asset(out / r.name).errors() == []
     no_partials(out)
     assert len({r.worker for r in res if r.status == "done"}) == 2            # both workers took tasks
-    again = run_batch(tasks_from(m, "convert"), out, scheduler=cluster.scheduler_address)
+    again = run_batch(tasks_from(m, "convert", confine_textures=False), out, scheduler=cluster.scheduler_address)
     assert summary(again) == {"done": 0, "skipped": len(good), "failed": len(BAD)}
 
 
@@ -77,7 +78,7 @@ def test_killed_worker_is_retried(tmp_path, cluster):
                  f'[[asset]]\ninput = "{SHARED / "hand_lowres.obj"}"\n{TINY}\n')
     out = tmp_path / "out"
     box = {}
-    th = threading.Thread(target=lambda: box.setdefault("res", run_batch(tasks_from(m, "convert"), out,
+    th = threading.Thread(target=lambda: box.setdefault("res", run_batch(tasks_from(m, "convert", confine_textures=False), out,
                                                                         scheduler=cluster.scheduler_address)))
     th.start()
     with Client(cluster.scheduler_address) as c:
@@ -134,7 +135,7 @@ def test_manifest_formats_and_errors(tmp_path):
     (tmp_path / "m.csv").write_text("input,name,preset\na.obj,first,short\n")
     (tmp_path / "m.jsonl").write_text('{"input": "a.obj", "name": "x", "set": {"hairs": 10}}\n')
     t = tasks_from(tmp_path / "m.csv", "convert")[0]
-    assert t.name == "first" and t.options == {"preset": "short"}
+    assert t.name == "first" and t.options == {"preset": "short", "texture_root": str(tmp_path.resolve())}
     assert tasks_from(tmp_path / "m.jsonl", "convert")[0].options["set"] == {"hairs": 10}
     (tmp_path / "bad.csv").write_text("input,colour\na.obj,red\n")
     from furpipe.errors import InputError
@@ -155,3 +156,27 @@ def test_task_time_limit(tmp_path):
     res = run_batch(tasks_from(src, "convert"), tmp_path / "out", jobs=1, timeout=0.5)
     assert res[0].status == "failed" and "time limit" in res[0].message
     assert not (tmp_path / "out" / "ring").exists()
+
+
+def test_batch_confines_textures_to_the_manifest_folder(tmp_path):
+    """Inputs may come from other people: an .mtl naming ../secret.png must not read it."""
+    import OpenImageIO as oiio
+    from furpipe.batch import run_batch
+    from furpipe.shapes import torus, write_obj
+    src = tmp_path / "drop"
+    src.mkdir()
+    write_obj(torus(16, 8), src / "ring.obj")
+    buf = oiio.ImageBuf(oiio.ImageSpec(8, 8, 3, oiio.UINT8))
+    buf.write(str(tmp_path / "secret.png"))
+    text = (src / "ring.obj").read_text()
+    (src / "ring.obj").write_text("mtllib ring.mtl\nusemtl m\n" + text)
+    (src / "ring.mtl").write_text("newmtl m\nmap_Kd ../secret.png\n")
+    (src / "m.toml").write_text('[[asset]]\ninput = "ring.obj"\nset = { hairs = 300, resolution = 16, shells = 4 }\n')
+    res = run_batch(tasks_from(src / "m.toml", "convert"), tmp_path / "out", jobs=1)
+    assert res[0].status == "failed" and "secret.png" in res[0].message and "texture-root" in res[0].message
+    assert not (tmp_path / "out" / "ring").exists()
+    res = run_batch(tasks_from(src / "m.toml", "convert", confine_textures=False), tmp_path / "out2", jobs=1)
+    assert res[0].status == "done", res[0].message
+    r = subprocess.run([sys.executable, "-m", "furpipe", "batch", "convert", str(src / "m.toml"), "-o",
+                        str(tmp_path / "out3"), "--any-texture-path", "--jobs", "1"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr

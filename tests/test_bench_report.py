@@ -28,9 +28,9 @@ def test_report_has_every_section_and_finite_numbers(tmp_path):
     lines = text.splitlines()
     assert lines[0] == "# furpipe: speed against error" and lines[2].startswith("**Headline.**")
     for h in ("## Render", "## Level of detail", "## Hole filling", "## Geometry", "## xatlas options",
-              "## Synthesis", "## Defaults"):
+              "## Fur coordinates", "## Synthesis", "## Defaults"):
         assert h in text, h
-    for png in ("render", "lod", "fill", "geometry", "xatlas", "synthesis", "strands", "default"):
+    for png in ("render", "lod", "fill", "geometry", "xatlas", "furcoords", "synthesis", "strands", "default"):
         assert (out / f"{png}.png").stat().st_size > 1000, png
     assert (out / "keep.txt").read_text() == "a user's file"
     assert not re.search(r"\b(nan|inf)\b", text.lower())
@@ -43,6 +43,10 @@ def test_report_has_every_section_and_finite_numbers(tmp_path):
     # the LOD table has one row per camera step, and shells never exceed the asset's 16
     lod = [ln for ln in lines if re.match(r"\| [0-2] \| [0-9.]+ \| 16 \| \d+ \|", ln)]
     assert len(lod) == 3 and all(1 <= int(r.split("|")[4]) <= 16 for r in lod)
+    # the fur coordinates table: both sizes for furpipe, the first for xatlas, evenness within bounds
+    fur = [ln for ln in lines if ln.startswith("| fur coordinates |")]
+    assert len(fur) == 2 and [ln for ln in lines if ln.startswith("| xatlas (whole mesh) |")]
+    assert all(float(r.split("|")[9]) <= 1.5 for r in fur)
     defaults = text[text.index("## Defaults"):]
     for knob in ("- Shell count:", "- Tile resolution:", "- Fill radius:", "- LOD:"):
         assert knob in defaults, knob

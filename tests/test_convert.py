@@ -320,4 +320,4 @@ def test_demo_command(tmp_path):
     r = subprocess.run([sys.executable, "-m", "furpipe", "demo", "-o", str(tmp_path)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     check_asset(tmp_path / "spot" / "spot.usda")
-    assert str(tmp_path / "spot" / "spot.usda") in r.stdout
+    assert str(tmp_path / "spot" / "spot.usda") in r.stdout and (tmp_path / "review.html").is_file()

@@ -49,7 +49,7 @@ def test_knee_is_the_cheapest_within_tolerance_of_the_best():
 
 
 def test_loglog_slope_recovers_a_power_law_and_refuses_too_few_points():
-    from furpipe.bench.report import loglog_slope
+    from furpipe.bench.metrics import loglog_slope
     x = np.array([1e4, 3e4, 1e5, 1e6])
     assert abs(loglog_slope(x, 3.0 * x ** 1.5) - 1.5) < 1e-9
     assert np.isnan(loglog_slope([1.0], [2.0])) and np.isnan(loglog_slope([1.0, 2.0], [0.0, 1.0]))

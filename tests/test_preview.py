@@ -274,7 +274,7 @@ def test_validate_render_adds_checks_and_views(tmp_path, assets):
     assert r.returncode == 0, r.stdout + r.stderr
     data = json.loads((tmp_path / "r.json").read_text())["assets"][0]
     assert "furpipe:RenderFurBeyondSkin" in data["rules"] and data["findings"] == []
-    assert all(Path(p).is_file() for p in data["images"]) and len(data["images"]) == 4
+    assert all(Path(p).is_file() for p in data["images"]) and len(data["images"]) == 5     # 3 views, a close-up, the sheet
     assert "furpipe:RenderFinite" in (tmp_path / "r.xml").read_text()
 
 

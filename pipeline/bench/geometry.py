@@ -19,36 +19,26 @@ from pathlib import Path
 import numpy as np
 
 
+STAGES = ("ingest", "clean", "normals", "parameterize", "fur coordinates", "fins")
+
+
 def _case(path: str, repeat: int) -> dict:
-    from furpipe.clean import clean
-    from furpipe.fins import build_fins
+    from furpipe.geometry import build_geometry
     from furpipe.ingest import load
-    from furpipe.normals import vertex_normals
-    from furpipe.parameterize import parameterize
 
     runs = []
     for _ in range(repeat):
-        t = {}
         t0 = time.perf_counter()
         m = load(path)[0]
-        t["ingest"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        m, _ = clean(m)
-        t["clean"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        vertex_normals(m.points, m.faces, m.up_axis)
-        t["normals"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        m, uv = parameterize(m)
-        t["parameterize"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        build_fins(m.points, m.faces, m.st, m.st_indices, 1.0)
-        t["fins"] = time.perf_counter() - t0
-        t["total"] = sum(t.values())
+        t = {"ingest": time.perf_counter() - t0}
+        g = build_geometry(m)            # its own per-stage timings, as convert reports them
+        t.update({s: g.timings.get(s, 0.0) for s in STAGES[1:]})
+        t["total"] = sum(t[s] for s in STAGES)
         runs.append(t)
     med = {k: float(np.median([r[k] for r in runs])) for k in runs[0]}
-    med["faces"] = m.n_faces
-    med["uv"] = uv.source
+    med["faces"] = g.mesh.n_faces
+    med["uv"] = g.uv_report.source
+    med["fur"] = g.fur_report["fur_st"]["source"]
     med["peak_mb"] = _peak_rss_mb()
     return med
 
@@ -123,7 +113,7 @@ def main(argv=None) -> None:
             raise SystemExit(r.stderr)
         return json.loads(r.stdout)
 
-    stages = ["ingest", "clean", "normals", "parameterize", "fins", "total"]
+    stages = [*STAGES, "total"]
     print(f"## Geometry stages (median of {a.repeat}, seconds; peak RSS of the process)\n")
     print("| mesh | faces | st | " + " | ".join(stages) + " | peak MB |")
     print("|---" * (len(stages) + 4) + "|")

@@ -40,3 +40,12 @@ def median_time(fn, runs: int):
         out = fn()
         ts.append(time.perf_counter() - t0)
     return float(np.median(ts)), out
+
+
+def loglog_slope(x, y) -> float:
+    """Least-squares slope of log y against log x (the exponent of a power law)."""
+    x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
+    ok = (x > 0) & (y > 0)
+    if ok.sum() < 2:
+        return float("nan")
+    return float(np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)[0])

@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .metrics import median_time
+from .geometry import STAGES
+from .metrics import loglog_slope, median_time
 
 BG = (0.045, 0.05, 0.06)
 HAIRS = 1500            # hairs per tile (full and quick): 511k strands on spot keep the reference tractable
@@ -55,6 +56,8 @@ class Plan:
     synth_layers: tuple
     geo_faces: tuple
     xatlas_grid: tuple       # (max_cost, max_iterations)
+    fur_levels: tuple = (5, 6, 7, 8)     # blob subdivision levels: 20k .. 1.3M faces
+    fur_xatlas_levels: tuple = (5, 6)    # whole-mesh xatlas beside them
     hairs: int = HAIRS       # per tile, in the rendered assets
 
 
@@ -67,11 +70,12 @@ FULL = Plan(size=(320, 320), runs=5, azimuths=(150.0, 60.0, 270.0), resolutions=
 QUICK = Plan(size=(192, 192), runs=3, azimuths=(150.0,), resolutions=(256,), counts=(4, 8, 16, 32, 64),
              path_steps=5, lod_grid=((1.0, 4, 1.0), (2.0, 3, 1.0), (2.0, 4, 1.0), (3.0, 3, 3.0)),
              fill_res=256, fill_layers=16, synth_hairs=(2000, 8000), synth_layers=(8, 32),
-             geo_faces=(10_000, 30_000), xatlas_grid=((1.0, 1), (2.0, 1), (8.0, 1)))
+             geo_faces=(10_000, 30_000), xatlas_grid=((1.0, 1), (2.0, 1), (8.0, 1)), fur_levels=(5, 6),
+             fur_xatlas_levels=(5,))
 # the smallest run that still exercises every section: for the test of the report itself
 TINY = Plan(size=(64, 64), runs=1, azimuths=(150.0,), resolutions=(256,), counts=(4, 16), path_steps=3,
             lod_grid=((2.0, 3, 1.0),), fill_res=64, fill_layers=4, synth_hairs=(500, 1000), synth_layers=(4,),
-            geo_faces=(2_000, 4_000), xatlas_grid=((2.0, 1),), hairs=150)
+            geo_faces=(2_000, 4_000), xatlas_grid=((2.0, 1),), fur_levels=(3, 4), fur_xatlas_levels=(3,), hairs=150)
 
 
 # -- pure helpers (tested) --------------------------------------------------------------------
@@ -91,15 +95,6 @@ def knee(cost, err, tol: float = KNEE) -> int:
     err = np.asarray(err, np.float64)
     ok = np.flatnonzero(err <= err.min() * (1.0 + tol) + 1e-15)
     return int(ok[np.argmin(np.asarray(cost, np.float64)[ok])])
-
-
-def loglog_slope(x, y) -> float:
-    """Least-squares slope of log y against log x (the exponent of a power law)."""
-    x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
-    ok = (x > 0) & (y > 0)
-    if ok.sum() < 2:
-        return float("nan")
-    return float(np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)[0])
 
 
 def _save(fig, path: Path) -> None:
@@ -309,7 +304,6 @@ def synthesis_section(plan: Plan, out: Path, plt) -> dict:
 
 
 # -- geometry ----------------------------------------------------------------------------------
-STAGES = ("ingest", "clean", "normals", "parameterize", "fins")
 
 
 def geometry_section(plan: Plan, out: Path, plt, repeat: int) -> dict:
@@ -336,6 +330,23 @@ def geometry_section(plan: Plan, out: Path, plt, repeat: int) -> dict:
     ax.legend(fontsize=7)
     _save(fig, out / "geometry.png")
     return dict(rows=rows, slopes=slopes)
+
+
+def furcoords_section(plan: Plan, out: Path, plt) -> dict:
+    """Fur coordinates against whole-mesh xatlas (time, quality, seams) and the shared meshes'
+    st against their fur coordinates (furpipe.bench.furcoords)."""
+    from . import furcoords as fb
+    sc = fb.scaling(plan.fur_levels, plan.fur_xatlas_levels)
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    for meth, slope in sc["slopes"].items():
+        sel = [x for x in sc["rows"] if x["method"] == meth]
+        ax.loglog([x["faces"] for x in sel], [x["s"] for x in sel], "o-", label=f"{meth} (slope {_slope(slope)})")
+    ax.set_xlabel("faces (organic blobs, no st)")
+    ax.set_ylabel("seconds")
+    ax.legend(fontsize=7)
+    _save(fig, out / "furcoords.png")
+    shared = fb.shared_meshes()
+    return {"scaling": sc, "shared": shared, "tables": fb.tables(sc, [], shared, None)}
 
 
 def xatlas_section(plan: Plan, out: Path, plt) -> dict:
@@ -390,7 +401,7 @@ def _slope(x) -> str:
 
 
 def write_report(folder: Path, out: Path, quick: bool, plan: Plan, elapsed: float, info: dict, rs, ls, fs, ss, gs,
-                 xs) -> Path:
+                 xs, cs) -> Path:
     """Write README.md into `folder`; `out` is where it will live (named in the regenerate line)."""
     from ..furtex import HairParams
     h, fx, lod = rs["head"], ls["fixed"], ls["lod"]
@@ -473,8 +484,9 @@ def write_report(folder: Path, out: Path, quick: bool, plan: Plan, elapsed: floa
                      for x in fs["rows"]])
     lines += ["", "![fill time against mip error](fill.png)", "",
               "## Geometry: each stage's time against face count", "",
-              "Tori with valid st (so parameterize measures and keeps st; xatlas is timed in its own section), each size "
-              "in its own process, medians of runs.", ""]
+              "Tori with valid st (so parameterize measures and keeps st; their st is not even enough for the fur, so "
+              "the fur coordinates are made too; xatlas is timed in its own sections), each size in its own process, "
+              "medians of runs.", ""]
     lines += _table(["faces", *STAGES, "total", "peak MB"],
                     [[x["faces"], *(_f(x[s]) for s in STAGES), _f(x["total"]), f"{x['peak_mb']:.0f}"] for x in gs["rows"]])
     ratio = ""
@@ -493,6 +505,14 @@ def write_report(folder: Path, out: Path, quick: bool, plan: Plan, elapsed: floa
                     [[f"{x['max_cost']:g}", x["iters"], _f(x["s"], 3), x["charts"], _f(x["angle"], 2), _f(x["spread"], 2),
                       _f(x["util"], 2)] for x in xs["rows"]])
     lines += ["", "![xatlas time against distortion](xatlas.png)", "",
+              "## Fur coordinates: time and evenness against whole-mesh xatlas", "",
+              "The fur's own coordinates (primvars:fur:st, `furpipe.furcoords`): charts grown over the face graph and "
+              "flattened by LSCM in bounded sparse solves, scaled to stage units, never packed. Density is coordinate "
+              "area over surface area; 'off 2x' is the share of the surface whose density is off the area-weighted mean "
+              "by more than 2x. `python -m furpipe.bench.furcoords --convert` adds the chart-size sweep and whole "
+              "converts at scale (docs/benchmarks/furcoords.md).", ""]
+    lines += cs["tables"]
+    lines += ["![fur coordinates against xatlas, log-log](furcoords.png)", "",
               "## Synthesis: time against hair count and layers", "",
               "Default hair model at a 256^2 tile, shells and fin texture, with hole filling.", ""]
     lines += _table(["hairs", "layers", "seconds"], [[x["hairs"], x["layers"], _f(x["s"], 3)] for x in ss["rows"]])
@@ -569,7 +589,8 @@ def run(out: Path, quick: bool, plan: Plan | None = None) -> Path:
         ss = synthesis_section(plan, stage, plt)
         gs = geometry_section(plan, stage, plt, 3 if plan is FULL else 1)
         xs = xatlas_section(plan, stage, plt)
-        write_report(stage, Path(out), quick, plan, time.perf_counter() - t0, info, rs, ls, fs, ss, gs, xs)
+        cs = furcoords_section(plan, stage, plt)
+        write_report(stage, Path(out), quick, plan, time.perf_counter() - t0, info, rs, ls, fs, ss, gs, xs, cs)
     ctx.release()
     return Path(out) / "README.md"
 

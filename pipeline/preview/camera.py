@@ -65,12 +65,19 @@ class Camera:
 
 
 def frame_bounds(lo: np.ndarray, hi: np.ndarray, up_axis: str = "Y", azimuth: float = 35.0,
-                 elevation: float = 15.0, fov_y: float = 30.0, margin: float = 1.15) -> Camera:
-    """A camera that sees the whole box [lo, hi] from the given angles."""
-    centre = (lo + hi) / 2
+                 elevation: float = 15.0, fov_y: float = 30.0, margin: float = 1.15, distance: float = 1.0,
+                 target: np.ndarray | None = None) -> Camera:
+    """A camera that sees the whole box [lo, hi] from the given angles.
+
+    distance : a multiple of that framing distance (0.5 comes twice as near); target : the point
+    looked at (default: the box's centre). The clipping planes follow the camera's real distance,
+    so a close-up is not cut by the near plane.
+    """
+    centre = (lo + hi) / 2 if target is None else np.asarray(target, np.float64)
     radius = max(np.linalg.norm(hi - lo) / 2, 1e-9) * margin
-    dist = radius / np.sin(np.radians(fov_y) / 2)
+    dist = radius / np.sin(np.radians(min(max(fov_y, 1.0), 170.0)) / 2) * distance
     up = np.array([0, 0, 1.0]) if up_axis == "Z" else np.array([0, 1.0, 0])
     front = np.array([0, -1.0, 0]) if up_axis == "Z" else np.array([0, 0, 1.0])
-    cam = Camera(centre + front * dist, centre, up, fov_y, near=dist * 0.05, far=dist * 4)
+    far = dist + 2.5 * radius + np.linalg.norm(centre - (lo + hi) / 2)
+    cam = Camera(centre + front * dist, centre, up, fov_y, near=dist * 0.05, far=far)
     return cam.orbit(azimuth, elevation)

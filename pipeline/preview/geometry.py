@@ -77,9 +77,12 @@ def tangent_frames(points, faces, st, st_indices, normals, vert_point, tris) -> 
     T = np.bincount(idx, weights=np.repeat(sdir[:, None, :], 3, 1).reshape(-1), minlength=3 * nv).reshape(nv, 3)
     B = np.bincount(idx, weights=np.repeat(tdir[:, None, :], 3, 1).reshape(-1), minlength=3 * nv).reshape(nv, 3)
     N = normals[vert_point]
+    full = np.linalg.norm(T, axis=1)
     T = T - N * np.einsum("ij,ij->i", N, T)[:, None]
     ln = np.linalg.norm(T, axis=1)
-    bad = ~(ln > TOL.tiny * 1e10) | ~np.isfinite(ln)
+    # no direction in the tangent plane: nothing left, or only the projection's rounding (a T
+    # along N leaves ~1e-16 of itself, which normalizes to a vector along N)
+    bad = ~(ln > TOL.tiny * 1e10) | ~(ln > 1e-6 * full) | ~np.isfinite(ln)
     # fallback: any direction orthogonal to N
     ax = np.where(np.abs(N[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
     alt = np.cross(N, ax)

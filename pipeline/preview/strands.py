@@ -30,18 +30,24 @@ class Strands:
     height: np.ndarray      # (k, s+1) height as a fraction of fur:length
 
 
-def locate(st_tri: np.ndarray, q: np.ndarray, cells: int | None = None):
+def locate(st_tri: np.ndarray, q: np.ndarray, cells: int | None = None, chunk: int = 250_000):
     """For each query point q (n, 2), the first triangle of st_tri (m, 3, 2) holding it.
 
     A uniform grid over the st box buckets triangles by their bounding boxes, so each point is
-    tested against the few triangles of its cell. Returns (face (n,) int64, -1 where none;
-    barycentrics (n, 3)).
+    tested against the few triangles of its cell; the cells follow the box's aspect (about four
+    per triangle), and queries go in chunks, so memory stays bounded however the triangles lie.
+    Returns (face (n,) int64, -1 where none; barycentrics (n, 3)).
     """
     m = len(st_tri)
     lo = np.minimum(st_tri.min(axis=(0, 1)), q.min(axis=0)) if len(q) else st_tri.min(axis=(0, 1))
     hi = np.maximum(st_tri.max(axis=(0, 1)), q.max(axis=0)) if len(q) else st_tri.max(axis=(0, 1))
-    g = cells or int(np.clip(np.sqrt(m), 1, 2048))
     span = np.maximum(hi - lo, 1e-12)
+    if cells:
+        g = np.array([cells, cells])
+    else:
+        aspect = float(span[0] / span[1])
+        gx = int(np.clip(np.sqrt(4 * m * aspect), 1, 1 << 15))
+        g = np.array([gx, int(np.clip(4 * m / gx, 1, 1 << 15))])
     cell = lambda x: np.clip(((x - lo) / span * g).astype(np.int64), 0, g - 1)  # noqa: E731
     c0, c1 = cell(st_tri.min(axis=1)), cell(st_tri.max(axis=1))
     nx, ny = c1[:, 0] - c0[:, 0] + 1, c1[:, 1] - c0[:, 1] + 1
@@ -50,11 +56,20 @@ def locate(st_tri: np.ndarray, q: np.ndarray, cells: int | None = None):
     k = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
     cx = c0[tri, 0] + k % nx[tri]
     cy = c0[tri, 1] + k // nx[tri]
-    key = cx * g + cy
+    key = cx * g[1] + cy
     order = np.argsort(key, kind="stable")
     key, tri = key[order], tri[order]
-    qc = cell(q)
-    qk = qc[:, 0] * g + qc[:, 1]
+    face = np.full(len(q), -1, np.int64)
+    bary = np.zeros((len(q), 3))
+    for s0 in range(0, len(q), chunk):          # a loop over chunks of queries, each vectorized
+        sl = slice(s0, min(s0 + chunk, len(q)))
+        face[sl], bary[sl] = _locate_chunk(st_tri, q[sl], cell(q[sl]), g, key, tri)
+    return face, bary
+
+
+def _locate_chunk(st_tri, q, qc, g, key, tri):
+    """locate() for one chunk of queries q (c, 2) in cells qc, against the bucketed triangles."""
+    qk = qc[:, 0] * g[1] + qc[:, 1]
     start = np.searchsorted(key, qk, side="left")
     stop = np.searchsorted(key, qk, side="right")
     n_c = stop - start
@@ -97,11 +112,18 @@ def grow(points, faces, st, st_indices, normals, hairs: Hairs, tiling: float, fu
     _, chart = face_components(fur_st_indices, len(fur_st))
     span = np.ceil((ftri.max(axis=(0, 1)) - ftri.min(axis=(0, 1)))[0] * tiling) + 1.0
     ftri = ftri + (chart.astype(np.float64) * span / tiling)[:, None, None] * np.array([1.0, 0.0])
-    lo, hi = ftri.min(axis=(0, 1)), ftri.max(axis=(0, 1))
-    i0, j0 = np.floor(lo * tiling).astype(int)
-    i1, j1 = np.ceil(hi * tiling).astype(int)
-    ii, jj = np.meshgrid(np.arange(i0, i1), np.arange(j0, j1), indexing="ij")
-    cells = np.stack([ii.ravel(), jj.ravel()], 1)
+    # the tiles each chart's own box covers (not the box of them all: charts lie side by side)
+    k = int(chart.max()) + 1 if len(chart) else 0
+    lo = np.full((k, 2), np.inf)
+    hi = np.full((k, 2), -np.inf)
+    np.minimum.at(lo, chart, ftri.min(axis=1))
+    np.maximum.at(hi, chart, ftri.max(axis=1))
+    c0, c1 = np.floor(lo * tiling).astype(np.int64), np.ceil(hi * tiling).astype(np.int64)
+    nx, ny = np.maximum(c1[:, 0] - c0[:, 0], 1), np.maximum(c1[:, 1] - c0[:, 1], 1)
+    cnt = nx * ny
+    cc = np.repeat(np.arange(k), cnt)
+    j = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    cells = np.stack([c0[cc, 0] + j % nx[cc], c0[cc, 1] + j // nx[cc]], 1)
     n = hairs.count
     hid = np.tile(np.arange(n), len(cells))
     tile_xy = np.repeat(cells, n, axis=0) + hairs.root[hid]
@@ -164,7 +186,9 @@ def asset_hairs(stage):
     from ..furtex.params import HairParams
     data = json.loads(stage.GetRootLayer().customLayerData.get("furpipe", "{}"))
     if "hair" not in data:
-        raise ValueError("the asset records no hair parameters (not written by furpipe convert)")
+        from ..errors import InputError
+        raise InputError(stage.GetRootLayer().identifier, "the asset records no hair parameters, so its strands "
+                                                            "cannot be grown (it was not written by furpipe convert)")
     return generate(HairParams(**data["hair"])), float(data["tile_size"])
 
 

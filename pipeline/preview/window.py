@@ -98,8 +98,10 @@ class Viewer:
         return self.frames
 
 
-def run_window(asset, size=(960, 720), max_frames: int | None = None) -> int:
-    """Open a window and draw until closed (or max_frames, for tests). Returns frames drawn."""
+def run_window(asset, size=(960, 720), max_frames: int | None = None, camera=None) -> int:
+    """Open a window and draw until closed (or max_frames, for tests). Returns frames drawn.
+
+    camera : optional callable(renderer) -> Camera, the first view (default: the framing camera)."""
     try:
         import glfw
     except ImportError:
@@ -123,6 +125,6 @@ def run_window(asset, size=(960, 720), max_frames: int | None = None) -> int:
             raise InputError(None, "furpipe view could not create an OpenGL 3.3 window on this display")
         glfw.make_context_current(win)
         r = Renderer(asset, ctx=moderngl.create_context(require=330))
-        return Viewer(glfw, win, r, r.default_camera()).run(max_frames)
+        return Viewer(glfw, win, r, camera(r) if camera else r.default_camera()).run(max_frames)
     finally:
         glfw.terminate()

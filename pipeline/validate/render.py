@@ -48,6 +48,10 @@ def render_checks(asset, out_dir: Path | None, size=(256, 256)):
         if fur_px.any():
             lum.append(float((disp[fur_px] @ np.array([0.2126, 0.7152, 0.0722])).mean()))
         views.append(display_transform(over_background(np.nan_to_num(full), BACKGROUND)))
+    # a close-up where a few fur tiles fill the frame: where fur defects show
+    close = r.render(r.close_up(VIEWS[0]), size, opts, background=None)
+    nonfinite += int((~np.isfinite(close)).sum())
+    closeup = display_transform(over_background(np.nan_to_num(close), BACKGROUND))
     err = r.gl_error()
     r.release()
     site = str(r.root)
@@ -72,7 +76,10 @@ def render_checks(asset, out_dir: Path | None, size=(256, 256)):
             p = out_dir / f"{name}_view{int(az):03d}.png"
             write_png(p, v)
             written.append(p)
+        p = out_dir / f"{name}_closeup.png"
+        write_png(p, closeup)
+        written.append(p)
         p = out_dir / f"{name}_contact.png"
-        write_png(p, contact_sheet(views, len(views)))
+        write_png(p, contact_sheet(views + [closeup], len(views) + 1))
         written.append(p)
     return findings, written
