@@ -205,6 +205,11 @@ def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OF
             stiffness_map: Optional[Path] = typer.Option(None, help="greyscale image over st: 1 = stiff hair"),
             no_animation: bool = typer.Option(False, "--no-animation", help="drop skinned/deforming animation"),
             texture_root: Optional[Path] = typer.Option(None, help="read the textures the input names only from inside this folder"),
+            comb: Optional[str] = typer.Option(None, help="comb: hairs lean along this world direction 'x y z' (its tangent part)"),
+            comb_map: Optional[Path] = typer.Option(None, help="comb: a tangent-space flow map over albedo st (R along s, G along t, 0.5 none)"),
+            comb_guides: Optional[Path] = typer.Option(None, help="comb: guide strokes (JSON point + direction, or USD BasisCurves) spread smoothly"),
+            comb_strength: float = typer.Option(0.6, help="the comb's lean at the tip, radians (0..1.5)"),
+            length_map: Optional[Path] = typer.Option(None, help="greyscale over albedo st: fur length scale 0 (bald) .. 1"),
             fur_coords: str = typer.Option("auto", "--fur-coords", help="auto: the fur's own even charts (primvars:fur:st) unless st is already even; st: the fur on the albedo st (v1 assets)"),
             json_out: Optional[Path] = typer.Option(None, "--json", help="write the report as JSON here")):
     """Convert a mesh into a fur-ready USD asset."""
@@ -218,7 +223,9 @@ def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OF
             "density": density, "up_axis": up_axis, "meters_per_unit": meters_per_unit, "usdz": usdz,
             "prims": prims, "drop_bald_fins": drop_bald_fins, "gravity": gravity, "wind": wind,
             "gustiness": gustiness, "wind_frequency": wind_frequency, "stiffness_map": stiffness_map,
-            "animation": not no_animation, "fur_coords": fur_coords, "texture_root": texture_root})
+            "animation": not no_animation, "fur_coords": fur_coords, "texture_root": texture_root,
+            "comb": comb, "comb_map": comb_map, "comb_guides": comb_guides, "comb_strength": comb_strength,
+            "length_map": length_map})
         prog, tick, done = _stage_progress()
         with prog:
             rep = run_convert(input, output, opts, progress=tick)
@@ -378,6 +385,7 @@ def preview(asset: Path = typer.Argument(..., help="asset root layer, usdz or fo
             target: Optional[str] = typer.Option(None, help="point looked at: 'x y z' (world), or a prim path"),
             fov: float = typer.Option(30.0, help="vertical field of view, degrees"),
             lod: bool = typer.Option(False, "--lod", help="pick the shell count from the fur's size on screen"),
+            comb_overlay: bool = typer.Option(False, "--comb-overlay", help="draw the comb field as short lines over the skin"),
             time: Optional[str] = typer.Option(None, "--time", help="the stage's time codes (not seconds): T, or A:B "
                                                "for a sequence stepped at time codes per second / --fps"),
             fps: float = typer.Option(12.0, help="frames per second of a --time A:B sequence")):
@@ -412,7 +420,12 @@ def preview(asset: Path = typer.Argument(..., help="asset root layer, usdz or fo
             frames = [display_transform(r.render(cam.orbit(360.0 * i / turntable), wh, opts)) for i in range(turntable)]
             written += _write_frames(output, frames, 12.0)
         else:
-            write_png(output, display_transform(r.render(cam, wh, opts)))
+            img = display_transform(r.render(cam, wh, opts))
+            if comb_overlay:
+                if not r.has_comb():
+                    raise InputError(asset, "--comb-overlay: the asset has no primvars:fur:comb to draw")
+                img = r.comb_overlay(cam, wh, img)
+            write_png(output, img)
             written.append(output)
         err = r.gl_error()
         r.release()

@@ -59,6 +59,7 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
         t[stage] = t.get(stage, 0.0) + time.perf_counter() - t0
         return r
 
+    maps = _read_groom_maps(opts)          # read and checked before the mesh
     meshes = timed("ingest", load, src, opts.prims)
     if opts.texture_root is not None:
         from .options import check_texture_root
@@ -115,11 +116,16 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
         if samples is not None and samples[1].shape[1:] != g.mesh.points.shape:
             samples = None
         stiff = _stiffness(g.mesh, opts.stiffness_map) if opts.stiffness_map else None
-        items.append(AssetMesh(g, a, nm, samples, stiff))
+        comb, length_scale, singular = timed("groom", groom_mesh, g, opts, maps)
+        items.append(AssetMesh(g, a, nm, samples, stiff, comb, length_scale))
         mesh_info.append({"name": nm, "source": m.source, "points": g.mesh.n_points, "faces": g.mesh.n_faces,
                           "fins": g.fins.count, "tiling": g.tiling, "fin_tiling": g.fin_tiling,
                           "uv": g.uv_report.as_dict(), "cleaning": g.clean_report.as_dict(),
-                          "albedo": a.source, "notes": list(m.notes), "density": g.fur_report})
+                          "albedo": a.source, "notes": list(m.notes), "density": g.fur_report,
+                          "comb": None if comb is None else {"singular_points": len(singular),
+                                                             "max_lean": float(np.linalg.norm(comb, axis=1).max())},
+                          "length_scale": None if length_scale is None else
+                          {"min": float(length_scale.min()), "max": float(length_scale.max())}})
     up = (opts.up_axis or meshes[0].up_axis).upper()
     mpu = opts.meters_per_unit if opts.meters_per_unit is not None else meshes[0].meters_per_unit
     provenance = {"version": __version__, "source": src.name, "preset": opts.preset,
@@ -142,6 +148,45 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
                          {"shells": list(tex.shells.shape), "fins": list(tex.fins.shape),
                           "fur_length": fur_length, "tile_size": tile, "preset": opts.preset},
                          t, files)
+
+
+def _read_groom_maps(opts: ConvertOptions) -> dict:
+    """The grooming inputs, read and checked before any mesh is: {'comb': flow map, 'length':
+    map, 'guides': [Guide]} (only those given)."""
+    from .groom import check_map, read_guides
+    from .maps import read_map
+    out = {}
+    if opts.comb_map:
+        out["comb"] = read_map(opts.comb_map, "comb map")
+        check_map(out["comb"], opts.comb_map, "comb map", 2)
+    if opts.length_map:
+        out["length"] = read_map(opts.length_map, "length map")
+        check_map(out["length"], opts.length_map, "length map", 1)
+    if opts.comb_guides:
+        out["guides"] = read_guides(opts.comb_guides)
+    return out
+
+
+def groom_mesh(g, opts: ConvertOptions, maps: dict):
+    """(comb (n, 3) or None, lengthScale (n,) or None, singular faces (k,)) of one mesh."""
+    from . import groom
+    from .maps import require_st
+    m, n = g.mesh, g.normals
+    comb = None
+    if opts.comb is not None:
+        comb = groom.comb_from_direction(n, opts.comb, opts.comb_strength)
+    elif "comb" in maps:
+        require_st(m, opts.comb_map, "comb map")
+        comb = groom.comb_from_map(m, n, maps["comb"], opts.comb_strength)
+    elif "guides" in maps:
+        gc = groom.comb_from_guides(m.points, m.faces, n, maps["guides"], opts.comb_strength)
+        comb = gc.comb
+    length = None
+    if "length" in maps:
+        require_st(m, opts.length_map, "length map")
+        length = groom.length_from_map(m, maps["length"])
+    singular = groom.singular_faces(m.points, m.faces, comb) if comb is not None else np.zeros(0, np.int64)
+    return comb, length, singular
 
 
 def _stiffness(mesh, path) -> np.ndarray:

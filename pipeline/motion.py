@@ -36,10 +36,12 @@ class MotionParams:
         return cls(p.gravity, p.wind, p.wind_gustiness, p.wind_frequency, wind_scale, time)
 
 
-def _bend(n, object_pos, stiffness, m: MotionParams):
+def _bend(n, object_pos, stiffness, m: MotionParams, comb=None):
     phase = 2 * np.pi * (m.frequency * m.time + object_pos @ np.array([0.37, 0.71, 0.53]) * m.wind_scale)
     b = np.asarray(m.gravity, np.float64) + np.asarray(m.wind, np.float64) * (1 + m.gustiness * np.sin(phase))[:, None]
     b = b * np.clip(1 - stiffness, 0, 1)[:, None]
+    if comb is not None:
+        b = b + np.asarray(comb, np.float64)
     bp = b - n * np.einsum("ij,ij->i", b, n)[:, None]
     lb = np.linalg.norm(bp, axis=1)
     k = np.minimum(lb, MAX_BEND)
@@ -47,21 +49,25 @@ def _bend(n, object_pos, stiffness, m: MotionParams):
     return k, t
 
 
-def fur_offset(n, h, length, object_pos, stiffness, m: MotionParams) -> np.ndarray:
+def fur_offset(n, h, length, object_pos, stiffness, m: MotionParams, comb=None, length_scale=None) -> np.ndarray:
     """(k, 3) offsets from roots to the points at heights h on their hairs.
 
     n : (k, 3) unit normals; h : (k,) heights 0..1; length : fur length;
-    object_pos : (k, 3) root positions in object space; stiffness : (k,) 0..1.
+    object_pos : (k, 3) root positions in object space; stiffness : (k,) 0..1;
+    comb : (k, 3) world-space groomed lean (radians), added after stiffness (a stiff hair keeps
+    its groom); length_scale : (k,) 0..1, the local share of the fur length.
     """
     n = np.asarray(n, np.float64)
     h = np.broadcast_to(np.asarray(h, np.float64), (len(n),))
-    k, t = _bend(n, np.asarray(object_pos, np.float64), np.broadcast_to(np.asarray(stiffness, np.float64), (len(n),)), m)
+    k, t = _bend(n, np.asarray(object_pos, np.float64), np.broadcast_to(np.asarray(stiffness, np.float64), (len(n),)),
+                 m, comb)
     kh = k * h
     small = k < 1e-3
     ks = np.where(small, 1.0, k)
     a = np.where(small, h - k * k * h ** 3 / 6, np.sin(kh) / ks)
     c = np.where(small, 0.5 * k * h * h, (1 - np.cos(kh)) / ks)
-    return length * (n * a[:, None] + t * c[:, None])
+    L = length * (np.ones(len(n)) if length_scale is None else np.clip(np.asarray(length_scale, np.float64), 0, 1))
+    return L[:, None] * (n * a[:, None] + t * c[:, None])
 
 
 def check_motion_values(gravity, wind, gustiness, frequency, stiffness=None) -> list[str]:

@@ -44,6 +44,12 @@ class ConvertOptions:
     animation: bool = True                  # carry skinned/deforming animation as time samples
     fur_coords: str = "auto"                # "auto": the fur's own charts unless st is even; "st": v1
     texture_root: str | None = None         # textures the input names must lie inside this folder
+    # grooming (furpipe.groom): one comb source at most, and a length map
+    comb: tuple | None = None               # a world direction: hairs lean along its tangent part
+    comb_map: str | None = None             # a tangent-space flow map over albedo st (RG)
+    comb_guides: str | None = None          # guide strokes (JSON or USD BasisCurves)
+    comb_strength: float = 0.6              # the lean at the tip, radians (guides may set their own)
+    length_map: str | None = None           # greyscale over albedo st: primvars:fur:lengthScale
 
     def fur_values(self) -> dict:
         """The FurParams fields these options set (those left None take the schema's fallback)."""
@@ -75,9 +81,21 @@ class ConvertOptions:
             raise InputError(None, "; ".join(bad))
         if self.fur_color is not None and not (len(self.fur_color) == 3 and np.isfinite(self.fur_color).all()):
             raise InputError(None, f"--fur-color needs three finite numbers, got {self.fur_color}")
+        from .motion import MAX_BEND
+        sources = [f for f, v in (("--comb", self.comb), ("--comb-map", self.comb_map),
+                                  ("--comb-guides", self.comb_guides)) if v is not None]
+        if len(sources) > 1:
+            raise InputError(None, f"give one comb source, not {' and '.join(sources)}")
+        if not (np.isfinite(self.comb_strength) and 0 <= self.comb_strength <= MAX_BEND):
+            raise InputError(None, f"--comb-strength must be in 0..{MAX_BEND} radians, got {self.comb_strength}")
+        if self.comb is not None and not (len(self.comb) == 3 and np.isfinite(self.comb).all()
+                                          and np.linalg.norm(self.comb) > 0):
+            raise InputError(None, f"--comb needs a non-zero direction of three finite numbers, got {self.comb}")
         if self.texture_root is not None and not Path(self.texture_root).is_dir():
             raise InputError(self.texture_root, "--texture-root: no such folder")
-        for flag, path in (("--density-map", self.density_map), ("--stiffness-map", self.stiffness_map)):
+        for flag, path in (("--density-map", self.density_map), ("--stiffness-map", self.stiffness_map),
+                           ("--comb-map", self.comb_map), ("--comb-guides", self.comb_guides),
+                           ("--length-map", self.length_map)):
             if path is not None and not Path(path).is_file():
                 raise InputError(path, f"{flag}: no such file")
         preset(self.preset, dict(self.overrides), [Path(p) for p in self.preset_files])
@@ -179,8 +197,13 @@ OPTIONS = {
     "animation": ("animation", _bool),
     "fur_coords": ("fur_coords", lambda v, w: str(v)),
     "texture_root": ("texture_root", lambda v, w: str(v)),
+    "comb": ("comb", three),
+    "comb_map": ("comb_map", lambda v, w: str(v)),
+    "comb_guides": ("comb_guides", lambda v, w: str(v)),
+    "comb_strength": ("comb_strength", _float),
+    "length_map": ("length_map", lambda v, w: str(v)),
 }
-PATH_OPTIONS = ("density_map", "stiffness_map", "presets", "texture_root")   # relative to a manifest's folder
+PATH_OPTIONS = ("density_map", "stiffness_map", "presets", "texture_root", "comb_map", "comb_guides", "length_map")   # relative to a manifest's folder
 assert {f for f, _ in OPTIONS.values()} <= {f.name for f in fields(ConvertOptions)}
 
 

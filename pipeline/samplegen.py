@@ -222,6 +222,26 @@ def _mutations():
                                                 UsdGeom.Tokens.vertex).Set(Vt.FloatArray.FromNumpy(stiff))
         stage.GetEditTarget().GetLayer().Save()
 
+    def set_vertex_primvar(a, name, make, typ):
+        """Author a vertex primvar in fur.usda from make(points (n, 3), normals (n, 3))."""
+        from pxr import Usd, UsdGeom
+
+        from .normals import vertex_normals
+        stage = Usd.Stage.Open(str(a / f"{a.name}.usda"))
+        mesh = UsdGeom.Mesh([p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)][0])
+        stage.SetEditTarget(Usd.EditTarget(Sdf.Layer.FindOrOpen(str(a / "fur.usda"))))
+        pts = np.array(mesh.GetPointsAttr().Get(), np.float64)
+        f = np.array(mesh.GetFaceVertexIndicesAttr().Get()).reshape(-1, 3)
+        v = make(pts, vertex_normals(pts, f)).astype(np.float32)
+        vt = Vt.Vec3fArray if v.ndim == 2 else Vt.FloatArray
+        UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(name, typ, UsdGeom.Tokens.vertex).Set(vt.FromNumpy(v))
+        stage.GetEditTarget().GetLayer().Save()
+
+    def along(pts, n):
+        from .groom import comb_from_direction
+        return comb_from_direction(n, [0.0, 0.0, 1.0], 0.5)
+
+    v3 = Sdf.ValueTypeNames.Vector3fArray
     f32 = Sdf.ValueTypeNames.Float
     i32 = Sdf.ValueTypeNames.Int
     return {
@@ -253,6 +273,15 @@ def _mutations():
         "nan_wind": ("furpipe:MotionParams", lambda a: _set_attr(a, fa.WIND, Gf.Vec3f(float("nan"), 0, 0),
                                                                 Sdf.ValueTypeNames.Vector3f)),
         "negative_stiffness": ("furpipe:MotionParams", negative_stiffness),
+        "comb_along_normals": ("furpipe:CombValid", lambda a: set_vertex_primvar(a, fa.COMB, lambda p, n: 0.5 * n, v3)),
+        "comb_past_the_bend_limit": ("furpipe:CombValid", lambda a: set_vertex_primvar(
+            a, fa.COMB, lambda p, n: along(p, n) * 4.0, v3)),
+        "nan_comb": ("furpipe:CombValid", lambda a: set_vertex_primvar(
+            a, fa.COMB, lambda p, n: np.where(np.arange(len(p))[:, None] == 3, np.nan, along(p, n)), v3)),
+        "short_length_scale": ("furpipe:LengthScaleValid", lambda a: set_vertex_primvar(
+            a, fa.LENGTH_SCALE, lambda p, n: np.ones(len(p) - 1), Sdf.ValueTypeNames.FloatArray)),
+        "length_scale_above_one": ("furpipe:LengthScaleValid", lambda a: set_vertex_primvar(
+            a, fa.LENGTH_SCALE, lambda p, n: np.full(len(p), 1.5), Sdf.ValueTypeNames.FloatArray)),
     }
 
 

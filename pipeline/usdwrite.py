@@ -27,6 +27,8 @@ class AssetMesh:
     name: str
     points_samples: tuple | None = None     # (times (T,) seconds, points (T, n, 3)) of a deforming mesh
     stiffness: np.ndarray | None = None     # (n,) primvars:fur:stiffness
+    comb: np.ndarray | None = None          # (n, 3) primvars:fur:comb (v2)
+    length_scale: np.ndarray | None = None  # (n,) primvars:fur:lengthScale (v2)
 
 
 @dataclass
@@ -62,9 +64,13 @@ def _define_mesh(stage, path: str, am: AssetMesh, albedo_file: str, looks: str):
             tc = Usd.TimeCode(round(float(t) * FPS, 6))
             mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(q), tc)
             ext.Set(Vt.Vec3fArray.FromNumpy(np.stack([q.min(axis=0), q.max(axis=0)])), tc)
-    if am.stiffness is not None:
-        sp = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(fa.STIFFNESS, Sdf.ValueTypeNames.FloatArray, UsdGeom.Tokens.vertex)
-        sp.Set(Vt.FloatArray.FromNumpy(am.stiffness.astype(np.float32)))
+    api = UsdGeom.PrimvarsAPI(mesh)
+    for name, values, typ in ((fa.STIFFNESS, am.stiffness, Sdf.ValueTypeNames.FloatArray),
+                              (fa.COMB, am.comb, Sdf.ValueTypeNames.Vector3fArray),
+                              (fa.LENGTH_SCALE, am.length_scale, Sdf.ValueTypeNames.FloatArray)):
+        if values is not None:
+            vt = Vt.Vec3fArray if values.ndim == 2 else Vt.FloatArray
+            api.CreatePrimvar(name, typ, UsdGeom.Tokens.vertex).Set(vt.FromNumpy(values.astype(np.float32)))
     mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)   # polygonal: fur sits on these triangles
     if origin is not None:
         mesh.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*map(float, origin)))

@@ -46,12 +46,22 @@ uniform float u_time;         // seconds
 
 const float MAX_BEND = 1.5;   // radians at the tip: hairs never fold past 86 degrees
 
-// Offset from a hair's root to its point at height h (0 root .. 1 tip): arc length len * h.
-vec3 fur_offset(vec3 n, float h, float len, vec3 object_pos, float stiffness) {
+// The bend across a hair: gravity and wind (resisted by stiffness) plus the comb, the hair's
+// groomed lean (world space, length = radians at the tip); only the part across the hair bends it.
+vec3 fur_bend(vec3 n, vec3 object_pos, float stiffness, vec3 comb) {
     float phase = 6.2831853 * (u_wind_freq * u_time + dot(object_pos, vec3(0.37, 0.71, 0.53)) * u_wind_scale);
-    vec3 b = u_gravity + u_wind * (1.0 + u_gust * sin(phase));
-    b *= clamp(1.0 - stiffness, 0.0, 1.0);
-    vec3 bp = b - n * dot(b, n);                 // only the part across the hair bends it
+    vec3 b = (u_gravity + u_wind * (1.0 + u_gust * sin(phase))) * clamp(1.0 - stiffness, 0.0, 1.0) + comb;
+    return b - n * dot(b, n);
+}
+
+// A comb from object space to world: the model's rotation, its length (the angle) kept.
+vec3 world_comb(mat3 model, vec3 comb) {
+    return length(comb) * safe_normalize(model * comb, vec3(0.0));
+}
+
+// Offset from a hair's root to its point at height h (0 root .. 1 tip): arc length len * h,
+// bending by bp (fur_bend) at the tip.
+vec3 fur_offset(vec3 n, float h, float len, vec3 bp) {
     float lb = length(bp);
     float k = min(lb, MAX_BEND);
     vec3 t = lb > 1e-8 ? bp / lb : vec3(0.0);
@@ -63,10 +73,7 @@ vec3 fur_offset(vec3 n, float h, float len, vec3 object_pos, float stiffness) {
 }
 
 // The hair's direction at height h on that arc (for the tangent frame of bent shells).
-vec3 fur_bend_dir(vec3 n, float h, vec3 object_pos, float stiffness) {
-    float phase = 6.2831853 * (u_wind_freq * u_time + dot(object_pos, vec3(0.37, 0.71, 0.53)) * u_wind_scale);
-    vec3 b = (u_gravity + u_wind * (1.0 + u_gust * sin(phase))) * clamp(1.0 - stiffness, 0.0, 1.0);
-    vec3 bp = b - n * dot(b, n);
+vec3 fur_bend_dir(vec3 n, float h, vec3 bp) {
     float lb = length(bp);
     float kh = min(lb, MAX_BEND) * h;
     vec3 t = lb > 1e-8 ? bp / lb : vec3(0.0);

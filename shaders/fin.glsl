@@ -18,6 +18,8 @@ in vec2 in_fin_uv;              // u: fin-texture units along the edge; v: 0 roo
 in vec2 in_albedo_st;           // finSt at this end
 in vec2 in_dudv;                // finAlbedoDuDv
 in float in_stiffness;          // primvars:fur:stiffness at this end (0 where none)
+in vec3 in_comb;                // primvars:fur:comb at this end, object space (0 where none)
+in float in_length_scale;       // primvars:fur:lengthScale at this end (1 where none)
 out vec2 v_uv;
 out vec2 v_albedo_st;
 out vec2 v_dudv;
@@ -29,7 +31,8 @@ void main() {
     vec3 n = safe_normalize(mat3(u_model) * in_normal, vec3(0.0, 0.0, 1.0));
     vec4 world = u_model * vec4(in_position, 1.0);
     // the same bend as the shells, so the fin's top edge is the outermost shell's
-    world.xyz += fur_offset(n, in_fin_uv.y, u_fur_length, in_position, in_stiffness);
+    vec3 bp = fur_bend(n, in_position, in_stiffness, world_comb(mat3(u_model), in_comb));
+    world.xyz += fur_offset(n, in_fin_uv.y, u_fur_length * clamp(in_length_scale, 0.0, 1.0), bp);
     vec3 en = safe_normalize(mat3(u_model) * in_edge_normal, n);
     vec3 v = safe_normalize(u_eye - world.xyz, en);
     float s = abs(dot(en, v));
@@ -38,7 +41,7 @@ void main() {
     v_albedo_st = in_albedo_st;
     v_dudv = in_dudv;
     v_x = safe_normalize(mat3(u_model) * in_edge_dir, vec3(1.0, 0.0, 0.0));
-    v_y = safe_normalize(fur_bend_dir(n, 0.5, in_position, in_stiffness), n);
+    v_y = safe_normalize(fur_bend_dir(n, 0.5, bp), n);
     v_world = world.xyz;
     gl_Position = u_view_proj * world;
 }

@@ -17,6 +17,8 @@ in vec2 in_texcoord_0;         // albedo st
 in vec2 in_texcoord_1;         // fur coordinates: primvars:fur:st (st on v1 assets)
 in vec4 in_st_jacobian;        // d(st)/d(fur:st), columns xy and zw (identity on v1 assets)
 in float in_stiffness;         // primvars:fur:stiffness (0 where the asset has none)
+in vec3 in_comb;               // primvars:fur:comb, object space (0 where none)
+in float in_length_scale;      // primvars:fur:lengthScale (1 where none)
 out vec2 v_st;
 out vec2 v_fur_st;
 out vec4 v_jac;
@@ -26,14 +28,16 @@ out vec3 v_n;
 out vec3 v_world;
 flat out float v_layer;
 flat out float v_height;
+out float v_length_scale;
 void main() {
     float h = float(gl_InstanceID + 1) / float(max(u_shells, 1));
     // the texture layer whose height is nearest this shell's
     v_layer = clamp(floor(h * float(u_layers) + 0.5) - 1.0, 0.0, float(u_layers - 1));
     v_height = h;
     vec3 n0 = safe_normalize(mat3(u_model) * in_normal, vec3(0.0, 0.0, 1.0));
+    vec3 bp = fur_bend(n0, in_position, in_stiffness, world_comb(mat3(u_model), in_comb));
     // a bent hair's frame follows its arc: N becomes the bend direction at this height
-    vec3 n = safe_normalize(fur_bend_dir(n0, h, in_position, in_stiffness), n0);
+    vec3 n = safe_normalize(fur_bend_dir(n0, h, bp), n0);
     vec3 t = safe_normalize(mat3(u_model) * in_tangent.xyz, vec3(1.0, 0.0, 0.0));
     v_n = n;
     v_t = t;
@@ -42,7 +46,9 @@ void main() {
     v_fur_st = in_texcoord_1;
     v_jac = in_st_jacobian;
     vec4 world = u_model * vec4(in_position, 1.0);
-    world.xyz += fur_offset(n0, h, u_fur_length, in_position, in_stiffness);
+    float scale = clamp(in_length_scale, 0.0, 1.0);
+    v_length_scale = scale;
+    world.xyz += fur_offset(n0, h, u_fur_length * scale, bp);
     v_world = world.xyz;
     gl_Position = u_view_proj * world;
 }
@@ -65,8 +71,10 @@ in vec3 v_n;
 in vec3 v_world;
 flat in float v_layer;
 flat in float v_height;
+in float v_length_scale;
 out vec4 f_color;
 void main() {
+    if (v_length_scale <= 1e-3) discard;            // bald where the length map says so
     vec3 tile = vec3(v_fur_st * u_tiling, v_layer);
     vec4 a = texture(u_shell_a, tile);
     vec4 b = texture(u_shell_b, tile);
@@ -91,8 +99,9 @@ void main() {
     // cosines are capped near grazing, where fins take over. u_slab = 0: the texture as is.
     float ct = abs(dot(n, v));
     float tv = abs(dot(hair, v));
-    float k = u_slab > 0.0
-        ? (u_slab * safe_sqrt(1.0 - tv * tv) / max(abs(dot(hair, n)), 0.2) + tv / float(max(u_shells, 1)))
+    float slab = u_slab * v_length_scale;           // the slab is as tall as the local fur
+    float k = slab > 0.0
+        ? (slab * safe_sqrt(1.0 - tv * tv) / max(abs(dot(hair, n)), 0.2) + tv / float(max(u_shells, 1)))
           / max(ct, 0.2)
         : 1.0;
     float alpha = 1.0 - pow(clamp(1.0 - a.w, 0.0, 1.0), k);

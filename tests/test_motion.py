@@ -96,7 +96,8 @@ def test_shader_matches_cpu_mirror_and_fins_stay_attached(ctx, time):
          "u_eye": np.zeros(3, np.float32), "u_fade": np.array([0.2, 0.45], np.float32)}
     shell = _capture(ctx, "shell.glsl", {"in_position": (pos, "3f"), "in_normal": (n, "3f"),
                                          "in_tangent": (np.tile([1, 0, 0, 1], (k, 1)), "4f"),
-                                         "in_texcoord_0": (np.zeros((k, 2)), "2f"), "in_stiffness": (stiff, "1f")}, k, N, u)
+                                         "in_texcoord_0": (np.zeros((k, 2)), "2f"), "in_stiffness": (stiff, "1f"),
+                                         "in_length_scale": (np.ones(k), "1f")}, k, N, u)
     for layer in range(N):
         cpu = pos + fur_offset(n, np.full(k, (layer + 1) / N), L, pos, stiff, m)
         np.testing.assert_allclose(shell[layer], cpu, atol=2e-5)
@@ -104,7 +105,7 @@ def test_shader_matches_cpu_mirror_and_fins_stay_attached(ctx, time):
                                      "in_edge_dir": (np.tile([1, 0, 0], (k, 1)), "3f"),
                                      "in_fin_uv": (np.tile([0.0, 1.0], (k, 1)), "2f"),
                                      "in_albedo_st": (np.zeros((k, 2)), "2f"), "in_dudv": (np.zeros((k, 2)), "2f"),
-                                     "in_stiffness": (stiff, "1f")}, k, 0, u)[0]
+                                     "in_stiffness": (stiff, "1f"), "in_length_scale": (np.ones(k), "1f")}, k, 0, u)[0]
     # the fin's top edge is the outermost shell: in a 1000-pixel view of this unit scene, far within a pixel
     assert np.abs(fin - shell[-1]).max() * 1000 < 1.0
 

@@ -89,7 +89,7 @@ def test_rules_registered_with_keyword():
     from furpipe.validate.run import register_rules
     register_rules()
     names = {m.name for m in UsdValidation.ValidationRegistry().GetValidatorMetadataForKeyword("furpipe")}
-    assert names == {r.name for r in RULES} and len(names) == 19 and "furpipe:MotionParams" in names
+    assert names == {r.name for r in RULES} and len(names) == 21 and "furpipe:MotionParams" in names
 
 
 def test_absolute_texture_path_is_a_finding(tmp_path):

@@ -114,6 +114,9 @@ class Frame:
     common: dict             # uniforms every program takes: view-projection, eye, lights
 
 
+PER_POINT = {"stiffness": "1f", "comb": "3f", "length_scale": "1f"}   # motion and grooming, per point
+
+
 class GLFurMesh(FurMeshPrim):
     """GPU resources of one fur mesh: buffers, textures and the vertex arrays over them."""
 
@@ -150,11 +153,12 @@ class GLFurMesh(FurMeshPrim):
         self._buffer("index", tris.astype(np.uint32))
         self.n_index = tris.size
 
-    def upload_points(self, positions, normals, tangents, stiffness):
+    def upload_points(self, positions, normals, tangents, per_point):
         self._buffer("position", positions)
         self._buffer("normal", normals)
         self._buffer("tangent", tangents)
-        self._buffer("stiffness", stiffness)
+        for k in PER_POINT:                  # stiffness, comb, length_scale
+            self._buffer(k, per_point[k])
 
     def upload_fins(self, static):
         for k in ("fin_uv", "albedo_st", "dudv"):
@@ -163,7 +167,7 @@ class GLFurMesh(FurMeshPrim):
         self.n_fin_index = static["index"].size
 
     def upload_fin_points(self, arrays):
-        for k in ("position", "normal", "edge_normal", "edge_dir", "stiffness"):
+        for k in ("position", "normal", "edge_normal", "edge_dir", *PER_POINT):
             self._buffer("fin_" + k, arrays[k].astype(np.float32))
 
     def _texture(self, key, pixels, repeat: tuple, array: bool = False):
@@ -218,13 +222,14 @@ class GLFurMesh(FurMeshPrim):
             (b["position"], "3f", "in_position"), (b["normal"], "3f", "in_normal"),
             (b["tangent"], "4f", "in_tangent"), (b["st"], "2f", "in_texcoord_0"),
             (b["fur_st"], "2f", "in_texcoord_1"), (b["jacobian"], "4f", "in_st_jacobian"),
-            (b["stiffness"], "1f", "in_stiffness")], b["index"], index_element_size=4)
+            *[(b[k], f, "in_" + k) for k, f in PER_POINT.items()]], b["index"], index_element_size=4)
         if "fin_index" in b and self.n_fin_index:
             self.vao["fin"] = self.ctx.vertex_array(d.prog["fin"], [
                 (b["fin_position"], "3f", "in_position"), (b["fin_normal"], "3f", "in_normal"),
                 (b["fin_edge_normal"], "3f", "in_edge_normal"), (b["fin_edge_dir"], "3f", "in_edge_dir"),
                 (b["fin_fin_uv"], "2f", "in_fin_uv"), (b["fin_albedo_st"], "2f", "in_albedo_st"),
-                (b["fin_dudv"], "2f", "in_dudv"), (b["fin_stiffness"], "1f", "in_stiffness")],
+                (b["fin_dudv"], "2f", "in_dudv"),
+                *[(b["fin_" + k], f, "in_" + k) for k, f in PER_POINT.items()]],
                 b["fin_index"], index_element_size=4)
         return self.vao
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import furapi as fa
+from ..motion import MAX_BEND
 from ..normals import vertex_normals
 from .geometry import fin_quads, gpu_vertices, st_jacobian, tangent_frames
 from .scene import DirtyBits
@@ -52,17 +53,18 @@ class FurMeshPrim:
             if off is not None and off.shape == self.normals.shape and np.isfinite(off).all():
                 # vertex tweening: the extrusion direction is normalize(normal + offset)
                 self.normals = vertex_normals_offset(self.normals, off)
-            stiff = scene.get_vertex_primvar(self.path, fa.STIFFNESS, 1)
-            self.stiffness = (np.clip(np.nan_to_num(stiff), 0, 1) if stiff is not None and len(stiff) == len(self.points)
-                              else np.zeros(len(self.points)))
+            self.stiffness = self._per_point(scene, fa.STIFFNESS, 1, 0.0, (0.0, 1.0))
+            self.comb = self._per_point(scene, fa.COMB, 3, 0.0, (-MAX_BEND, MAX_BEND))
+            self.length_scale = self._per_point(scene, fa.LENGTH_SCALE, 1, 1.0, (0.0, 1.0))
             lo, hi = self.points.min(axis=0), self.points.max(axis=0)
             self.centre = self.points.mean(axis=0)          # object space: where LOD measures from
             self.wind_scale = 2.0 / max(float(np.linalg.norm(hi - lo)), 1e-9)   # ~2 gusts across the object
             tan = tangent_frames(self.points, t["faces"], t["fur_st"], t["fur_st_indices"], self.normals,
                                  self.vert_point, self.tris)
-            self.upload_points(self.points[self.vert_point].astype(np.float32),
-                               self.normals[self.vert_point].astype(np.float32), tan,
-                               self.stiffness[self.vert_point].astype(np.float32))
+            vp = self.vert_point
+            self.upload_points(self.points[vp].astype(np.float32), self.normals[vp].astype(np.float32), tan,
+                               {"stiffness": self.stiffness[vp].astype(np.float32), "comb": self.comb[vp].astype(np.float32),
+                                "length_scale": self.length_scale[vp].astype(np.float32)})
         if bits & (DirtyBits.POINTS | DirtyBits.FINS):
             f, t = self.fins, self.topo
             q = fin_quads(self.points, self.normals, t["faces"], f["edges"], f["faces"], f["st"], f["dudv"], f["tiling"])
@@ -74,6 +76,8 @@ class FurMeshPrim:
                 self.upload_fins({k: q[k] for k in ("fin_uv", "albedo_st", "dudv", "index")})
             self.upload_fin_points({"position": self.points[q["point"]].astype(np.float32),
                                     "stiffness": self.stiffness[q["point"]].astype(np.float32),
+                                    "comb": self.comb[q["point"]].astype(np.float32),
+                                    "length_scale": self.length_scale[q["point"]].astype(np.float32),
                                     **{k: q[k] for k in ("normal", "edge_normal", "edge_dir")}})
         if bits & DirtyBits.FUR_PARAMS:
             self.params = scene.get_fur_params(self.path)
@@ -84,9 +88,18 @@ class FurMeshPrim:
             self.transform = scene.get_transform(self.path)
             self.set_transform(self.transform)
 
+    def _per_point(self, scene, name: str, width: int, default: float, bounds) -> np.ndarray:
+        """A vertex primvar per point, its values the validator would flag made harmless
+        (NaN/Inf to the default, clamped to bounds); the default where it is absent or the wrong size."""
+        v = scene.get_vertex_primvar(self.path, name, width)
+        shape = (len(self.points),) if width == 1 else (len(self.points), width)
+        if v is None or v.shape != shape:
+            return np.full(shape, default)
+        return np.clip(np.where(np.isfinite(v), v, default), *bounds)
+
     # -- what a render delegate provides ---------------------------------------------------
     def upload_topology(self, st, fur_st, jacobian, tris): raise NotImplementedError
-    def upload_points(self, positions, normals, tangents, stiffness): raise NotImplementedError
+    def upload_points(self, positions, normals, tangents, per_point): raise NotImplementedError
     def upload_fins(self, static): raise NotImplementedError
     def upload_fin_points(self, arrays): raise NotImplementedError
     def upload_textures(self, textures): raise NotImplementedError

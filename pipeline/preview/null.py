@@ -15,7 +15,7 @@ class NullPrim(FurMeshPrim):
         self.log.append((self.path, what, sizes))
 
     def upload_topology(self, st, fur_st, jacobian, tris): self._rec("upload_topology", vertices=len(st), triangles=len(tris))
-    def upload_points(self, positions, normals, tangents, stiffness): self._rec("upload_points", vertices=len(positions))
+    def upload_points(self, positions, normals, tangents, per_point): self._rec("upload_points", vertices=len(positions))
     def upload_fins(self, static): self._rec("upload_fins", vertices=len(static["fin_uv"]))
     def upload_fin_points(self, arrays): self._rec("upload_fin_points", vertices=len(arrays["position"]))
     def upload_textures(self, textures): self._rec("upload_textures", layers=len(textures["shells"]))

@@ -145,6 +145,47 @@ class Renderer:
         self.draw(camera, size, opts)
         return over_background(read_rgba(self.framebuffer(tuple(size))), background)
 
+    def has_comb(self) -> bool:
+        return any(np.abs(p.comb).max(initial=0.0) > 0 for p in self.index.prims.values())
+
+    def comb_overlay(self, camera: Camera, size, rgb: np.ndarray, max_lines: int = 4000,
+                     colour=(1.0, 0.8, 0.1)) -> np.ndarray:
+        """The comb field drawn over a display image (H, W, 3) as short lines, one per point
+        (evenly thinned to max_lines), each from the skin along its comb, hidden where the skin
+        is in front (the bald skin's depth). Returns a new image."""
+        from .gl import RenderOptions
+        self.draw(camera, size, RenderOptions(fur=False))
+        w, h = size
+        fbo = self.framebuffer(tuple(size))
+        depth = np.frombuffer(fbo.depth_attachment.read(), np.float32).reshape(h, w)[::-1]
+        vp = camera.projection(w / h) @ camera.view_rotation()
+        lo, hi = self.bounds(with_fur=False)
+        reach = 0.04 * float(np.linalg.norm(hi - lo))
+        out = np.array(rgb, np.float32, copy=True)
+        t = np.linspace(0.0, 1.0, 12)
+        for p in self.index.prims.values():
+            lean = np.linalg.norm(p.comb, axis=1)
+            sel = np.flatnonzero(lean > 0)[:: max(1, int(np.ceil((lean > 0).sum() / max_lines)))]
+            if not len(sel):
+                continue
+            m3, tr = p.transform[:3, :3], p.transform[:3, 3]
+            a = p.points[sel] @ m3.T + tr
+            n = p.normals[sel] @ m3.T
+            d = p.comb[sel] @ m3.T
+            d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+            a = a + n * reach * 0.05
+            pts = (a[:, None, :] + d[:, None, :] * (reach * t)[None, :, None]).reshape(-1, 3) - camera.eye
+            clip = np.concatenate([pts, np.ones((len(pts), 1))], 1) @ vp.T
+            ok = clip[:, 3] > 1e-9
+            ndc = clip[:, :3] / np.where(ok, clip[:, 3], 1.0)[:, None]
+            col = np.clip(((ndc[:, 0] + 1) * 0.5 * w).astype(np.int64), 0, w - 1)
+            row = np.clip(((1 - ndc[:, 1]) * 0.5 * h).astype(np.int64), 0, h - 1)
+            z = ndc[:, 2] * 0.5 + 0.5
+            inside = ok & (np.abs(ndc[:, 0]) <= 1) & (np.abs(ndc[:, 1]) <= 1)
+            seen = inside & (z <= depth[row, col] + 2e-4)
+            out[row[seen], col[seen]] = colour
+        return out
+
     def set_time(self, time_code: float) -> None:
         """Move the stage's time: animated points, tweened normals and motion follow."""
         self.scene.set_time(time_code)

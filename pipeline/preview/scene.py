@@ -36,6 +36,7 @@ PROPERTY_BITS = {
     **{n: DirtyBits.TEXTURES for n in fa.TEXTURES},
     **{n: DirtyBits.FINS for n in fa.FIN_ARRAYS},
     _P(fa.STIFFNESS): DirtyBits.POINTS, _P(fa.NORMAL_OFFSET): DirtyBits.POINTS,
+    _P(fa.COMB): DirtyBits.POINTS, _P(fa.LENGTH_SCALE): DirtyBits.POINTS,
 }
 # what can vary over time and must be re-read when the time moves
 TIME_VARYING = ("points", _P(fa.NORMAL_OFFSET), _P(fa.STIFFNESS), *fa.MOTION)

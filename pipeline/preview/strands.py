@@ -97,12 +97,15 @@ def _locate_chunk(st_tri, q, qc, g, key, tri):
 
 
 def grow(points, faces, st, st_indices, normals, hairs: Hairs, tiling: float, fur_length: float,
-         tile_size: float, segments: int = 8, fur_st=None, fur_st_indices=None) -> Strands:
+         tile_size: float, segments: int = 8, fur_st=None, fur_st_indices=None, comb=None,
+         length_scale=None) -> Strands:
     """Grow the tile's hairs on the surface (see the module docstring).
 
     The tile repeats over the fur's coordinates (fur_st, else st) chart by chart, so charts that
     overlap in those coordinates each get their own hairs; a root's albedo st (Strands.root_st)
-    is the albedo's coordinates at the same point of its triangle.
+    is the albedo's coordinates at the same point of its triangle. comb (n, 3) and length_scale
+    (n,), per point, groom the strands as the shaders groom shells and fins: each rises on the
+    arc of its root's comb (furpipe.motion.fur_offset) to fur_length x its root's length scale.
     """
     from ..topology import face_components
     if fur_st is None:
@@ -151,10 +154,15 @@ def grow(points, faces, st, st_indices, normals, hairs: Hairs, tiling: float, fu
     h_rep = np.repeat(hid, segments + 1)
     pos, _, rad = centre_and_tangent(hairs, z, h_rep)
     off = wrap_delta(pos - hairs.root[h_rep]).reshape(k, segments + 1, 2) / tiling   # fur coordinate units
-    pts = (P[:, None, :] + off[..., :1] * dPds[:, None, :] + off[..., 1:] * dPdt[:, None, :]
-           + N[:, None, :] * (z.reshape(k, segments + 1) * fur_length)[..., None])
-    return Strands(pts, rad.reshape(k, segments + 1) * tile_size, root_st, hairs.thinning[hid], face, bary,
-                   z.reshape(k, segments + 1))
+    from ..motion import MotionParams, fur_offset
+    c = np.zeros((k, 3)) if comb is None else np.einsum("kc,kcd->kd", bary, np.asarray(comb, np.float64)[f])
+    ls = np.ones(k) if length_scale is None else np.einsum("kc,kc->k", bary, np.asarray(length_scale, np.float64)[f])
+    rep = lambda a: np.repeat(a, segments + 1, axis=0)  # noqa: E731
+    rise = fur_offset(rep(N), z, fur_length, rep(P), 0.0, MotionParams(), rep(c), rep(ls)).reshape(k, segments + 1, 3)
+    pts = P[:, None, :] + off[..., :1] * dPds[:, None, :] + off[..., 1:] * dPdt[:, None, :] + rise
+    keep = ls > 1e-3                                  # no hair where the length map is bald
+    return Strands(pts[keep], rad.reshape(k, segments + 1)[keep] * tile_size, root_st[keep], hairs.thinning[hid][keep],
+                   face[keep], bary[keep], z.reshape(k, segments + 1)[keep])
 
 
 def ribbon_arrays(s: Strands):
@@ -208,7 +216,8 @@ class StrandRenderer:
         for prim in renderer.index.prims.values():
             t = prim.topo
             s = grow(prim.points, t["faces"], t["st"], t["st_indices"], prim.normals, hairs,
-                     prim.params.tiling, prim.params.length, tile, segments, t["fur_st"], t["fur_st_indices"])
+                     prim.params.tiling, prim.params.length, tile, segments, t["fur_st"], t["fur_st_indices"],
+                     prim.comb, prim.length_scale)
             self.count += len(s.thinning)
             a = ribbon_arrays(s)
             bufs = [(ctx.buffer(a[k].tobytes()), f, "in_" + k) for k, f in

@@ -52,6 +52,10 @@ def render_checks(asset, out_dir: Path | None, size=(256, 256)):
     close = r.render(r.close_up(VIEWS[0]), size, opts, background=None)
     nonfinite += int((~np.isfinite(close)).sum())
     closeup = display_transform(over_background(np.nan_to_num(close), BACKGROUND))
+    comb = None
+    if r.has_comb():               # the groom, where the asset has one: lines over the skin
+        cam = r.default_camera(azimuth=VIEWS[0])
+        comb = r.comb_overlay(cam, size, display_transform(r.render(cam, size, replace(opts, fur=False))))
     err = r.gl_error()
     r.release()
     site = str(r.root)
@@ -79,6 +83,10 @@ def render_checks(asset, out_dir: Path | None, size=(256, 256)):
         p = out_dir / f"{name}_closeup.png"
         write_png(p, closeup)
         written.append(p)
+        if comb is not None:
+            p = out_dir / f"{name}_comb.png"
+            write_png(p, comb)
+            written.append(p)
         p = out_dir / f"{name}_contact.png"
         write_png(p, contact_sheet(views + [closeup], len(views) + 1))
         written.append(p)

@@ -399,6 +399,68 @@ def fur_density(prim):
     return []
 
 
+def _vertex_primvar(prim, name: str):
+    """A vertex primvar's flattened values as float64, or None where the prim has none."""
+    from pxr import UsdGeom
+    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
+    if not pv or not pv.HasValue():
+        return None, None
+    return pv, _np(pv.ComputeFlattened())
+
+
+@rule("CombValid")
+def comb_valid(prim):
+    """primvars:fur:comb, where present: a finite vector per point, in its tangent plane, the lean within the bend limit."""
+    from pxr import UsdGeom
+
+    from ..motion import MAX_BEND
+    from ..normals import vertex_normals
+    pv, c = _vertex_primvar(prim, fa.COMB)
+    if pv is None:
+        return []
+    site = prim.GetPath().AppendProperty(fa.primvar_attr(fa.COMB))
+    pts, counts, idx = _mesh_arrays(prim)
+    n_pts = 0 if pts is None else len(pts)
+    if pv.GetInterpolation() != UsdGeom.Tokens.vertex or c.ndim != 2 or c.shape != (n_pts, 3):
+        return [(f"{site}: expected one vector3f per point, vertex interpolation ({n_pts} points); got "
+                 f"{pv.GetInterpolation()} with {len(c)} value(s)", site)]
+    if not np.isfinite(c).all():
+        return [(f"{site}: {int((~np.isfinite(c)).any(axis=1).sum())} vector(s) are NaN or Inf", site)]
+    out = []
+    lean = np.linalg.norm(c, axis=1)
+    if (lean > MAX_BEND + 1e-5).any():
+        out.append((f"{site}: {int((lean > MAX_BEND + 1e-5).sum())} point(s) lean more than the bend limit "
+                    f"{MAX_BEND} rad (up to {lean.max():.3g})", site))
+    tris = _triangles(counts, idx)
+    if tris is not None and len(tris) and np.isfinite(pts).all() and tris.max() < n_pts:
+        n = vertex_normals(pts, tris)
+        off = np.abs(np.einsum("ij,ij->i", c, n))
+        bad = off > 0.05 * lean + 1e-6
+        if bad.any():
+            out.append((f"{site}: {int(bad.sum())} vector(s) leave the tangent plane (the normal part is up to "
+                        f"{(off / np.maximum(lean, 1e-300))[bad].max():.0%} of the lean; at most 5%)", site))
+    return out
+
+
+@rule("LengthScaleValid")
+def length_scale_valid(prim):
+    """primvars:fur:lengthScale, where present: one value per point, each in 0..1."""
+    from pxr import UsdGeom
+    pv, v = _vertex_primvar(prim, fa.LENGTH_SCALE)
+    if pv is None:
+        return []
+    site = prim.GetPath().AppendProperty(fa.primvar_attr(fa.LENGTH_SCALE))
+    pts, _, _ = _mesh_arrays(prim)
+    n_pts = 0 if pts is None else len(pts)
+    if pv.GetInterpolation() != UsdGeom.Tokens.vertex or v.reshape(-1).shape != (n_pts,):
+        return [(f"{site}: expected one float per point, vertex interpolation ({n_pts} points); got "
+                 f"{pv.GetInterpolation()} with {v.size} value(s)", site)]
+    bad = ~np.isfinite(v) | (v < 0) | (v > 1)
+    if bad.any():
+        return [(f"{site}: {int(bad.sum())} value(s) outside 0..1 or not finite", site)]
+    return []
+
+
 @rule("ExtrusionNormals", severity="warning")
 def extrusion_normals(prim):
     """Every point used by a face has a non-zero angle-weighted extrusion normal."""

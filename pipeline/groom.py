@@ -1,0 +1,225 @@
+"""Grooming: where hairs lean (primvars:fur:comb) and how long they grow (primvars:fur:lengthScale).
+
+A comb is one vector per point in the tangent plane of its smooth normal: its direction is where
+the hair leans, its length the lean at the tip in radians, on the same arc as gravity (the
+shaders bend shells and fins along it; furpipe.motion mirrors them). Three sources:
+- a world direction, projected onto each tangent plane (`comb_from_direction`);
+- a tangent-space flow map over the albedo's st, RG as game engines' flow maps (`comb_from_map`);
+- a few guide strokes spread to a smooth field by the vector heat method (Sharp, Soliman and
+  Crane 2019, through potpourri3d), with its singular points counted (`comb_from_guides`).
+Lean then never depends on how the fur's coordinates are oriented.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .motion import MAX_BEND
+from .params import TOL
+
+
+def _tangential(v: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    return v - normals * np.einsum("ij,ij->i", v, normals)[:, None]
+
+
+def _scaled(v: np.ndarray, strength: np.ndarray | float, ref: np.ndarray | None = None) -> np.ndarray:
+    """v's direction at `strength` radians; 0 where v has no direction (shorter than 1e-6 of ref)."""
+    ln = np.linalg.norm(v, axis=1)
+    floor = 1e-6 * (np.linalg.norm(ref, axis=1) if ref is not None else 1.0)
+    ok = np.isfinite(ln) & (ln > np.maximum(floor, TOL.tiny))
+    out = np.zeros_like(v)
+    out[ok] = v[ok] / ln[ok, None] * np.broadcast_to(np.asarray(strength, np.float64), ln.shape)[ok, None]
+    return out
+
+
+def comb_from_direction(normals: np.ndarray, direction, strength: float) -> np.ndarray:
+    """(n, 3): a world direction (3,) projected onto each point's tangent plane, `strength`
+    radians long; 0 at points whose normal is along it (no tangent component to lean along)."""
+    d = np.broadcast_to(np.asarray(direction, np.float64), normals.shape)
+    return _scaled(_tangential(d, normals), strength, d)
+
+
+def point_st_frames(mesh, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(T, B) (n, 3) each: per point, the world directions of increasing albedo s and t, in its
+    tangent plane (area-weighted over its faces; mirrored islands keep their own sense)."""
+    from .topology import st_gradients
+    ds, dt = st_gradients(mesh.points, mesh.faces, mesh.st[mesh.st_indices])
+    n = mesh.n_points
+    T = np.zeros((n, 3))
+    B = np.zeros((n, 3))
+    for c in range(3):
+        np.add.at(T, mesh.faces[:, c], ds)
+        np.add.at(B, mesh.faces[:, c], dt)
+    return _scaled(_tangential(T, normals), 1.0), _scaled(_tangential(B, normals), 1.0)
+
+
+def comb_from_map(mesh, normals: np.ndarray, flow: np.ndarray, strength: float) -> np.ndarray:
+    """(n, 3) from a flow map (H, W, >=2) over albedo st: R along s and G along t, 0.5 for none,
+    the vector's length (at most 1) a share of `strength`."""
+    from .maps import sample_at_points
+    rg = sample_at_points(mesh, flow)[:, :2] * 2.0 - 1.0
+    T, B = point_st_frames(mesh, normals)
+    v = T * rg[:, :1] + B * rg[:, 1:2]
+    ln = np.linalg.norm(v, axis=1)
+    share = np.minimum(np.linalg.norm(rg, axis=1), 1.0)
+    return _scaled(v, strength * share) * (ln > 1e-6)[:, None]
+
+
+@dataclass(frozen=True)
+class Guide:
+    point: np.ndarray        # (3,) world
+    direction: np.ndarray    # (3,) world
+    strength: float | None   # radians; None: the option's
+
+
+def read_guides(path: str | Path) -> list[Guide]:
+    """Guide strokes from JSON ({"guides": [{"point": [x, y, z], "direction": [dx, dy, dz],
+    "strength": radians?}, ...]}, or a bare list of those) or USD BasisCurves (each curve's first
+    two points: where it starts and where it heads)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "--comb-guides: no such file")
+    if path.suffix.lower() in (".usd", ".usda", ".usdc", ".usdz"):
+        return _guides_from_usd(path)
+    try:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise InputError(path, f"guides are not JSON or USD ({e})") from None
+    rows = data.get("guides") if isinstance(data, dict) else data
+    if not isinstance(rows, list) or not rows:
+        raise InputError(path, 'guides must be a list of {"point": [x, y, z], "direction": [dx, dy, dz]}')
+    out = []
+    for i, g in enumerate(rows):
+        try:
+            p = np.asarray(g["point"], np.float64).reshape(3)
+            d = np.asarray(g["direction"], np.float64).reshape(3)
+            s = None if g.get("strength") is None else float(g["strength"])
+        except (KeyError, TypeError, ValueError, AttributeError):
+            raise InputError(path, f"guide {i}: needs a point and a direction of three numbers each") from None
+        if not (np.isfinite(p).all() and np.isfinite(d).all() and np.linalg.norm(d) > 0) or \
+                (s is not None and not (np.isfinite(s) and 0 <= s <= MAX_BEND)):
+            raise InputError(path, f"guide {i}: point and direction must be finite, the direction non-zero, "
+                                   f"the strength in 0..{MAX_BEND}")
+        out.append(Guide(p, d, s))
+    return out
+
+
+def _guides_from_usd(path: Path) -> list[Guide]:
+    from pxr import Usd, UsdGeom
+
+    from .asset import open_stage
+    stage = open_stage(path)
+    out = []
+    for prim in Usd.PrimRange(stage.GetPseudoRoot()):
+        if not prim.IsA(UsdGeom.BasisCurves):
+            continue
+        c = UsdGeom.BasisCurves(prim)
+        pts = np.asarray(c.GetPointsAttr().Get() or [], np.float64).reshape(-1, 3)
+        counts = np.asarray(c.GetCurveVertexCountsAttr().Get() or [], np.int64)
+        m = np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.Default()), np.float64)
+        pts = pts @ m[:3, :3] + m[3, :3]
+        start = np.concatenate([[0], np.cumsum(counts)[:-1]]) if len(counts) else np.zeros(0, np.int64)
+        for s0, n in zip(start, counts):
+            if n >= 2 and s0 + 1 < len(pts) and np.isfinite(pts[s0:s0 + 2]).all() and \
+                    np.linalg.norm(pts[s0 + 1] - pts[s0]) > 0:
+                out.append(Guide(pts[s0], pts[s0 + 1] - pts[s0], None))
+    if not out:
+        raise InputError(path, "holds no BasisCurves with two distinct points to guide the comb")
+    return out
+
+
+@dataclass(frozen=True)
+class GuidedComb:
+    """comb (n, 3); weak (n,) bool: points where the smooth field nearly vanishes (its direction
+    is not defined there: the neighbourhood of a singular point)."""
+
+    comb: np.ndarray
+    weak: np.ndarray
+
+
+def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, guides: list[Guide],
+                     strength: float, smoothing: float = 5.0, iterations: int = 30) -> GuidedComb:
+    """The guides spread to a smooth tangent field: the guide vectors diffused with the
+    surface's connection Laplacian (the vector heat method's diffusion, through potpourri3d),
+    then a heat flow of the unit field (normalize, diffuse again, the guides held) that blends
+    the guides smoothly; potpourri3d's own transport copies the nearest guide instead, with
+    seams where two guides' regions meet. The lean is the guides' strength, blended by a scalar
+    heat extension.
+
+    smoothing : diffusion time per step, in squared mean edge lengths (1 to 20 measured alike on
+    spot; see the note of the grooming issue); iterations : steps of the unit-field flow.
+    """
+    import potpourri3d as pp3d
+    from scipy.sparse import diags
+    from scipy.sparse.linalg import splu
+
+    from .topology import face_areas_doubled, unique_edges
+    solver = pp3d.MeshVectorHeatSolver(np.ascontiguousarray(points, np.float64), np.ascontiguousarray(faces, np.int64))
+    bx, by, _ = solver.get_tangent_frames()
+    used = np.unique(faces)
+    q = np.zeros(len(points), complex)
+    idx, amp = [], []
+    for g in guides:             # a few strokes: a loop over guides, not over points
+        i = used[int(np.argmin(np.linalg.norm(points[used] - g.point, axis=1)))]
+        d = g.direction - normals[i] * float(normals[i] @ g.direction)
+        if np.linalg.norm(d) <= 1e-9 * np.linalg.norm(g.direction):
+            continue             # along the normal there: no lean to give
+        d = d / np.linalg.norm(d)
+        q[i] += float(d @ bx[i]) + 1j * float(d @ by[i])
+        idx.append(int(i))
+        amp.append(strength if g.strength is None else g.strength)
+    if not idx:
+        raise InputError(None, "--comb-guides: every guide points along the surface normal where it sits")
+    area = np.zeros(len(points))
+    np.add.at(area, faces.reshape(-1), np.repeat(face_areas_doubled(points, faces) / 6.0, 3))
+    e, _ = unique_edges(faces, len(points))
+    h2 = float(np.mean(np.sum((points[e[:, 0]] - points[e[:, 1]]) ** 2, axis=1))) if len(e) else 1.0
+    L = solver.get_connection_laplacian()
+    lu = splu((diags(area) + smoothing * h2 * L).tocsc())
+    z = lu.solve(area * q)
+    for _ in range(iterations):        # heat flow of a unit field: blends, and keeps far points' directions
+        u = z / np.maximum(np.abs(z), TOL.tiny)
+        u[idx] = q[idx]
+        z = lu.solve(area * u)
+    z = np.where(np.isfinite(z), z, 0)
+    z[idx] = q[idx] / np.maximum(np.abs(q[idx]), TOL.tiny) * np.maximum(np.abs(z[idx]), TOL.tiny)   # the guides hold
+    world = bx * z.real[:, None] + by * z.imag[:, None]
+    s = solver.extend_scalar(idx, amp) if len(set(amp)) > 1 else np.full(len(points), amp[0])
+    mag = np.abs(z)
+    weak = mag < 0.05 * max(float(np.median(mag[used])), TOL.tiny)
+    return GuidedComb(_scaled(_tangential(world, normals), np.clip(np.nan_to_num(s), 0.0, MAX_BEND)), weak)
+
+
+def singular_faces(points: np.ndarray, faces: np.ndarray, comb: np.ndarray) -> np.ndarray:
+    """Faces holding a singular point of the comb field: its direction turns a whole turn around
+    the face (index +-1), or vanishes at a corner. Returns (k,) int64 face indices."""
+    p = points[faces]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    ln = np.linalg.norm(n, axis=1, keepdims=True)
+    n = np.divide(n, ln, out=np.zeros_like(n), where=ln > TOL.tiny)
+    c = comb[faces]                                                  # (m, 3, 3)
+    c = c - n[:, None, :] * np.einsum("mcj,mj->mc", c, n)[..., None]
+    turn = np.zeros(len(faces))
+    for k in range(3):           # the three corners of every face, vectorized over faces
+        a, b = c[:, k], c[:, (k + 1) % 3]
+        turn += np.arctan2(np.einsum("ij,ij->i", np.cross(a, b), n), np.einsum("ij,ij->i", a, b))
+    zero = np.linalg.norm(comb[faces], axis=2) <= 1e-9
+    vanishes = zero.any(axis=1) & ~zero.all(axis=1)           # a comb everywhere but at a corner
+    return np.flatnonzero((np.abs(turn) > np.pi) | vanishes)
+
+
+def length_from_map(mesh, img: np.ndarray) -> np.ndarray:
+    """(n,) lengthScale in [0, 1] from a greyscale map over albedo st (its first channel)."""
+    from .maps import sample_at_points
+    return np.clip(sample_at_points(mesh, img)[:, 0], 0.0, 1.0)
+
+
+def check_map(img: np.ndarray, path, what: str, channels: int) -> None:
+    if img.shape[0] < 2 or img.shape[1] < 2:
+        raise InputError(path, f"the {what} is {img.shape[1]}x{img.shape[0]} pixels; it needs at least 2x2")
+    if img.shape[2] < channels:
+        raise InputError(path, f"the {what} has {img.shape[2]} channel(s); it needs {channels} (R and G)")
