@@ -26,12 +26,13 @@ def measure(size: int = 256, hairs: int = 1500, views=(150.0, 60.0, 270.0), supe
     rows = []
     ctx = headless_context()
     with tempfile.TemporaryDirectory() as tmp:
-        for label, extra in (("uncombed", {}), ("combed: down and back, 0.6 rad", {"comb": (0.0, -1.0, -0.6)}),
+        for i, (label, extra) in enumerate((("uncombed", {}), ("combed: down and back, 0.6 rad", {"comb": (0.0, -1.0, -0.6)}),
                              ("combed: guides (tests/data/spot_guides.json)", {"comb_guides": str(
-                                 Path(__file__).resolve().parents[2] / "tests" / "data" / "spot_guides.json")})):
+                                 Path(__file__).resolve().parents[2] / "tests" / "data" / "spot_guides.json")}))):
             if "comb_guides" in extra and not Path(extra["comb_guides"]).is_file():
                 continue
-            rep = convert(bundled_sample(), tmp, ConvertOptions(name="spot", preset="long", overrides={"hairs": hairs},
+            # a name of its own each: USD keeps a layer it has opened, so a path must not be reused
+            rep = convert(bundled_sample(), tmp, ConvertOptions(name=f"spot{i}", preset="long", overrides={"hairs": hairs},
                                                                 comb_strength=0.6, **extra))
             r = Renderer(rep.asset, ctx=ctx)
             sr = StrandRenderer(r)

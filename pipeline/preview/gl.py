@@ -117,6 +117,7 @@ class Frame:
 PER_POINT = {"stiffness": "1f", "comb": "3f", "length_scale": "1f"}   # motion and grooming, per point
 
 
+
 class GLFurMesh(FurMeshPrim):
     """GPU resources of one fur mesh: buffers, textures and the vertex arrays over them."""
 
@@ -210,27 +211,30 @@ class GLFurMesh(FurMeshPrim):
             self.tex[k].use(int(unit))
             set_uniforms(prog, {name: int(unit)})
 
+    def _vertex_array(self, prog, content, index):
+        """A vertex array of the attributes the program declares (the compiler drops unused ones)."""
+        return self.ctx.vertex_array(prog, [c for c in content if c[2] in prog], index, index_element_size=4)
+
     def vertex_arrays(self) -> dict:
         """{'skin', 'shell', 'fin'?}: vertex arrays over the current buffers (made once per upload)."""
         if self.vao:
             return self.vao
         b, d = self.buf, self.d
-        self.vao["skin"] = self.ctx.vertex_array(d.prog["skin"], [
+        self.vao["skin"] = self._vertex_array(d.prog["skin"], [
             (b["position"], "3f", "in_position"), (b["normal"], "3f", "in_normal"),
-            (b["st"], "2f", "in_texcoord_0")], b["index"], index_element_size=4)
-        self.vao["shell"] = self.ctx.vertex_array(d.prog["shell"], [
+            (b["st"], "2f", "in_texcoord_0")], b["index"])
+        self.vao["shell"] = self._vertex_array(d.prog["shell"], [
             (b["position"], "3f", "in_position"), (b["normal"], "3f", "in_normal"),
             (b["tangent"], "4f", "in_tangent"), (b["st"], "2f", "in_texcoord_0"),
             (b["fur_st"], "2f", "in_texcoord_1"), (b["jacobian"], "4f", "in_st_jacobian"),
-            *[(b[k], f, "in_" + k) for k, f in PER_POINT.items()]], b["index"], index_element_size=4)
+            *[(b[k], f, "in_" + k) for k, f in PER_POINT.items()]], b["index"])
         if "fin_index" in b and self.n_fin_index:
-            self.vao["fin"] = self.ctx.vertex_array(d.prog["fin"], [
+            self.vao["fin"] = self._vertex_array(d.prog["fin"], [
                 (b["fin_position"], "3f", "in_position"), (b["fin_normal"], "3f", "in_normal"),
                 (b["fin_edge_normal"], "3f", "in_edge_normal"), (b["fin_edge_dir"], "3f", "in_edge_dir"),
                 (b["fin_fin_uv"], "2f", "in_fin_uv"), (b["fin_albedo_st"], "2f", "in_albedo_st"),
                 (b["fin_dudv"], "2f", "in_dudv"),
-                *[(b["fin_" + k], f, "in_" + k) for k, f in PER_POINT.items()]],
-                b["fin_index"], index_element_size=4)
+                *[(b["fin_" + k], f, "in_" + k) for k, f in PER_POINT.items()]], b["fin_index"])
         return self.vao
 
     def select_fins(self, keep: np.ndarray) -> int:
@@ -257,14 +261,16 @@ class ModernGLRenderDelegate:
 
     PROGRAMS = ("skin", "shell", "fin")
 
-    def __init__(self, ctx, lighting: Lighting = LIGHTING):
+    def __init__(self, ctx, lighting: Lighting = LIGHTING, sources: dict | None = None):
+        """sources : optional {program name: (vertex, fragment)} in place of the shipped ones
+        (the bench's fill-floor programs)."""
         self.ctx = ctx
         self.lighting = lighting
         self.prims: list[GLFurMesh] = []
         self.prog = {}
         ctx.includes["common.glsl"] = shader_source("common.glsl")
         for name in self.PROGRAMS:
-            vs, fs = program_sources(f"{name}.glsl")
+            vs, fs = (sources or {}).get(name) or program_sources(f"{name}.glsl")
             self.prog[name] = ctx.program(vertex_shader=vs, fragment_shader=fs)
 
     def create_rprim(self, path):

@@ -43,13 +43,13 @@ def over_background(img: np.ndarray, background) -> np.ndarray:
 class Renderer:
     """Everything needed to draw one asset: stage, scene delegate, render index, GL delegate."""
 
-    def __init__(self, asset: str | Path, ctx=None):
+    def __init__(self, asset: str | Path, ctx=None, sources: dict | None = None):
         self.root, self.stage = open_asset(asset)
         self.scene = UsdSceneDelegate(self.stage)
         if not self.scene.fur_meshes():
             raise InputError(self.root, "no Mesh with FurAPI to draw")
         self.ctx = ctx or headless_context()
-        self.delegate = ModernGLRenderDelegate(self.ctx)
+        self.delegate = ModernGLRenderDelegate(self.ctx, sources=sources)
         self.index = RenderIndex(self.scene, self.delegate)
         self.index.sync()
         self._fbo = {}

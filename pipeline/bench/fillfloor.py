@@ -1,0 +1,107 @@
+"""Frame cost against the fill floor: the same draws, blending and depth test with fragment
+programs that return a constant at once, so what remains is the shading's own cost.
+
+    python -m furpipe.bench.fillfloor [--size N] [--runs N]
+
+The floor programs are built here from the shipped ones (their fragment `main` returns a
+constant first), so they take the same inputs through the same vertex stage. Times are draw
+times (to the finished frame), medians of alternating runs (real, floor, real, ...) so the
+machine's drift cancels; the ratio is per view. Where the time goes: the skin alone, shells
+alone, fins alone, and the shells without the oblique correction.
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+VIEWS = (150.0, 60.0, 270.0)
+
+
+def floor_sources() -> dict:
+    """{program: (vertex, fragment)}: the shipped programs with a fragment main that returns a
+    constant before it does anything (shell and fin; the skin stays real)."""
+    from ..preview.gl import program_sources
+    out = {}
+    for name in ("shell", "fin"):
+        vs, fs = program_sources(f"{name}.glsl")
+        fs = re.sub(r"(#elif defined FRAGMENT_SHADER.*?void main\(\) \{)", r"\1\n    f_color = vec4(0.2, 0.15, 0.1, 0.5); return;",
+                    fs, count=1, flags=re.S)
+        out[name] = (vs, fs)
+    return out
+
+
+def _time(r, cam, size, opts) -> float:
+    t0 = time.perf_counter()
+    r.draw(cam, size, opts)
+    return time.perf_counter() - t0
+
+
+def measure(assets: dict, size: int = 512, runs: int = 7) -> list[dict]:
+    from dataclasses import replace
+
+    from ..preview.gl import RenderOptions
+    from ..preview.render import Renderer, headless_context
+    rows = []
+    ctx = headless_context()
+    floor_src = floor_sources()
+    for label, asset in assets.items():
+        real, floor = Renderer(asset, ctx=ctx), Renderer(asset, ctx=ctx, sources=floor_src)
+        opts = RenderOptions()
+        for az in VIEWS:
+            cam = real.default_camera(azimuth=az, elevation=20.0)
+            variants = {"real": (real, opts), "floor": (floor, opts), "skin": (real, replace(opts, fur=False)),
+                        "no fins": (real, replace(opts, fins=False)),
+                        "no oblique": (real, replace(opts, oblique=False))}
+            for r, o in variants.values():          # warm-up: programs compile, buffers settle
+                _time(r, cam, (size, size), o)
+            ts = {k: [] for k in variants}
+            for _ in range(runs):
+                for k, (r, o) in variants.items():
+                    ts[k].append(_time(r, cam, (size, size), o))
+            med = {k: float(np.median(v)) for k, v in ts.items()}
+            ratio = float(np.median(np.array(ts["real"]) / np.array(ts["floor"])))
+            rows.append({"asset": label, "azimuth": az, **{f"{k}_ms": 1000 * v for k, v in med.items()}, "ratio": ratio})
+        real.release()
+        floor.release()
+    ctx.release()
+    return rows
+
+
+def table(rows) -> list[str]:
+    out = ["| asset | view | frame ms | floor ms | frame / floor | skin ms | shells only ms (no fins) | fins ms | "
+           "no oblique correction ms |", "|---|---|---|---|---|---|---|---|---|"]
+    for x in rows:
+        out.append(f"| {x['asset']} | {x['azimuth']:g} | {x['real_ms']:.1f} | {x['floor_ms']:.1f} | {x['ratio']:.2f}x | "
+                   f"{x['skin_ms']:.1f} | {x['no fins_ms']:.1f} | {x['real_ms'] - x['no fins_ms']:.1f} | "
+                   f"{x['no oblique_ms']:.1f} |")
+    for a in dict.fromkeys(x["asset"] for x in rows):
+        r = [x["ratio"] for x in rows if x["asset"] == a]
+        out.append(f"\n{a}: frame / fill floor, median over views {np.median(r):.2f}x (target <= 2x)")
+    return out
+
+
+def default_assets(tmp: Path) -> dict:
+    from ..convert import ConvertOptions, bundled_sample, convert
+    out = {"spot": convert(bundled_sample(), tmp, ConvertOptions(name="spot")).asset}
+    bunny = Path(__file__).resolve().parents[2].parent / "shared" / "meshes" / "bunny.obj"
+    if bunny.is_file():
+        out["bunny"] = convert(bunny, tmp, ConvertOptions(name="bunny")).asset
+    return out
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--size", type=int, default=512)
+    ap.add_argument("--runs", type=int, default=7)
+    a = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        print("\n".join(table(measure(default_assets(Path(tmp)), a.size, a.runs))))
+
+
+if __name__ == "__main__":
+    main()
