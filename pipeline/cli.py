@@ -488,9 +488,11 @@ def view(asset: Path = typer.Argument(..., help="asset root layer, usdz or folde
 
 
 @app.command()
-def bench(quick: bool = typer.Option(False, "--quick", help="fewer views, one tile resolution (about 2 minutes)"),
+def bench(quick: bool = typer.Option(False, "--quick", help="fewer views, sizes and settings (about a minute)"),
           output: Path = typer.Option(Path("docs/benchmarks"), "-o", "--output", help="report folder")):
     """Speed against error: shells and fins against real strands, Pareto front, level of detail."""
+    import time as _time
+    t0 = _time.perf_counter()
     try:
         from .bench.report import run
         path = run(output, quick)
@@ -498,7 +500,7 @@ def bench(quick: bool = typer.Option(False, "--quick", help="fewer views, one ti
         fail(InputError(None, f"furpipe bench needs the bench extra (pip install 'furpipe[bench]'): {e}"))
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
-    out.print(f"wrote {path}")
+    out.print(f"wrote {path} in {_time.perf_counter() - t0:.0f} s")
 
 
 batch_app = typer.Typer(no_args_is_help=True, help="Convert or validate many assets (locally or on Dask).")
