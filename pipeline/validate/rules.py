@@ -399,62 +399,58 @@ def fur_density(prim):
     return []
 
 
-def _vertex_primvar(prim, name: str):
-    """A vertex primvar's flattened values as float64, or None where the prim has none."""
+def _per_point(prim, name: str, width: int):
+    """(site, values (n, width) or (n,), problem) of a per-point primvar: values None where the
+    prim has none; a problem where it is not vertex-interpolated with one value per point."""
     from pxr import UsdGeom
     pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
+    site = prim.GetPath().AppendProperty(fa.primvar_attr(name))
     if not pv or not pv.HasValue():
-        return None, None
-    return pv, _np(pv.ComputeFlattened())
+        return site, None, None
+    v = _np(pv.ComputeFlattened())
+    pts, _, _ = _mesh_arrays(prim)
+    n = 0 if pts is None else len(pts)
+    want = (n, width) if width > 1 else (n,)
+    if pv.GetInterpolation() != UsdGeom.Tokens.vertex or v.shape != want:
+        return site, v, (f"{site}: expected {'a vector3f' if width > 1 else 'a float'} per point, vertex "
+                         f"interpolation ({n} points); got {pv.GetInterpolation()} with {len(v)} value(s)")
+    return site, v, None
 
 
 @rule("CombValid")
 def comb_valid(prim):
     """primvars:fur:comb, where present: a finite vector per point, in its tangent plane, the lean within the bend limit."""
-    from pxr import UsdGeom
-
     from ..motion import MAX_BEND
     from ..normals import vertex_normals
-    pv, c = _vertex_primvar(prim, fa.COMB)
-    if pv is None:
-        return []
-    site = prim.GetPath().AppendProperty(fa.primvar_attr(fa.COMB))
-    pts, counts, idx = _mesh_arrays(prim)
-    n_pts = 0 if pts is None else len(pts)
-    if pv.GetInterpolation() != UsdGeom.Tokens.vertex or c.ndim != 2 or c.shape != (n_pts, 3):
-        return [(f"{site}: expected one vector3f per point, vertex interpolation ({n_pts} points); got "
-                 f"{pv.GetInterpolation()} with {len(c)} value(s)", site)]
+    site, c, problem = _per_point(prim, fa.COMB, 3)
+    if c is None or problem:
+        return [(problem, site)] if problem else []
     if not np.isfinite(c).all():
         return [(f"{site}: {int((~np.isfinite(c)).any(axis=1).sum())} vector(s) are NaN or Inf", site)]
     out = []
     lean = np.linalg.norm(c, axis=1)
-    if (lean > MAX_BEND + 1e-5).any():
-        out.append((f"{site}: {int((lean > MAX_BEND + 1e-5).sum())} point(s) lean more than the bend limit "
-                    f"{MAX_BEND} rad (up to {lean.max():.3g})", site))
+    over = lean > MAX_BEND * (1 + TOL.float32_eps * 10)
+    if over.any():
+        out.append((f"{site}: {int(over.sum())} point(s) lean more than the bend limit {MAX_BEND} rad "
+                    f"(up to {lean.max():.3g})", site))
+    pts, counts, idx = _mesh_arrays(prim)
     tris = _triangles(counts, idx)
-    if tris is not None and len(tris) and np.isfinite(pts).all() and tris.max() < n_pts:
-        n = vertex_normals(pts, tris)
-        off = np.abs(np.einsum("ij,ij->i", c, n))
-        bad = off > 0.05 * lean + 1e-6
+    if tris is not None and len(tris) and np.isfinite(pts).all() and tris.max() < len(pts):
+        off = np.abs(np.einsum("ij,ij->i", c, vertex_normals(pts, tris)))
+        bad = off > TOL.comb_normal_share * lean + TOL.float32_eps
         if bad.any():
             out.append((f"{site}: {int(bad.sum())} vector(s) leave the tangent plane (the normal part is up to "
-                        f"{(off / np.maximum(lean, 1e-300))[bad].max():.0%} of the lean; at most 5%)", site))
+                        f"{(off / np.maximum(lean, 1e-300))[bad].max():.0%} of the lean; at most "
+                        f"{TOL.comb_normal_share:.0%})", site))
     return out
 
 
 @rule("LengthScaleValid")
 def length_scale_valid(prim):
     """primvars:fur:lengthScale, where present: one value per point, each in 0..1."""
-    from pxr import UsdGeom
-    pv, v = _vertex_primvar(prim, fa.LENGTH_SCALE)
-    if pv is None:
-        return []
-    site = prim.GetPath().AppendProperty(fa.primvar_attr(fa.LENGTH_SCALE))
-    pts, _, _ = _mesh_arrays(prim)
-    n_pts = 0 if pts is None else len(pts)
-    if pv.GetInterpolation() != UsdGeom.Tokens.vertex or v.reshape(-1).shape != (n_pts,):
-        return [(f"{site}: expected one float per point, vertex interpolation ({n_pts} points); got "
-                 f"{pv.GetInterpolation()} with {v.size} value(s)", site)]
+    site, v, problem = _per_point(prim, fa.LENGTH_SCALE, 1)
+    if v is None or problem:
+        return [(problem, site)] if problem else []
     bad = ~np.isfinite(v) | (v < 0) | (v > 1)
     if bad.any():
         return [(f"{site}: {int(bad.sum())} value(s) outside 0..1 or not finite", site)]
