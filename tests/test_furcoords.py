@@ -6,7 +6,6 @@ import pytest
 from conftest import SHARED_MESHES, grid, shared, uv_sphere
 
 from furpipe.furcoords import coordinate_quality, fur_coordinates, seams
-from furpipe.meshdata import MeshData
 
 
 def even(q) -> bool:

@@ -67,11 +67,10 @@ FULL = Plan(size=(320, 320), runs=5, azimuths=(150.0, 60.0, 270.0), resolutions=
             fill_res=512, fill_layers=32, synth_hairs=(2000, 8000, 32000), synth_layers=(8, 16, 32, 64),
             geo_faces=(10_000, 30_000, 100_000, 300_000, 1_000_000),
             xatlas_grid=tuple((c, i) for c in (0.5, 1.0, 2.0, 4.0, 8.0) for i in (1, 4)))
-QUICK = Plan(size=(192, 192), runs=3, azimuths=(150.0,), resolutions=(256,), counts=(4, 16, 64),
-             path_steps=4, lod_grid=((2.0, 3, 1.0), (3.0, 3, 3.0)),
-             fill_res=256, fill_layers=16, synth_hairs=(2000, 8000), synth_layers=(8, 32),
-             geo_faces=(10_000, 30_000), xatlas_grid=((1.0, 1), (2.0, 1), (8.0, 1)), fur_levels=(5, 6),
-             fur_xatlas_levels=(5,))
+QUICK = Plan(size=(160, 160), runs=3, azimuths=(150.0,), resolutions=(256,), counts=(4, 16, 64),
+             path_steps=4, lod_grid=((3.0, 3, 3.0),), fill_res=128, fill_layers=8, synth_hairs=(2000, 8000),
+             synth_layers=(8,), geo_faces=(10_000, 30_000), xatlas_grid=((2.0, 1),), fur_levels=(4, 5),
+             fur_xatlas_levels=(4,), hairs=1000)
 # the smallest run that still exercises every section: for the test of the report itself
 TINY = Plan(size=(64, 64), runs=1, azimuths=(150.0,), resolutions=(256,), counts=(4, 16), path_steps=3,
             lod_grid=((2.0, 3, 1.0),), fill_res=64, fill_layers=4, synth_hairs=(500, 1000), synth_layers=(4,),
