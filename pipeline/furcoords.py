@@ -183,18 +183,19 @@ def _grow(g, seeds: np.ndarray) -> np.ndarray:
         seeds = np.unique(np.concatenate([seeds, idx[first]]))
 
 
-def _split(g, active, seeds, normals, area, params: FurCoordParams, first_round_whole: bool):
-    """Grow charts over the faces `active` from `seeds` (positions in active), splitting those
-    whose normals leave the cone. Returns labels (len(active),) int64 from 0."""
-    chart = np.full(len(active), -1, np.int64)
-    pos = np.arange(len(active))               # the faces still being charted, as positions in active
+def _split(g, seeds, normals, area, params: FurCoordParams):
+    """Grow charts over all faces of g from `seeds`, splitting those whose normals leave the
+    cone; each round searches only the faces of the charts that split. Returns (m,) int64 labels."""
+    m = g.shape[0]
+    chart = np.full(m, -1, np.int64)
+    pos = np.arange(m)                         # the faces still being charted
     cos_cone = np.cos(np.radians(params.cone_deg))
     n_charts = 0
     for rnd in range(params.max_rounds):
-        sub = g if (rnd == 0 and first_round_whole) else g[active[pos]][:, active[pos]]
+        sub = g if rnd == 0 else g[pos][:, pos]
         seeds, lab = _grow(sub, seeds)
         k = len(seeds)
-        nrm, ar = normals[active[pos]], area[active[pos]]
+        nrm, ar = normals[pos], area[pos]
         mean = np.zeros((k, 3))
         np.add.at(mean, lab, nrm * ar[:, None])
         ln = np.linalg.norm(mean, axis=1, keepdims=True)
@@ -244,7 +245,7 @@ def chart_faces(points, faces, params: FurCoordParams = FurCoordParams(), graph=
     n_seeds = max(1, m // max(params.chart_faces, 1))
     cell = np.sqrt(total / n_seeds) if total > 0 else 1.0
     seeds = _grid_seeds(centres, area, cell) if total > 0 else np.array([0])
-    return _split(g, np.arange(m), seeds, normals, area, params, first_round_whole=True)
+    return _split(g, seeds, normals, area, params)
 
 
 # -- flattening --------------------------------------------------------------------------------
