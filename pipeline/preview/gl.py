@@ -36,8 +36,8 @@ class RenderOptions:
     fin_fade: tuple = (0.2, 0.45)    # |dot(edge normal, view)| where fins are full / gone
     skin_darken: float = 0.6
     lod: bool = False                # shells from the fur's projected length; fins only if it shows
-    lod_pixels_per_shell: float = 4.0  # from docs/benchmarks: the fastest LOD within its stated error bound
-    lod_min_shells: int = 3
+    lod_pixels_per_shell: float = 3.0  # from docs/benchmarks: the fastest LOD within its stated error bound
+    lod_min_shells: int = 2
     lod_fin_pixels: float = 4.0      # LOD draws no fins where the fur projects shorter than this
     oblique: bool = True             # shells' opacity follows the slab's projected hair area
     fin_cull: bool = True            # draw only the fins near the silhouette (same image, less work)
