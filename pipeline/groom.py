@@ -63,10 +63,8 @@ def comb_from_map(mesh, normals: np.ndarray, flow: np.ndarray, strength: float) 
     from .maps import sample_at_points
     rg = sample_at_points(mesh, flow)[:, :2] * 2.0 - 1.0
     T, B = point_st_frames(mesh, normals)
-    v = T * rg[:, :1] + B * rg[:, 1:2]
-    ln = np.linalg.norm(v, axis=1)
     share = np.minimum(np.linalg.norm(rg, axis=1), 1.0)
-    return _scaled(v, strength * share) * (ln > 1e-6)[:, None]
+    return _scaled(T * rg[:, :1] + B * rg[:, 1:2], strength * share)
 
 
 @dataclass(frozen=True)

@@ -219,3 +219,25 @@ def test_bad_groom_inputs_are_one_line_and_write_nothing(tmp_path, flag, content
     assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
     assert cause.lower() in lines[0].lower(), lines[0]
     assert not out.exists() or list(out.iterdir()) == []
+
+
+def test_flow_map_comb_follows_st():
+    """A flow map over st: R along increasing s, G along t, 0.5 for none, the vector's length a
+    share of the strength; mirrored st flips the lean with it (it is painted over st)."""
+    from furpipe.groom import comb_from_map
+    from furpipe.meshdata import MeshData
+    p, f, st = grid(6)
+    n = vertex_normals(p, f)
+    flow = np.full((8, 8, 3), 0.5, np.float32)
+    flow[..., 0] = 1.0                                  # full lean along +s
+    c = comb_from_map(MeshData(p, f, st, f), n, flow, 0.8)
+    np.testing.assert_allclose(c, np.tile([0.8, 0.0, 0.0], (len(p), 1)), atol=1e-9)
+    flow[..., 0], flow[..., 1] = 0.5, 0.75              # half lean along +t
+    c = comb_from_map(MeshData(p, f, st, f), n, flow, 0.8)
+    np.testing.assert_allclose(c, np.tile([0.0, 0.4, 0.0], (len(p), 1)), atol=1e-6)
+    mirrored = st.copy()
+    mirrored[:, 1] = 1.0 - st[:, 1]
+    c = comb_from_map(MeshData(p, f, mirrored, f), n, flow, 0.8)
+    np.testing.assert_allclose(c, np.tile([0.0, -0.4, 0.0], (len(p), 1)), atol=1e-6)
+    flow[..., 1] = 0.5                                  # no lean anywhere
+    assert np.abs(comb_from_map(MeshData(p, f, st, f), n, flow, 0.8)).max() == 0.0
