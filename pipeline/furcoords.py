@@ -236,10 +236,11 @@ def _halves(lab, score, bad):
     return np.unique(np.concatenate([highest[bad], lowest[bad]]))
 
 
-def chart_faces(points, faces, params: FurCoordParams = FurCoordParams(), graph=None) -> np.ndarray:
-    """(m,) int64 chart of each face: grown from grid seeds, split where the normals spread."""
+def chart_faces(points, faces, params: FurCoordParams = FurCoordParams(), graph=None, frames=None) -> np.ndarray:
+    """(m,) int64 chart of each face: grown from grid seeds, split where the normals spread.
+    graph, frames : the face graph and (normals, areas, centres), where the caller has them."""
     m = len(faces)
-    normals, area, centres = _face_frames(points, faces)
+    normals, area, centres = frames if frames is not None else _face_frames(points, faces)
     g = graph if graph is not None else face_graph(points, faces, normals, centres, params.bend_penalty)
     total = float(area.sum())
     n_seeds = max(1, m // max(params.chart_faces, 1))
@@ -378,7 +379,7 @@ def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) ->
     pts = pts - (pts.max(axis=0) + pts.min(axis=0)) * 0.5 if len(pts) else pts   # float32 later
     normals, area, centres = _face_frames(pts, faces)
     g = face_graph(pts, faces, normals, centres, params.bend_penalty)
-    chart = chart_faces(pts, faces, params, graph=g)
+    chart = chart_faces(pts, faces, params, graph=g, frames=(normals, area, centres))
     corner_st = flatten_charts(pts, faces, chart, params)
     todo = np.arange(len(faces))                               # faces whose charts were just solved
     for _ in range(params.density_rounds):

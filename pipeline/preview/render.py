@@ -148,15 +148,18 @@ class Renderer:
     def has_comb(self) -> bool:
         return any(np.abs(p.comb).max(initial=0.0) > 0 for p in self.index.prims.values())
 
-    def comb_overlay(self, camera: Camera, size, rgb: np.ndarray, max_lines: int = 4000,
+    def comb_overlay(self, camera: Camera, size, rgb: np.ndarray | None = None, max_lines: int = 4000,
                      colour=(1.0, 0.8, 0.1)) -> np.ndarray:
         """The comb field drawn over a display image (H, W, 3) as short lines, one per point
         (evenly thinned to max_lines), each from the skin along its comb, hidden where the skin
-        is in front (the bald skin's depth). Returns a new image."""
+        is in front (the bald skin's depth); rgb None: over that bald skin itself. Returns a new
+        image."""
         from .gl import RenderOptions
         self.draw(camera, size, RenderOptions(fur=False))
         w, h = size
         fbo = self.framebuffer(tuple(size))
+        if rgb is None:
+            rgb = display_transform(over_background(read_rgba(fbo), BACKGROUND))
         depth = np.frombuffer(fbo.depth_attachment.read(), np.float32).reshape(h, w)[::-1]
         vp = camera.projection(w / h) @ camera.view_rotation()
         lo, hi = self.bounds(with_fur=False)

@@ -55,7 +55,7 @@ def render_checks(asset, out_dir: Path | None, size=(256, 256)):
     comb = None
     if r.has_comb():               # the groom, where the asset has one: lines over the skin
         cam = r.default_camera(azimuth=VIEWS[0])
-        comb = r.comb_overlay(cam, size, display_transform(r.render(cam, size, replace(opts, fur=False))))
+        comb = r.comb_overlay(cam, size)
     err = r.gl_error()
     r.release()
     site = str(r.root)
