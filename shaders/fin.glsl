@@ -1,4 +1,3 @@
-#version 330 core
 // Fins: a quad on every edge, its v = 1 pair extruded along the vertex normals by fur:length;
 // faded in near silhouettes and out where the surface faces the viewer.
 
@@ -62,8 +61,8 @@ in float v_fade;
 out vec4 f_color;
 void main() {
     if (v_fade < 0.004) discard;
-    vec4 a = texture(u_fin_a, v_uv);
-    vec4 b = texture(u_fin_b, v_uv);
+    vec4 a = TEXEL_DIR(texture(u_fin_a, v_uv));
+    vec4 b = TEXEL_FIN_SRC(texture(u_fin_b, v_uv));
     // colour sourcing for fins: the hair's root is src.u away along the edge
     vec4 alb = texture(u_albedo, v_albedo_st + b.x * v_dudv);
     if (b.y > alb.a * u_density || a.w < 0.004) discard;

@@ -1,4 +1,3 @@
-#version 330 core
 // Shells: one instanced draw, gl_InstanceID = drawn layer. Each vertex moves along its smooth
 // normal by fur:length * (k + 1) / N (the fur length is a uniform: growing fur costs nothing).
 
@@ -76,8 +75,8 @@ out vec4 f_color;
 void main() {
     if (v_length_scale <= 1e-3) discard;            // bald where the length map says so
     vec3 tile = vec3(v_fur_st * u_tiling, v_layer);
-    vec4 a = texture(u_shell_a, tile);
-    vec4 b = texture(u_shell_b, tile);
+    vec4 a = TEXEL_DIR(texture(u_shell_a, tile));
+    vec4 b = TEXEL_SHELL_SRC(texture(u_shell_b, tile));
     // colour sourcing: every hair takes its root's albedo over its whole length; the root is
     // src away in the fur's coordinates, mapped into the albedo's by their Jacobian
     vec4 alb = texture(u_albedo, v_st + mat2(v_jac.xy, v_jac.zw) * (b.xy / max(u_tiling, 1e-6)));

@@ -1,4 +1,3 @@
-#version 330 core
 // The bald skin under the fur: opaque, albedo-coloured, Lambert-lit, depth written.
 
 #include "common.glsl"

@@ -1,4 +1,3 @@
-#version 330 core
 // Reference strands: camera-facing ribbons of the asset's real hairs, with the shells' lighting,
 // albedo (fetched at the hair's root) and density test. A hair thinner than u_min_width is
 // drawn that wide but covers only its true share of it: stochastic transparency (Enderton et

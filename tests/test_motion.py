@@ -57,11 +57,10 @@ gl = requires_gl
 
 def _capture(ctx, program_file, attrs, n_vertices, instances, uniforms):
     """Run a program's vertex shader with transform feedback and return its v_world outputs."""
-    from furpipe.preview.gl import program_sources, shader_source
+    from furpipe.preview.programs import program_sources
     if not hasattr(ctx, "_tf_fbo"):          # EGL without a surface has no default framebuffer
         ctx._tf_fbo = ctx.simple_framebuffer((4, 4))
     ctx._tf_fbo.use()
-    ctx.includes["common.glsl"] = shader_source("common.glsl")
     vs, _ = program_sources(program_file)
     prog = ctx.program(vertex_shader=vs, varyings=["v_world"])
     for k, v in uniforms.items():

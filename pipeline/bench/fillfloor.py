@@ -25,7 +25,7 @@ VIEWS = (150.0, 60.0, 270.0)
 def floor_sources() -> dict:
     """{program: (vertex, fragment)}: the shipped programs with a fragment main that returns a
     constant before it does anything (shell and fin; the skin stays real)."""
-    from ..preview.gl import program_sources
+    from ..preview.programs import program_sources
     out = {}
     for name in ("shell", "fin"):
         vs, fs = program_sources(f"{name}.glsl")

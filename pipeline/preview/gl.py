@@ -9,22 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
-from importlib import resources
-
 import numpy as np
 
 from .geometry import silhouette_fins
 from .index import FurMeshPrim
-
-
-def shader_source(name: str) -> str:
-    return resources.files("furpipe.shaders").joinpath(name).read_text()
-
-
-def program_sources(name: str) -> tuple[str, str]:
-    """(vertex, fragment) sources of one program file (moderngl resolves #include itself)."""
-    version, _, body = shader_source(name).partition("\n")
-    return (f"{version}\n#define VERTEX_SHADER\n{body}", f"{version}\n#define FRAGMENT_SHADER\n{body}")
+from .programs import program_sources
 
 
 @dataclass(frozen=True)
@@ -268,7 +257,6 @@ class ModernGLRenderDelegate:
         self.lighting = lighting
         self.prims: list[GLFurMesh] = []
         self.prog = {}
-        ctx.includes["common.glsl"] = shader_source("common.glsl")
         for name in self.PROGRAMS:
             vs, fs = (sources or {}).get(name) or program_sources(f"{name}.glsl")
             self.prog[name] = ctx.program(vertex_shader=vs, fragment_shader=fs)

@@ -204,10 +204,9 @@ class StrandRenderer:
     """Draws reference strands of every fur mesh of a Renderer, after its bald skin."""
 
     def __init__(self, renderer, segments: int = 8):
-        from .gl import program_sources, shader_source
+        from .programs import program_sources
         self.r = renderer
         ctx = renderer.ctx
-        ctx.includes["common.glsl"] = shader_source("common.glsl")
         vs, fs = program_sources("strand.glsl")
         self.prog = ctx.program(vertex_shader=vs, fragment_shader=fs)
         hairs, tile = asset_hairs(renderer.stage)
