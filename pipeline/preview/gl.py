@@ -84,6 +84,12 @@ def set_uniforms(prog, values: dict) -> None:
                 u.value = value
 
 
+def depth_writes(ctx, on: bool) -> None:
+    """Depth writes on or off for the bound framebuffer. moderngl keeps the depth mask on the
+    framebuffer (a `ctx.depth_mask` attribute would be silently ignored)."""
+    ctx.fbo.depth_mask = on
+
+
 def camera_relative_model(transform: np.ndarray, eye: np.ndarray) -> np.ndarray:
     """(4, 4) float32, GL (column-major) order: the model matrix with its translation taken
     relative to the eye in float64, so far-away assets keep their precision in float32."""
@@ -104,6 +110,20 @@ class Frame:
 
 
 PER_POINT = {"stiffness": "1f", "comb": "3f", "length_scale": "1f"}   # motion and grooming, per point
+
+# Each program's vertex attributes: (buffer, format, attribute), and its index buffer. The
+# browser viewer is given the same table, so the two renderers bind the same arrays.
+ATTRIBUTES = {
+    "skin": (("position", "3f", "in_position"), ("normal", "3f", "in_normal"), ("st", "2f", "in_texcoord_0")),
+    "shell": (("position", "3f", "in_position"), ("normal", "3f", "in_normal"), ("tangent", "4f", "in_tangent"),
+              ("st", "2f", "in_texcoord_0"), ("fur_st", "2f", "in_texcoord_1"), ("jacobian", "4f", "in_st_jacobian"),
+              *((k, f, "in_" + k) for k, f in PER_POINT.items())),
+    "fin": (("fin_position", "3f", "in_position"), ("fin_normal", "3f", "in_normal"),
+            ("fin_edge_normal", "3f", "in_edge_normal"), ("fin_edge_dir", "3f", "in_edge_dir"),
+            ("fin_fin_uv", "2f", "in_fin_uv"), ("fin_albedo_st", "2f", "in_albedo_st"), ("fin_dudv", "2f", "in_dudv"),
+            *(("fin_" + k, f, "in_" + k) for k, f in PER_POINT.items())),
+}
+INDEX_BUFFER = {"skin": "index", "shell": "index", "fin": "fin_index"}
 
 
 
@@ -208,22 +228,12 @@ class GLFurMesh(FurMeshPrim):
         """{'skin', 'shell', 'fin'?}: vertex arrays over the current buffers (made once per upload)."""
         if self.vao:
             return self.vao
-        b, d = self.buf, self.d
-        self.vao["skin"] = self._vertex_array(d.prog["skin"], [
-            (b["position"], "3f", "in_position"), (b["normal"], "3f", "in_normal"),
-            (b["st"], "2f", "in_texcoord_0")], b["index"])
-        self.vao["shell"] = self._vertex_array(d.prog["shell"], [
-            (b["position"], "3f", "in_position"), (b["normal"], "3f", "in_normal"),
-            (b["tangent"], "4f", "in_tangent"), (b["st"], "2f", "in_texcoord_0"),
-            (b["fur_st"], "2f", "in_texcoord_1"), (b["jacobian"], "4f", "in_st_jacobian"),
-            *[(b[k], f, "in_" + k) for k, f in PER_POINT.items()]], b["index"])
-        if "fin_index" in b and self.n_fin_index:
-            self.vao["fin"] = self._vertex_array(d.prog["fin"], [
-                (b["fin_position"], "3f", "in_position"), (b["fin_normal"], "3f", "in_normal"),
-                (b["fin_edge_normal"], "3f", "in_edge_normal"), (b["fin_edge_dir"], "3f", "in_edge_dir"),
-                (b["fin_fin_uv"], "2f", "in_fin_uv"), (b["fin_albedo_st"], "2f", "in_albedo_st"),
-                (b["fin_dudv"], "2f", "in_dudv"),
-                *[(b["fin_" + k], f, "in_" + k) for k, f in PER_POINT.items()]], b["fin_index"])
+        b = self.buf
+        for name, attrs in ATTRIBUTES.items():
+            index = INDEX_BUFFER[name]
+            if name == "fin" and not ("fin_index" in b and self.n_fin_index):
+                continue
+            self.vao[name] = self._vertex_array(self.d.prog[name], [(b[k], f, a) for k, f, a in attrs], b[index])
         return self.vao
 
     def select_fins(self, keep: np.ndarray) -> int:
@@ -342,11 +352,11 @@ class ModernGLRenderDelegate:
             ctx = self.ctx
             ctx.enable(ctx.BLEND)
             ctx.blend_func = ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA     # premultiplied
-            ctx.depth_mask = False
+            depth_writes(ctx, False)
             drawn = self.shell_pass(frame)
             if opts.fins:
                 self.fin_pass(frame)
-            ctx.depth_mask = True
+            depth_writes(ctx, True)
             ctx.disable(ctx.BLEND)
         return drawn
 
@@ -354,7 +364,7 @@ class ModernGLRenderDelegate:
         """The opaque bald skin, depth written: the fur is tested against it."""
         ctx = self.ctx
         ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
-        ctx.depth_mask = True
+        depth_writes(ctx, True)
         ctx.disable(ctx.BLEND)
         prog = self.prog["skin"]
         for p in self.prims:

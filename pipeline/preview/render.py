@@ -5,12 +5,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..asset import open_asset
 from ..errors import InputError
-from .camera import Camera, frame_bounds
+from .camera import Camera
 from .gl import ModernGLRenderDelegate, RenderOptions
-from .index import RenderIndex
-from .scene import UsdSceneDelegate
+from .sceneview import SceneView
 
 BACKGROUND = (0.045, 0.05, 0.06)       # scene-linear, behind the asset
 
@@ -40,81 +38,15 @@ def over_background(img: np.ndarray, background) -> np.ndarray:
     return img
 
 
-class Renderer:
-    """Everything needed to draw one asset: stage, scene delegate, render index, GL delegate."""
+class Renderer(SceneView):
+    """Everything needed to draw one asset: a SceneView over the moderngl delegate."""
 
     def __init__(self, asset: str | Path, ctx=None, sources: dict | None = None):
-        self.root, self.stage = open_asset(asset)
-        self.scene = UsdSceneDelegate(self.stage)
-        if not self.scene.fur_meshes():
-            raise InputError(self.root, "no Mesh with FurAPI to draw")
-        self.ctx = ctx or headless_context()
-        self.delegate = ModernGLRenderDelegate(self.ctx, sources=sources)
-        self.index = RenderIndex(self.scene, self.delegate)
-        self.index.sync()
+        def delegate():          # asked for once the asset opened: a bad asset says so first
+            self.ctx = ctx or headless_context()
+            return ModernGLRenderDelegate(self.ctx, sources=sources)
+        super().__init__(asset, delegate)
         self._fbo = {}
-
-    @property
-    def up_axis(self) -> str:
-        from pxr import UsdGeom
-        return str(UsdGeom.GetStageUpAxis(self.stage))
-
-    def bounds(self, with_fur: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        los, his = [], []
-        for p in self.index.prims.values():
-            w = p.points @ p.transform[:3, :3].T + p.transform[:3, 3]
-            pad = p.params.length if with_fur else 0.0
-            los.append(w.min(axis=0) - pad)
-            his.append(w.max(axis=0) + pad)
-        return np.min(los, axis=0), np.max(his, axis=0)
-
-    def default_camera(self, azimuth: float = 35.0, elevation: float = 15.0, distance: float = 1.0,
-                       target=None, fov: float = 30.0) -> Camera:
-        """The framing camera (see frame_bounds): target a point (3,) or a prim path."""
-        lo, hi = self.bounds()
-        if isinstance(target, str):
-            target = self.prim_centre(target)
-        return frame_bounds(lo, hi, self.up_axis, azimuth, elevation, fov_y=fov, distance=distance, target=target)
-
-    def prim_centre(self, path: str) -> np.ndarray:
-        """The world centre of a prim's bounds (InputError where there is no such prim)."""
-        from pxr import Usd, UsdGeom
-        prim = self.stage.GetPrimAtPath(path) if path.startswith("/") else None
-        if not prim:
-            raise InputError(self.root, f"--target {path}: no such prim (a prim path like /spot/mesh, or 'x y z')")
-        box = UsdGeom.BBoxCache(Usd.TimeCode.Default(), [UsdGeom.Tokens.default_]).ComputeWorldBound(prim)
-        r = box.ComputeAlignedRange()
-        if r.IsEmpty():
-            raise InputError(self.root, f"--target {path}: the prim has no extent to look at")
-        return (np.array(r.GetMin(), np.float64) + np.array(r.GetMax(), np.float64)) * 0.5
-
-    def close_up(self, azimuth: float = 35.0, elevation: float = 15.0, tiles: float = 3.0) -> Camera:
-        """A close-up where about `tiles` fur tiles fill the frame: looking from the default
-        camera's direction at the surface point nearest that camera (so it faces the view)."""
-        far = self.default_camera(azimuth, elevation)
-        best, best_d, tile = None, np.inf, np.inf
-        for p in self.index.prims.values():
-            w = p.points @ p.transform[:3, :3].T + p.transform[:3, 3]
-            d = np.linalg.norm(w - far.eye, axis=1)
-            i = int(np.argmin(d))
-            if d[i] < best_d:
-                best, best_d = w[i], d[i]
-            scale = float(np.linalg.norm(p.transform[:3, :3], axis=0).max())
-            tile = min(tile, scale / max(p.params.tiling, 1e-12) if p.topo["has_fur_st"] else np.inf)
-        if not np.isfinite(tile):       # v1: a tile per 1/tiling of st; its world size from the asset's record
-            tile = self.tile_size()
-        lo, hi = self.bounds()
-        framing = np.linalg.norm(far.eye - far.target)
-        want = tiles * tile / (2 * np.tan(np.radians(far.fov_y) / 2))
-        return frame_bounds(lo, hi, self.up_axis, azimuth, elevation, fov_y=far.fov_y,
-                            distance=float(np.clip(want / max(framing, 1e-12), 1e-4, 1.0)), target=best)
-
-    def tile_size(self) -> float:
-        """The fur tile's world size the asset records (furpipe convert), else 1/20 of the bounds."""
-        import json
-        data = json.loads(self.stage.GetRootLayer().customLayerData.get("furpipe", "{}") or "{}")
-        lo, hi = self.bounds(with_fur=False)
-        return float(data.get("tile_size") or np.linalg.norm(hi - lo) / 20)
 
     def framebuffer(self, size):
         """The float RGBA + depth framebuffer of this size (made once, kept for reuse)."""
@@ -189,10 +121,6 @@ class Renderer:
             out[row[seen], col[seen]] = colour
         return out
 
-    def set_time(self, time_code: float) -> None:
-        """Move the stage's time: animated points, tweened normals and motion follow."""
-        self.scene.set_time(time_code)
-
     def gl_error(self) -> str:
         return self.ctx.error
 
@@ -202,8 +130,9 @@ class Renderer:
         self.delegate.release()
 
 
-def display_transform(img: np.ndarray, working: str = "ACEScg") -> np.ndarray:
-    """Scene-linear RGB to sRGB display values in [0, 1] with OCIO's default sRGB view."""
+def display_processor(working: str = "ACEScg"):
+    """OCIO's CPU processor from the working space to the default sRGB view (the preview's
+    display; the browser viewer bakes it into a 3D LUT)."""
     import PyOpenColorIO as OCIO
 
     from ..colour import config, resolve_space
@@ -211,10 +140,15 @@ def display_transform(img: np.ndarray, working: str = "ACEScg") -> np.ndarray:
     display = "sRGB - Display" if "sRGB - Display" in cfg.getDisplays() else cfg.getDefaultDisplay()
     t = OCIO.DisplayViewTransform(src=resolve_space(cfg, working), display=display,
                                   view=cfg.getDefaultView(display))
-    proc = cfg.getProcessor(t).getDefaultCPUProcessor()
+    return cfg.getProcessor(t).getDefaultCPUProcessor()
+
+
+def display_transform(img: np.ndarray, working: str = "ACEScg") -> np.ndarray:
+    """Scene-linear RGB to sRGB display values in [0, 1] with OCIO's default sRGB view."""
+    import PyOpenColorIO as OCIO
     rgb = np.ascontiguousarray(np.nan_to_num(img[..., :3], nan=0.0, posinf=0.0, neginf=0.0), np.float32).copy()
     flat = rgb.reshape(-1, 3)
-    proc.apply(OCIO.PackedImageDesc(flat, flat.shape[0], 1, 3))
+    display_processor(working).apply(OCIO.PackedImageDesc(flat, flat.shape[0], 1, 3))
     return np.clip(rgb, 0.0, 1.0)
 
 

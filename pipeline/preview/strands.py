@@ -14,6 +14,7 @@ import numpy as np
 
 from ..furtex.hairs import Hairs, centre_and_tangent, wrap_delta
 from ..topology import st_gradients
+from .gl import depth_writes
 
 
 @dataclass(frozen=True)
@@ -240,7 +241,7 @@ class StrandRenderer:
         ctx = r.ctx
         ctx.enable(ctx.DEPTH_TEST)
         ctx.disable(ctx.CULL_FACE)
-        ctx.depth_mask = True
+        depth_writes(ctx, True)
         w, h = big
         vp = camera.projection(w / h) @ camera.view_rotation()
         px = 2 * np.tan(np.radians(camera.fov_y) / 2) / h          # view-plane size of a pixel at distance 1
