@@ -478,13 +478,24 @@ def view(asset: Path = typer.Argument(..., help="asset root layer, usdz or folde
          elevation: float = typer.Option(15.0, help="initial camera elevation, degrees"),
          distance: float = typer.Option(1.0, help="initial distance, a multiple of the framing distance"),
          target: Optional[str] = typer.Option(None, help="point looked at: 'x y z' (world), or a prim path"),
-         fov: float = typer.Option(30.0, help="vertical field of view, degrees")):
-    """Open a window: drag to orbit, scroll to zoom; Up/Down fur length, +/- shells, L level of detail, F fins, Esc quits."""
+         fov: float = typer.Option(30.0, help="vertical field of view, degrees"),
+         web: Optional[Path] = typer.Option(None, "--web", help="write a browser viewer (WebGL2) into this folder "
+                                            "instead of opening a window: DIR/index.html, offline")):
+    """Open a window: drag to orbit, scroll to zoom; Up/Down fur length, +/- shells, L level of detail, F fins, Esc quits.
+    With --web DIR, write the same view as a page that opens in any browser."""
+    camera = lambda r: _view_options(r, azimuth, elevation, distance, target, fov)  # noqa: E731
     try:
-        from .preview.window import run_window
-        run_window(asset, _size(size), camera=lambda r: _view_options(r, azimuth, elevation, distance, target, fov))
+        if web is not None:
+            from .preview.web import write_web_viewer
+            page = write_web_viewer(asset, web, camera=camera)
+        else:
+            from .preview.window import run_window
+            run_window(asset, _size(size), camera=camera)
+            return
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
+    size_mb = sum(f.stat().st_size for f in page.parent.iterdir() if f.name in ("index.html", "viewer.js", "asset.js")) / 1e6
+    out.print(f"wrote {escape(str(page))} ({size_mb:.1f} MB, offline: open it in a browser)", highlight=False, soft_wrap=True)
 
 
 @app.command()

@@ -90,7 +90,7 @@ def test_cycle_finder_finds_a_planted_cycle():
 
 def test_no_import_cycle_in_the_package():
     g = import_graph()
-    assert "furpipe.asset" in g["furpipe.preview.render"]          # the graph sees real imports
+    assert "furpipe.asset" in g["furpipe.preview.sceneview"]          # the graph sees real imports
     assert cycles(g) == []
 
 

@@ -1,0 +1,267 @@
+"""The browser viewer: an asset packed for WebGL2 (`furpipe view ASSET --web DIR`).
+
+DIR gets `index.html` (the page), `viewer.js` (the renderer, shipped as it is) and `asset.js`
+(this asset: the same vertex arrays the moderngl delegate uploads, recorded by a render
+delegate of the same render index, the programs compiled from the same shader bodies for the
+es300 target, 8-bit textures, the display view baked into a 3D LUT). It opens from file:// with
+no network request: data loaded as a <script>, inflated in the page (DecompressionStream).
+"""
+from __future__ import annotations
+
+import base64
+import gzip
+import json
+from dataclasses import asdict, dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ..fsutil import check_output_dir, staged_dir
+from .gl import ATTRIBUTES, INDEX_BUFFER, LIGHTING, PER_POINT, SAMPLERS, ModernGLRenderDelegate, RenderOptions
+from .index import FurMeshPrim
+from .programs import program_sources
+from .render import BACKGROUND, display_processor
+from .sceneview import SceneView
+
+PROGRAMS = ("skin", "shell", "fin", "display")
+FILES = ("index.html", "viewer.js", "asset.js")
+
+
+@dataclass(frozen=True)
+class WebParams:
+    lut_size: int = 33                 # display LUT edge: mean 0.26/255, max 1.3/255 from OCIO on spot's preview
+    lut_log2: tuple = (-10.0, 6.0)     # its shaper: scene-linear 2^-10 .. 64 on a log2 axis
+    animation_bytes: int = 48 << 20    # time samples carried, at most (raw; frames evenly thinned to fit)
+    max_frames: int = 240
+
+
+class WebPrim(FurMeshPrim):
+    """Records what the render index hands a render delegate, as arrays."""
+
+    def __init__(self, path):
+        super().__init__(path)
+        self.arrays: dict[str, np.ndarray] = {}
+        self.textures = None
+
+    def _keep(self, **arrays):
+        self.arrays.update({k: np.ascontiguousarray(v) for k, v in arrays.items()})
+
+    def upload_topology(self, st, fur_st, jacobian, tris):
+        self._keep(st=st, fur_st=fur_st, jacobian=jacobian, index=tris.astype(np.uint32))
+
+    def upload_points(self, positions, normals, tangents, per_point):
+        self._keep(position=positions, normal=normals, tangent=tangents,
+                   **{k: per_point[k].astype(np.float32) for k in PER_POINT})
+
+    def upload_fins(self, static):
+        self._keep(fin_fin_uv=static["fin_uv"], fin_albedo_st=static["albedo_st"], fin_dudv=static["dudv"],
+                   fin_index=static["index"].astype(np.uint32))
+
+    def upload_fin_points(self, arrays):
+        self._keep(**{"fin_" + k: arrays[k].astype(np.float32)
+                      for k in ("position", "normal", "edge_normal", "edge_dir", *PER_POINT)})
+
+    def upload_textures(self, textures):
+        self.textures = textures
+
+    def set_params(self, params):
+        pass                          # read from self.params when packing
+
+    def set_transform(self, m):
+        pass                          # read from self.transform when packing
+
+
+class WebDelegate:
+    def __init__(self):
+        self.prims: list[WebPrim] = []
+
+    def create_rprim(self, path):
+        p = WebPrim(path)
+        self.prims.append(p)
+        return p
+
+    def commit_resources(self):
+        pass
+
+
+# -- packing -------------------------------------------------------------------------------
+def unorm8(x: np.ndarray) -> np.ndarray:
+    return np.clip(np.round(np.nan_to_num(x) * 255.0), 0, 255).astype(np.uint8)
+
+
+def srgb_encode(x: np.ndarray) -> np.ndarray:
+    """The sRGB transfer curve: texture storage only (the GPU decodes SRGB8_ALPHA8 on sampling)."""
+    x = np.clip(np.nan_to_num(x), 0.0, 1.0)
+    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
+
+
+def pack_textures(t: dict) -> tuple[dict, float]:
+    """8-bit textures in GL row order (row 0 = t 0) and the colour-sourcing offsets' range.
+
+    Returns ({name: (..., 4) uint8}, src_range): albedo sRGB-encoded rgb with linear density;
+    dir and offsets signed (x * 0.5 + 0.5, offsets over +-src_range), as target_es300.glsl decodes.
+    """
+    sh = np.asarray(t["shells"], np.float32)[:, ::-1]
+    fn = np.asarray(t["fins"], np.float32)[::-1]
+    src_range = float(max(np.abs(np.nan_to_num(sh[..., 4:6])).max(initial=0.0),
+                          np.abs(np.nan_to_num(fn[..., 4])).max(initial=0.0), 1e-6))
+    signed = lambda x: unorm8(x * 0.5 + 0.5)  # noqa: E731
+    alb = np.asarray(t["albedo"], np.float32)[::-1]
+    out = {
+        "albedo": np.concatenate([unorm8(srgb_encode(alb[..., :3])), unorm8(alb[..., 3:4])], -1),
+        "shell_a": np.concatenate([signed(sh[..., 0:3]), unorm8(sh[..., 3:4])], -1),
+        "shell_b": np.concatenate([signed(sh[..., 4:6] / src_range), unorm8(sh[..., 6:8])], -1),
+        "fin_a": np.concatenate([signed(fn[..., 0:3]), unorm8(fn[..., 3:4])], -1),
+        "fin_b": np.concatenate([signed(fn[..., 4:5] / src_range), unorm8(fn[..., 5:7]),
+                                 np.zeros_like(fn[..., :1], np.uint8)], -1),
+    }
+    return out, src_range
+
+
+def display_lut(params: WebParams = WebParams()) -> np.ndarray:
+    """(n, n, n, 3) float16, [b][g][r] (a 3D texture's order): the preview's OCIO display view
+    at the log2 shaper's grid."""
+    import PyOpenColorIO as OCIO
+    n, (lo, hi) = params.lut_size, params.lut_log2
+    x = (2.0 ** (lo + np.linspace(0.0, 1.0, n) * (hi - lo)) - 2.0 ** lo).astype(np.float32)
+    b, g, r = np.meshgrid(x, x, x, indexing="ij")
+    rgb = np.ascontiguousarray(np.stack([r, g, b], -1).reshape(-1, 3))
+    display_processor().apply(OCIO.PackedImageDesc(rgb, rgb.shape[0], 1, 3))
+    return np.clip(rgb, 0.0, 1.0).reshape(n, n, n, 3).astype(np.float16)
+
+
+class Blob:
+    """Arrays laid end to end (4-byte aligned) in one byte string; `meta` says where each is."""
+
+    def __init__(self):
+        self.parts, self.size, self.meta = [], 0, {}
+
+    def add(self, name: str, a: np.ndarray) -> str:
+        a = np.ascontiguousarray(a)
+        kind = {"float32": "f4", "uint32": "u4", "uint8": "u1", "float16": "f2"}[a.dtype.name]
+        self.meta[name] = {"offset": self.size, "bytes": a.nbytes, "type": kind, "shape": list(a.shape)}
+        pad = (-a.nbytes) % 4
+        self.parts += [a.tobytes(), b"\0" * pad]
+        self.size += a.nbytes + pad
+        return name
+
+    def gzip_base64(self) -> str:
+        return base64.b64encode(gzip.compress(b"".join(self.parts), 9, mtime=0)).decode("ascii")
+
+
+def _camera(cam) -> dict:
+    return {"eye": cam.eye.tolist(), "target": cam.target.tolist(), "up": np.asarray(cam.up, float).tolist(),
+            "fov_y": float(cam.fov_y), "near": float(cam.near), "far": float(cam.far)}
+
+
+def _animation(view: SceneView, prims: list[WebPrim], blob: Blob, params: WebParams) -> dict | None:
+    """The buffers that change over the stage's time codes, per frame, within the byte budget."""
+    start, end, tps = view.scene.time_range()
+    if not end > start:
+        return None
+    first = {p.path: dict(p.arrays) for p in prims}
+    probe = np.linspace(start, end, min(params.max_frames, int(end - start) + 1))
+    view.set_time(float(probe[min(1, len(probe) - 1)]))
+    view.index.sync()
+    moving = {p.path: [k for k, a in p.arrays.items() if k not in ("index", "fin_index")
+                       and not np.array_equal(a, first[p.path][k])] for p in prims}
+    per_frame = sum(p.arrays[k].nbytes for p in prims for k in moving[p.path])
+    if per_frame == 0:
+        return None
+    n = int(np.clip(params.animation_bytes // per_frame, 2, len(probe)))
+    codes = np.linspace(start, end, n)
+    frames = []
+    for i, tc in enumerate(codes):
+        view.set_time(float(tc))
+        view.index.sync()
+        frames.append({"time_code": float(tc), "prims": [
+            {"buffers": {k: blob.add(f"{j}/{k}@{i}", p.arrays[k]) for k in moving[p.path]},
+             "motion": _motion(p)} for j, p in enumerate(prims)]})
+    return {"start": float(start), "end": float(end), "tps": float(tps), "frames": frames,
+            "of": int(end - start) + 1}
+
+
+def _motion(p) -> dict:
+    m = ModernGLRenderDelegate.motion_uniforms(p, 0.0)
+    m.pop("u_time")
+    return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in m.items()}
+
+
+def pack(view: SceneView, camera, params: WebParams = WebParams()) -> tuple[dict, str]:
+    """(meta, data): what the page needs, meta as JSON-able dict, the arrays as gzip + base64."""
+    blob = Blob()
+    prims = view.delegate.prims
+    out = []
+    for j, p in enumerate(prims):
+        tex, src_range = pack_textures(p.textures)
+        q = p.params
+        out.append({
+            "path": p.path,
+            "buffers": {k: blob.add(f"{j}/{k}", a) for k, a in p.arrays.items()},
+            "textures": {k: blob.add(f"{j}/tex/{k}", a) for k, a in tex.items()},
+            "src_range": src_range,
+            "transform": p.transform.tolist(),
+            "centre": np.asarray(p.centre, float).tolist(),
+            "wind_scale": float(p.wind_scale),
+            "layers": int(p.textures["shells"].shape[0]),
+            "fur": {"length": float(q.length), "shell_count": int(q.shell_count), "tiling": float(q.tiling),
+                    "density": float(q.density), "specular_exponent": float(q.specular_exponent),
+                    "hair_radius": float(q.hair_radius)},
+            "motion": _motion(p),
+            "counts": {"index": int(p.arrays["index"].size), "fin_index": int(p.arrays.get("fin_index", np.zeros(0)).size)},
+        })
+    opts = RenderOptions()
+    meta = {
+        "format": "furpipe-web 1",
+        "asset": str(view.root),
+        "programs": {name: dict(zip(("vertex", "fragment"), program_sources(f"{name}.glsl", "es300")))
+                     for name in PROGRAMS},
+        "attributes": {k: [list(a) for a in v] for k, v in ATTRIBUTES.items()},
+        "index_buffer": INDEX_BUFFER,
+        "samplers": {k: [n, int(u)] for k, (n, u) in SAMPLERS.items()},
+        "options": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(opts).items()},
+        "lighting": {k: list(v) for k, v in asdict(LIGHTING).items()},
+        "background": list(BACKGROUND),
+        "lut": {"size": params.lut_size, "log2": list(params.lut_log2), "data": blob.add("lut", display_lut(params))},
+        "camera": _camera(camera),
+        "time": float(view.scene.time_seconds()),
+        "prims": out,
+    }
+    meta["animation"] = _animation(view, prims, blob, params)
+    meta["blob"] = blob.meta
+    return meta, blob.gzip_base64()
+
+
+def viewer_file(name: str) -> str:
+    return resources.files("furpipe.preview").joinpath("webview", name).read_text()
+
+
+def write_web_viewer(asset, out_dir: Path, camera=None, params: WebParams = WebParams()) -> Path:
+    """Write the viewer of `asset` into out_dir (other files there are kept); returns index.html.
+
+    camera : a callable SceneView -> Camera for the first frame (default: the preview's default view).
+    """
+    out_dir = check_output_dir(Path(out_dir))
+    view = SceneView(asset, WebDelegate)
+    cam = camera(view) if camera else view.default_camera()
+    meta, data = pack(view, cam, params)
+    title = Path(str(view.root)).stem
+    html = viewer_file("index.html").replace("{{title}}", _html_escape(title))
+    script = ("// furpipe web viewer data: " + _js_comment(str(view.root)) + "\n"
+              "window.FURPIPE_ASSET = " + json.dumps(meta, separators=(",", ":")) + ";\n"
+              "window.FURPIPE_DATA = \"" + data + "\";\n")
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    with staged_dir(out_dir) as tmp:
+        (tmp / "index.html").write_text(html)
+        (tmp / "viewer.js").write_text(viewer_file("viewer.js"))
+        (tmp / "asset.js").write_text(script)
+    return out_dir / "index.html"
+
+
+def _html_escape(s: str) -> str:
+    return s.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;")
+
+
+def _js_comment(s: str) -> str:
+    return s.replace("\n", " ").replace("*/", "* /")

@@ -1,0 +1,493 @@
+// furpipe's browser viewer: draws a fur asset with WebGL2 the way the moderngl delegate does
+// (furpipe/preview/gl.py): the bald skin, then every shell in one instanced draw (layer =
+// gl_InstanceID, fur length a uniform), then the fins, blended premultiplied with depth writes
+// off, into a half-float frame; then the preview's OCIO display view (a baked 3D LUT).
+// The programs, vertex attribute table, options and lights all come from asset.js, written by
+// furpipe from the same shader bodies and tables the desktop renderer uses.
+"use strict";
+(function () {
+  const A = window.FURPIPE_ASSET;
+  const viewer = window.furpipeViewer = { framesDrawn: 0, ready: false, error: null };
+  const canvas = document.getElementById("view");
+  const $ = (id) => document.getElementById(id);
+
+  function fail(msg) {
+    viewer.error = String(msg);
+    const e = $("error");
+    e.textContent = "furpipe viewer: " + msg;
+    e.style.display = "block";
+  }
+
+  // -- small vector and matrix helpers (float64, column vectors, matrices row-major arrays) --
+  const sub = (a, b) => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+  const add = (a, b) => [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
+  const mul = (a, s) => [a[0] * s, a[1] * s, a[2] * s];
+  const dot = (a, b) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+  const cross = (a, b) => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+  const norm = (a) => Math.sqrt(dot(a, a));
+  const unit = (a) => { const n = norm(a); return n > 1e-300 ? mul(a, 1 / n) : a; };
+
+  // The camera of furpipe/preview/camera.py: basis, view rotation, projection, orbit, dolly.
+  function basis(c) {
+    const f = unit(sub(c.target, c.eye));
+    let r = unit(cross(f, c.up));
+    if (norm(r) < 1e-12) r = unit(cross(f, [1, 0, 0]));
+    return [r, cross(r, f), f];
+  }
+  function viewProj(c, aspect) {
+    const [r, u, f] = basis(c);
+    const t = 1 / Math.tan(c.fov_y * Math.PI / 360), n = c.near, fa = c.far;
+    const P = [t / aspect, 0, 0, 0, 0, t, 0, 0, 0, 0, (fa + n) / (n - fa), 2 * fa * n / (n - fa), 0, 0, -1, 0];
+    const V = [...r, 0, ...u, 0, -f[0], -f[1], -f[2], 0, 0, 0, 0, 1];
+    return matmul(P, V);
+  }
+  function matmul(a, b) {
+    const o = new Array(16).fill(0);
+    for (let i = 0; i < 4; i++) for (let j = 0; j < 4; j++) for (let k = 0; k < 4; k++) o[4 * i + j] += a[4 * i + k] * b[4 * k + j];
+    return o;
+  }
+  const transpose = (m) => [0, 4, 8, 12, 1, 5, 9, 13, 2, 6, 10, 14, 3, 7, 11, 15].map((i) => m[i]);
+  function rotate(v, axis, a) {   // Rodrigues, axis unit
+    return add(add(mul(v, Math.cos(a)), mul(cross(axis, v), Math.sin(a))), mul(axis, dot(axis, v) * (1 - Math.cos(a))));
+  }
+  function orbit(c, dAz, dEl) {
+    let off = sub(c.eye, c.target);
+    const up = unit(c.up);
+    off = rotate(off, up, dAz * Math.PI / 180);
+    const r = unit(cross(off, up));
+    const moved = rotate(off, r, dEl * Math.PI / 180);
+    if (Math.abs(dot(unit(moved), up)) < 0.995) off = moved;      // stop short of the poles
+    return { ...c, eye: add(c.target, off) };
+  }
+  const dolly = (c, k) => ({ ...c, eye: add(c.target, mul(sub(c.eye, c.target), k)) });
+  function pan(c, dx, dy, height) {
+    const [r, u] = basis(c);
+    const s = 2 * norm(sub(c.eye, c.target)) * Math.tan(c.fov_y * Math.PI / 360) / Math.max(height, 1);
+    const d = add(mul(r, -dx * s), mul(u, dy * s));
+    return { ...c, eye: add(c.eye, d), target: add(c.target, d) };
+  }
+
+  // -- data -----------------------------------------------------------------------------------
+  async function inflate(b64) {
+    const bin = atob(b64);
+    const bytes = new Uint8Array(bin.length);
+    for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
+    const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("gzip"));
+    return new Uint8Array(await new Response(stream).arrayBuffer());
+  }
+  const TYPES = { f4: Float32Array, u4: Uint32Array, u1: Uint8Array, f2: Uint16Array };
+  function array(data, name) {
+    const m = A.blob[name];
+    return new TYPES[m.type](data.buffer, data.byteOffset + m.offset, m.bytes / TYPES[m.type].BYTES_PER_ELEMENT);
+  }
+
+  // -- GL -------------------------------------------------------------------------------------
+  let gl, progs = {}, prims = [], frame = null, lutTex = null, floatFrame = false;
+
+  function compile(name, src) {
+    const make = (type, text) => {
+      const s = gl.createShader(type);
+      gl.shaderSource(s, text);
+      gl.compileShader(s);
+      if (!gl.getShaderParameter(s, gl.COMPILE_STATUS)) throw new Error(name + " shader: " + gl.getShaderInfoLog(s));
+      return s;
+    };
+    const p = gl.createProgram();
+    gl.attachShader(p, make(gl.VERTEX_SHADER, src.vertex));
+    gl.attachShader(p, make(gl.FRAGMENT_SHADER, src.fragment));
+    gl.linkProgram(p);
+    if (!gl.getProgramParameter(p, gl.LINK_STATUS)) throw new Error(name + " program: " + gl.getProgramInfoLog(p));
+    const uniforms = {};
+    for (let i = 0; i < gl.getProgramParameter(p, gl.ACTIVE_UNIFORMS); i++) {
+      const u = gl.getActiveUniform(p, i);
+      uniforms[u.name] = { loc: gl.getUniformLocation(p, u.name), type: u.type };
+    }
+    return { p, uniforms };
+  }
+
+  // Set the uniforms a program declares (others are skipped: the compiler drops unused ones).
+  function setUniforms(prog, values) {
+    for (const [name, v] of Object.entries(values)) {
+      const u = prog.uniforms[name];
+      if (!u) continue;
+      switch (u.type) {
+        case gl.FLOAT: gl.uniform1f(u.loc, v); break;
+        case gl.FLOAT_VEC2: gl.uniform2fv(u.loc, v); break;
+        case gl.FLOAT_VEC3: gl.uniform3fv(u.loc, v); break;
+        case gl.FLOAT_VEC4: gl.uniform4fv(u.loc, v); break;
+        case gl.FLOAT_MAT4: gl.uniformMatrix4fv(u.loc, false, v); break;   // v: column-major
+        default: gl.uniform1i(u.loc, v);                                  // int, samplers
+      }
+    }
+  }
+
+  function texture(kind, pixels, shape, opts) {
+    const t = gl.createTexture();
+    gl.bindTexture(kind, t);
+    gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
+    if (kind === gl.TEXTURE_2D_ARRAY) {
+      const [L, H, W] = shape;
+      gl.texImage3D(kind, 0, opts.internal, W, H, L, 0, opts.format, opts.type, pixels);
+    } else if (kind === gl.TEXTURE_3D) {
+      const [D, H, W] = shape;
+      gl.texImage3D(kind, 0, opts.internal, W, H, D, 0, opts.format, opts.type, pixels);
+    } else {
+      gl.texImage2D(kind, 0, opts.internal, shape[1], shape[0], 0, opts.format, opts.type, pixels);
+    }
+    const wrap = (r) => (r ? gl.REPEAT : gl.CLAMP_TO_EDGE);
+    gl.texParameteri(kind, gl.TEXTURE_WRAP_S, wrap(opts.repeat[0]));
+    gl.texParameteri(kind, gl.TEXTURE_WRAP_T, wrap(opts.repeat[1]));
+    gl.texParameteri(kind, gl.TEXTURE_WRAP_R, gl.CLAMP_TO_EDGE);
+    gl.texParameteri(kind, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
+    if (opts.mip) {
+      gl.generateMipmap(kind);
+      gl.texParameteri(kind, gl.TEXTURE_MIN_FILTER, gl.LINEAR_MIPMAP_LINEAR);
+    } else {
+      gl.texParameteri(kind, gl.TEXTURE_MIN_FILTER, gl.LINEAR);
+    }
+    return t;
+  }
+
+  function buildPrim(data, m) {
+    const p = { meta: m, buf: {}, tex: {}, vao: {}, motion: m.motion };
+    for (const [k, name] of Object.entries(m.buffers)) {
+      const isIndex = k === "index" || k === "fin_index";
+      const target = isIndex ? gl.ELEMENT_ARRAY_BUFFER : gl.ARRAY_BUFFER;
+      const b = gl.createBuffer();
+      gl.bindBuffer(target, b);
+      gl.bufferData(target, array(data, name), gl.DYNAMIC_DRAW);
+      p.buf[k] = b;
+    }
+    const rgba8 = { internal: gl.RGBA8, format: gl.RGBA, type: gl.UNSIGNED_BYTE, mip: true };
+    const shp = (k) => A.blob[m.textures[k]].shape;
+    p.tex.albedo = texture(gl.TEXTURE_2D, array(data, m.textures.albedo), shp("albedo"),
+      { ...rgba8, internal: gl.SRGB8_ALPHA8, repeat: [false, false] });
+    for (const k of ["shell_a", "shell_b"])
+      p.tex[k] = texture(gl.TEXTURE_2D_ARRAY, array(data, m.textures[k]), shp(k), { ...rgba8, repeat: [true, true] });
+    for (const k of ["fin_a", "fin_b"])
+      p.tex[k] = texture(gl.TEXTURE_2D, array(data, m.textures[k]), shp(k), { ...rgba8, repeat: [true, false] });
+    for (const [name, attrs] of Object.entries(A.attributes)) {
+      const index = A.index_buffer[name];
+      if (!p.buf[index] || !m.counts[index]) continue;
+      const prog = progs[name], vao = gl.createVertexArray();
+      gl.bindVertexArray(vao);
+      for (const [key, fmt, attr] of attrs) {
+        const loc = gl.getAttribLocation(prog.p, attr);
+        if (loc < 0 || !p.buf[key]) continue;          // unused by this program
+        gl.bindBuffer(gl.ARRAY_BUFFER, p.buf[key]);
+        gl.enableVertexAttribArray(loc);
+        gl.vertexAttribPointer(loc, parseInt(fmt, 10), gl.FLOAT, false, 0, 0);
+      }
+      gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, p.buf[index]);
+      gl.bindVertexArray(null);
+      p.vao[name] = vao;
+    }
+    return p;
+  }
+
+  function bind(prog, p, ...keys) {
+    for (const k of keys) {
+      const [name, unit] = A.samplers[k];
+      gl.activeTexture(gl.TEXTURE0 + unit);
+      gl.bindTexture(k.startsWith("shell") ? gl.TEXTURE_2D_ARRAY : gl.TEXTURE_2D, p.tex[k]);
+      setUniforms(prog, { [name]: unit });
+    }
+  }
+
+  function makeFrame(w, h) {
+    if (frame && frame.w === w && frame.h === h) return frame;
+    if (frame) { gl.deleteTexture(frame.color); gl.deleteRenderbuffer(frame.depth); gl.deleteFramebuffer(frame.fbo); }
+    const color = gl.createTexture();
+    gl.bindTexture(gl.TEXTURE_2D, color);
+    // half-float where the browser can render to it; else 8-bit sRGB (blending stays linear)
+    gl.texStorage2D(gl.TEXTURE_2D, 1, floatFrame ? gl.RGBA16F : gl.SRGB8_ALPHA8, w, h);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.NEAREST);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
+    const depth = gl.createRenderbuffer();
+    gl.bindRenderbuffer(gl.RENDERBUFFER, depth);
+    gl.renderbufferStorage(gl.RENDERBUFFER, gl.DEPTH_COMPONENT24, w, h);
+    const fbo = gl.createFramebuffer();
+    gl.bindFramebuffer(gl.FRAMEBUFFER, fbo);
+    gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, color, 0);
+    gl.framebufferRenderbuffer(gl.FRAMEBUFFER, gl.DEPTH_ATTACHMENT, gl.RENDERBUFFER, depth);
+    frame = { w, h, color, depth, fbo };
+    return frame;
+  }
+
+  // -- what one frame draws: the passes of ModernGLRenderDelegate.render ------------------------
+  const state = {
+    camera: { ...A.camera }, opts: { ...A.options, shells: null, fur_length: null },
+    lengthScale: 1, time: A.time, playing: false, frameIndex: -1, dirty: true,
+  };
+  viewer.state = state;
+
+  function lights(cam) {
+    const [r, u, f] = basis(cam), L = A.lighting;
+    const world = (d) => unit(add(add(mul(r, d[0]), mul(u, d[1])), mul(f, -d[2])));
+    return { u_key_dir: world(L.key_dir), u_key_color: L.key_color, u_fill_dir: world(L.fill_dir),
+             u_fill_color: L.fill_color, u_ambient: L.ambient };
+  }
+  function modelMatrix(p, eye) {           // camera-relative, column-major (float64 here, like gl.py)
+    const t = p.meta.transform.map((row) => row.slice());
+    for (let i = 0; i < 3; i++) t[i][3] -= eye[i];
+    return transpose(t.flat());
+  }
+  function furLength(p, opts) { return opts.fur_length !== null ? opts.fur_length : p.meta.fur.length * state.lengthScale; }
+  function projectedFurPixels(p, cam, size, opts) {
+    const T = p.meta.transform, c = p.meta.centre;
+    const centre = [0, 1, 2].map((i) => T[i][0] * c[0] + T[i][1] * c[1] + T[i][2] * c[2] + T[i][3]);
+    const dist = Math.max(norm(sub(centre, cam.eye)), 1e-9);
+    const px = Math.abs(furLength(p, opts)) / (2 * dist * Math.tan(cam.fov_y * Math.PI / 360)) * size[1];
+    return Number.isFinite(px) ? px : 0;
+  }
+  function shellsFor(p, cam, size, opts) {
+    const full = Math.min(p.meta.fur.shell_count, p.meta.layers);
+    const clip = (x, lo, hi) => Math.min(Math.max(x, lo), hi);
+    if (opts.shells !== null) return clip(opts.shells, 1, full);
+    if (!opts.lod) return full;
+    const n = Math.ceil(projectedFurPixels(p, cam, size, opts) / Math.max(opts.lod_pixels_per_shell, 1e-6));
+    return clip(n, Math.min(Math.max(opts.lod_min_shells, 1), full), full);
+  }
+  function slabRatio(p, n, opts) {
+    const length = furLength(p, opts), r = p.meta.fur.hair_radius;
+    if (!(r > 0 && Number.isFinite(length) && length > 0)) return 0;
+    return Math.min(2 * length / Math.max(n, 1) / (Math.PI * r), 1e4);
+  }
+
+  // The uniforms of one frame, per program and prim (public: the tests compare them with gl.py's).
+  function uniforms(size) {
+    const cam = state.camera, opts = state.opts;
+    const common = { u_view_proj: transpose(viewProj(cam, size[0] / size[1])), u_eye: [0, 0, 0], ...lights(cam) };
+    return prims.map((p) => {
+      const fur = { ...common, ...p.motion, u_time: state.time,
+                    u_model: modelMatrix(p, cam.eye), u_fur_length: furLength(p, opts),
+                    u_density: p.meta.fur.density, u_spec_exp: p.meta.fur.specular_exponent,
+                    u_src_range: p.meta.src_range };
+      const n = shellsFor(p, cam, size, opts);
+      return {
+        skin: { ...common, u_model: fur.u_model, u_skin_darken: opts.skin_darken },
+        shell: { ...fur, u_shells: n, u_layers: p.meta.layers, u_tiling: p.meta.fur.tiling,
+                 u_slab: opts.oblique ? slabRatio(p, n, opts) : 0 },
+        fin: { ...fur, u_fade: opts.fin_fade },
+        fins_drawn: opts.fins && p.vao.fin && !(opts.lod && projectedFurPixels(p, cam, size, opts) < opts.lod_fin_pixels),
+      };
+    });
+  }
+  viewer.uniforms = () => uniforms([canvas.width, canvas.height]);
+
+  function draw() {
+    const w = canvas.width, h = canvas.height;
+    const f = makeFrame(w, h);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, f.fbo);
+    gl.viewport(0, 0, w, h);
+    gl.clearColor(0, 0, 0, 0);
+    gl.depthMask(true);
+    gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
+    const U = uniforms([w, h]);
+    skinPass(U);
+    if (state.opts.fur) {
+      gl.enable(gl.BLEND); gl.blendFunc(gl.ONE, gl.ONE_MINUS_SRC_ALPHA); gl.depthMask(false);   // premultiplied
+      shellPass(U);
+      finPass(U);
+      gl.depthMask(true); gl.disable(gl.BLEND);
+    }
+    gl.bindVertexArray(null);
+    displayPass(f);
+    viewer.framesDrawn++;
+  }
+
+  // The opaque bald skin, depth written: the fur is tested against it.
+  function skinPass(U) {
+    gl.enable(gl.DEPTH_TEST); gl.enable(gl.CULL_FACE); gl.disable(gl.BLEND);
+    gl.useProgram(progs.skin.p);
+    prims.forEach((p, i) => {
+      setUniforms(progs.skin, U[i].skin);
+      bind(progs.skin, p, "albedo");
+      gl.bindVertexArray(p.vao.skin);
+      gl.drawElements(gl.TRIANGLES, p.meta.counts.index, gl.UNSIGNED_INT, 0);
+    });
+  }
+
+  // All shells of each mesh in one instanced draw (gl_InstanceID = layer), back faces culled.
+  function shellPass(U) {
+    gl.enable(gl.CULL_FACE);
+    gl.useProgram(progs.shell.p);
+    prims.forEach((p, i) => {
+      setUniforms(progs.shell, U[i].shell);
+      bind(progs.shell, p, "albedo", "shell_a", "shell_b");
+      gl.bindVertexArray(p.vao.shell);
+      gl.drawElementsInstanced(gl.TRIANGLES, p.meta.counts.index, gl.UNSIGNED_INT, 0, U[i].shell.u_shells);
+    });
+  }
+
+  // Every fin, both sides: the fade hides those away from the silhouette (the desktop also
+  // culls them on the CPU first: the same picture, less work).
+  function finPass(U) {
+    gl.disable(gl.CULL_FACE);
+    gl.useProgram(progs.fin.p);
+    prims.forEach((p, i) => {
+      if (!U[i].fins_drawn) return;
+      setUniforms(progs.fin, U[i].fin);
+      bind(progs.fin, p, "albedo", "fin_a", "fin_b");
+      gl.bindVertexArray(p.vao.fin);
+      gl.drawElements(gl.TRIANGLES, p.meta.counts.fin_index, gl.UNSIGNED_INT, 0);
+    });
+  }
+
+  // The frame over the background, through OCIO's display view (the LUT), onto the canvas.
+  function displayPass(f) {
+    gl.disable(gl.DEPTH_TEST); gl.disable(gl.CULL_FACE);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+    gl.viewport(0, 0, f.w, f.h);
+    gl.useProgram(progs.display.p);
+    gl.activeTexture(gl.TEXTURE0); gl.bindTexture(gl.TEXTURE_2D, f.color);
+    gl.activeTexture(gl.TEXTURE1); gl.bindTexture(gl.TEXTURE_3D, lutTex);
+    setUniforms(progs.display, { u_frame: 0, u_lut: 1, u_background: A.background, u_shaper: A.lut.log2,
+                                 u_lut_size: A.lut.size });
+    gl.drawArrays(gl.TRIANGLES, 0, 3);
+  }
+
+  // Time: wind gusts follow u_time; animated time samples switch the buffers that move.
+  function setFrame(data, seconds) {
+    const an = A.animation;
+    if (!an) return;
+    const tc = an.start + ((seconds * an.tps - an.start) % (an.end - an.start) + (an.end - an.start)) % (an.end - an.start);
+    let k = 0;
+    for (let i = 0; i < an.frames.length; i++) if (Math.abs(an.frames[i].time_code - tc) < Math.abs(an.frames[k].time_code - tc)) k = i;
+    if (k === state.frameIndex) return;
+    state.frameIndex = k;
+    an.frames[k].prims.forEach((fp, j) => {
+      for (const [key, name] of Object.entries(fp.buffers)) {
+        gl.bindBuffer(gl.ARRAY_BUFFER, prims[j].buf[key]);
+        gl.bufferSubData(gl.ARRAY_BUFFER, 0, array(data, name));
+      }
+      prims[j].motion = fp.motion;
+    });
+  }
+
+  function resize() {
+    const dpr = window.devicePixelRatio || 1;
+    const w = Math.max(1, Math.round(canvas.clientWidth * dpr)), h = Math.max(1, Math.round(canvas.clientHeight * dpr));
+    if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; state.dirty = true; }
+  }
+
+  // Reads the displayed frame back: (H, W) RGBA, rows top first, as base64 (tests, screenshots).
+  viewer.capture = () => {
+    const w = canvas.width, h = canvas.height, px = new Uint8Array(w * h * 4);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    const rows = new Uint8Array(px.length);
+    for (let y = 0; y < h; y++) rows.set(px.subarray((h - 1 - y) * w * 4, (h - y) * w * 4), y * w * 4);
+    let s = "";
+    for (let i = 0; i < rows.length; i += 0x8000) s += String.fromCharCode.apply(null, rows.subarray(i, i + 0x8000));
+    return { width: w, height: h, rgba: btoa(s) };
+  };
+  // Draws n frames and waits for each (a 1-pixel read): ms per frame, for the bench.
+  viewer.benchmark = (n) => {
+    const px = new Uint8Array(4), times = [];
+    for (let i = 0; i < n; i++) {
+      const t0 = performance.now();
+      draw();
+      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+      times.push(performance.now() - t0);
+    }
+    times.sort((a, b) => a - b);
+    return { median_ms: times[Math.floor(times.length / 2)], min_ms: times[0], frames: n,
+             renderer: viewer.renderer, size: [canvas.width, canvas.height] };
+  };
+  // Changes what is drawn (the page's controls use it; tests too): fur, fins, lod, shells, fur_length.
+  viewer.set = (o) => {
+    for (const k of ["fur", "fins", "lod", "oblique"]) if (k in o) state.opts[k] = !!o[k];
+    if ("shells" in o) state.opts.shells = o.shells;
+    if ("fur_length" in o) state.opts.fur_length = o.fur_length;
+    if ("camera" in o) state.camera = { ...state.camera, ...o.camera };
+    state.dirty = true;
+  };
+
+  function controls(data) {
+    const p0 = prims[0].meta, maxLayers = Math.max(...prims.map((p) => Math.min(p.meta.fur.shell_count, p.meta.layers)));
+    const length = $("length"), shells = $("shells");
+    shells.max = maxLayers; shells.value = maxLayers;
+    const show = () => {
+      $("length_v").textContent = (p0.fur.length * state.lengthScale).toPrecision(3);
+      const n = state.opts.shells === null ? (state.opts.lod ? "LOD" : "all") : state.opts.shells;
+      $("shells_v").textContent = n;
+    };
+    length.oninput = () => { state.lengthScale = parseFloat(length.value); state.dirty = true; show(); };
+    shells.oninput = () => { state.opts.shells = parseInt(shells.value, 10); state.dirty = true; show(); };
+    $("fins").onchange = (e) => { state.opts.fins = e.target.checked; state.dirty = true; };
+    $("lod").onchange = (e) => { state.opts.lod = e.target.checked; if (e.target.checked) state.opts.shells = null; state.dirty = true; show(); };
+    $("play").onchange = (e) => { state.playing = e.target.checked; last = performance.now(); };
+    $("reset").onclick = () => { state.camera = { ...A.camera }; state.dirty = true; };
+    $("toggle").onclick = () => $("panel").classList.toggle("hidden");
+    show();
+    let drag = null;
+    canvas.addEventListener("contextmenu", (e) => e.preventDefault());
+    canvas.addEventListener("pointerdown", (e) => { drag = { x: e.clientX, y: e.clientY, pan: e.shiftKey || e.button === 2 }; canvas.setPointerCapture(e.pointerId); });
+    canvas.addEventListener("pointerup", () => { drag = null; });
+    canvas.addEventListener("pointermove", (e) => {
+      if (!drag) return;
+      const dx = e.clientX - drag.x, dy = e.clientY - drag.y;
+      drag.x = e.clientX; drag.y = e.clientY;
+      state.camera = drag.pan ? pan(state.camera, dx, dy, canvas.clientHeight) : orbit(state.camera, -dx * 0.4, -dy * 0.4);
+      state.dirty = true;
+    });
+    canvas.addEventListener("wheel", (e) => { e.preventDefault(); state.camera = dolly(state.camera, Math.exp(e.deltaY * 0.001)); state.dirty = true; }, { passive: false });
+    window.addEventListener("keydown", (e) => {
+      const key = e.key.toLowerCase();
+      if (key === "f") $("fins").click();
+      else if (key === "l") $("lod").click();
+      else if (key === " ") { e.preventDefault(); $("play").click(); }
+      else if (key === "r") $("reset").click();
+      else if (key === "h") $("toggle").click();
+    });
+    window.addEventListener("resize", () => { state.dirty = true; });
+  }
+
+  let last = performance.now(), shown = 0;
+  function loop(data) {
+    const tick = (now) => {
+      if (state.playing) {
+        state.time += (now - last) / 1000;
+        setFrame(data, state.time);
+        state.dirty = true;
+      }
+      last = now;
+      resize();
+      if (state.dirty) {
+        state.dirty = false;
+        const t0 = performance.now();
+        draw();
+        if (now - shown > 500) {
+          shown = now;
+          $("status").textContent = `${canvas.width}x${canvas.height}, ${(performance.now() - t0).toFixed(1)} ms to submit`;
+        }
+      }
+      requestAnimationFrame(tick);
+    };
+    requestAnimationFrame(tick);
+  }
+
+  async function start() {
+    if (!A || !window.FURPIPE_DATA) throw new Error("asset.js is missing or incomplete: write the viewer again with furpipe view ASSET --web DIR");
+    gl = canvas.getContext("webgl2", { antialias: false, alpha: false, depth: false, preserveDrawingBuffer: true });
+    if (!gl) throw new Error("this browser has no WebGL2");
+    const dbg = gl.getExtension("WEBGL_debug_renderer_info");
+    viewer.renderer = dbg ? gl.getParameter(dbg.UNMASKED_RENDERER_WEBGL) : gl.getParameter(gl.RENDERER);
+    floatFrame = !!gl.getExtension("EXT_color_buffer_float");
+    viewer.frameFormat = floatFrame ? "RGBA16F" : "SRGB8_ALPHA8";
+    const data = await inflate(window.FURPIPE_DATA);
+    for (const [name, src] of Object.entries(A.programs)) progs[name] = compile(name, src);
+    prims = A.prims.map((m) => buildPrim(data, m));
+    lutTex = texture(gl.TEXTURE_3D, array(data, A.lut.data), A.blob[A.lut.data].shape,
+      { internal: gl.RGB16F, format: gl.RGB, type: gl.HALF_FLOAT, mip: false, repeat: [false, false] });
+    controls(data);
+    resize();
+    draw();
+    const err = gl.getError();
+    if (err !== gl.NO_ERROR) throw new Error("WebGL error " + err);
+    viewer.ready = true;
+    loop(data);
+  }
+  start().catch((e) => { fail(e.message || e); console.error("furpipe viewer:", e); });
+})();

@@ -1,0 +1,184 @@
+"""The browser viewer (furpipe view ASSET --web DIR) in headless Chromium, WebGL2 on SwiftShader:
+offline, no console error, and its first frame is the preview's."""
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import shared
+
+pytest.importorskip("playwright.sync_api")
+from furpipe.preview import browser  # noqa: E402
+
+pytestmark = pytest.mark.skipif(browser.chromium() is None, reason="no chromium here (.ci/run installs it)")
+ROOT = Path(__file__).resolve().parents[1]
+SIZE = (320, 256)
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "furpipe", *map(str, args)], capture_output=True, text=True)
+
+
+def read_png(path: Path) -> np.ndarray:
+    import OpenImageIO as oiio
+    return oiio.ImageBuf(str(path)).get_pixels(oiio.UINT8)[..., :3]
+
+
+def silhouette(img: np.ndarray, background: np.ndarray) -> np.ndarray:
+    """Pixels that are not the background (by more than 4/255 in any channel)."""
+    return np.abs(img.astype(int) - background.astype(int)).max(-1) > 4
+
+
+def background_display() -> np.ndarray:
+    from furpipe.preview.render import BACKGROUND, display_transform
+    return (display_transform(np.array([[[*BACKGROUND, 0.0]]], np.float32))[0, 0] * 255 + 0.5).astype(np.uint8)
+
+
+@pytest.fixture(scope="module")
+def chrome():
+    with browser.launch() as b:
+        yield b
+
+
+@pytest.fixture(scope="module")
+def spot(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("web")
+    r = run("convert", ROOT / "samples" / "spot" / "spot_triangulated.obj", "-o", tmp, "--name", "spot")
+    assert r.returncode == 0, r.stderr
+    return tmp / "spot"
+
+
+def web_and_preview(asset: Path, tmp: Path, *view):
+    r = run("view", asset, "--web", tmp / "web", *view)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "index.html" in r.stdout
+    p = run("preview", asset, "-o", tmp / "preview.png", "--size", f"{SIZE[0]}x{SIZE[1]}", *view)
+    assert p.returncode == 0, p.stderr
+    return tmp / "web" / "index.html", read_png(tmp / "preview.png")
+
+
+def agreement(chrome, page_path: Path, ref: np.ndarray):
+    page = browser.Page(chrome, page_path, SIZE)
+    try:
+        assert page.errors == [] and page.remote == []
+        assert page.evaluate("furpipeViewer.framesDrawn") >= 1
+        img = page.capture()
+        bald = (page.set(fur=False), page.capture())[1]
+    finally:
+        page.close()
+    bg = background_display()
+    a, b = silhouette(img, bg), silhouette(ref, bg)
+    iou = (a & b).sum() / max((a | b).sum(), 1)
+    mad = np.abs(img.astype(int) - ref.astype(int)).mean()
+    return img, bald, iou, mad
+
+
+def test_first_frame_is_the_preview_on_the_sample(chrome, spot, tmp_path):
+    page, ref = web_and_preview(spot, tmp_path)
+    size = sum(f.stat().st_size for f in page.parent.iterdir())
+    assert size <= 15e6, f"spot's page is {size / 1e6:.1f} MB"
+    img, bald, iou, mad = agreement(chrome, page, ref)
+    assert img.shape == ref.shape
+    assert iou >= 0.9 and mad <= 10, (iou, mad)
+    # like the preview's own check: fur reaches beyond the bald skin's silhouette
+    bg = background_display()
+    beyond = silhouette(img, bg) & ~silhouette(bald, bg)
+    assert beyond.sum() > 0.02 * silhouette(bald, bg).sum()
+
+
+def test_first_frame_is_the_preview_on_an_unseen_mesh(chrome, tmp_path):
+    # capsule: a textured mesh no other render test draws; a view other than the default
+    r = run("convert", shared("capsule.obj"), "-o", tmp_path)
+    assert r.returncode == 0, r.stderr
+    page, ref = web_and_preview(tmp_path / "capsule", tmp_path, "--azimuth", "120", "--elevation", "30",
+                                "--distance", "0.7")
+    img, bald, iou, mad = agreement(chrome, page, ref)
+    assert iou >= 0.9 and mad <= 10, (iou, mad)
+
+
+def test_frame_uniforms_are_the_desktop_delegates(chrome, spot, tmp_path):
+    """The page computes each frame's uniforms itself (orbit, zoom, LOD): they must be gl.py's."""
+    from furpipe.preview.gl import Frame, RenderOptions
+    from furpipe.preview.render import Renderer
+    r = run("view", spot, "--web", tmp_path / "web", "--azimuth", "200", "--fov", "40")
+    assert r.returncode == 0, r.stderr
+    page = browser.Page(chrome, tmp_path / "web" / "index.html", SIZE)
+    try:
+        page.set(lod=True, fur_length=0.05)
+        js = page.evaluate("furpipeViewer.uniforms()")[0]
+    finally:
+        page.close()
+    ren = Renderer(spot)
+    cam = ren.default_camera(200.0, 15.0, fov=40.0)
+    d, p = ren.delegate, ren.delegate.prims[0]
+    opts = RenderOptions(lod=True, fur_length=0.05)
+    vp = cam.projection(SIZE[0] / SIZE[1]) @ cam.view_rotation()
+    frame = Frame(cam, SIZE, opts, ren.scene.time_seconds(), {"u_view_proj": vp.T, "u_eye": np.zeros(3), **d.lights(cam)})
+    n = d.shells_for(p, cam, SIZE, opts)
+    want = {"shell": {**d.fur_uniforms(p, frame), "u_shells": n, "u_layers": p.layers, "u_tiling": p.params.tiling,
+                      "u_slab": d.slab_ratio(p, n, opts)},
+            "fin": {**d.fur_uniforms(p, frame), "u_fade": opts.fin_fade}}
+    assert 1 <= n < p.layers            # LOD drew fewer shells than the texture holds
+    for prog, values in want.items():
+        for k, v in values.items():
+            np.testing.assert_allclose(np.ravel(js[prog][k]), np.ravel(v), rtol=1e-5, atol=1e-6, err_msg=f"{prog} {k}")
+    ren.release()
+
+
+def test_one_shader_body_for_both_targets():
+    from furpipe.preview.programs import program_body, program_sources
+    for name in ("skin", "shell", "fin", "strand"):
+        gl, es = program_sources(f"{name}.glsl", "gl330"), program_sources(f"{name}.glsl", "es300")
+        body = program_body(f"{name}.glsl")
+        for src in (*gl, *es):
+            assert src.endswith(body) and "#include" not in src
+        assert gl[0].startswith("#version 330 core\n") and es[0].startswith("#version 300 es\n")
+    with pytest.raises(ValueError, match="target"):
+        program_sources("shell.glsl", "gles2")
+
+
+def test_textures_pack_within_a_step_and_keep_their_range():
+    from furpipe.preview.web import pack_textures
+    rng = np.random.default_rng(3)
+    shells = rng.uniform(-1, 1, (2, 8, 8, 8)).astype(np.float32)
+    shells[..., 3] = np.abs(shells[..., 3])
+    shells[..., 4:6] *= 0.3
+    shells[..., 6:8] = np.abs(shells[..., 6:8])
+    fins = np.abs(rng.uniform(0, 1, (4, 8, 7))).astype(np.float32)
+    fins[..., 4] = -0.4
+    albedo = rng.uniform(0, 1, (4, 4, 4)).astype(np.float32)
+    albedo[0, 0, :3] = np.nan                            # never a NaN texel: it packs as 0
+    out, src_range = pack_textures({"shells": shells, "fins": fins, "albedo": albedo})
+    assert src_range == pytest.approx(0.4)
+    dec = lambda a: a.astype(np.float64) / 255 * 2 - 1  # noqa: E731
+    sa, sb = out["shell_a"][:, ::-1], out["shell_b"][:, ::-1]   # back to picture order
+    assert np.abs(dec(sa[..., :3]) - shells[..., :3]).max() <= 1 / 255 + 1e-6
+    assert np.abs(dec(sb[..., :2]) * src_range - shells[..., 4:6]).max() <= src_range / 255 + 1e-6
+    assert np.abs(out["fin_b"][::-1][..., 0] / 255 * 2 - 1 - (-1.0)).max() <= 1 / 255
+    assert (out["albedo"][::-1][0, 0, :3] == 0).all()
+    srgb = out["albedo"][::-1][..., :3].astype(np.float64) / 255
+    lin = np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
+    assert np.abs(lin[1:] - albedo[1:, :, :3]).max() < 0.01
+
+
+def test_web_refuses_bad_input_and_keeps_other_files(tmp_path, spot):
+    r = run("view", tmp_path / "nothing.usda", "--web", tmp_path / "w")
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "nothing.usda" in r.stderr
+    assert not (tmp_path / "w").exists()
+    (tmp_path / "file").write_text("x")
+    r = run("view", spot, "--web", tmp_path / "file")
+    assert r.returncode == 2 and "not a folder" in r.stderr
+    (tmp_path / "w").mkdir()
+    (tmp_path / "w" / "notes.txt").write_text("mine")
+    r = run("view", spot, "--web", tmp_path / "w")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "w" / "notes.txt").read_text() == "mine"
+    meta = json.loads(re.search(r"window.FURPIPE_ASSET = (.*?);\n", (tmp_path / "w" / "asset.js").read_text()).group(1))
+    assert set(meta["programs"]) == {"skin", "shell", "fin", "display"}
+    assert "http" not in (tmp_path / "w" / "index.html").read_text().replace("http-equiv", "")
