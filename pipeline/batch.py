@@ -85,9 +85,9 @@ def tasks_from(source: str | Path, kind: str, confine_textures: bool = True) -> 
     if src.is_dir():
         if kind == "convert":
             files = sorted(p for p in src.iterdir() if p.is_file() and p.suffix.lower() in MESH_EXTS | USD_EXTS)
-            rows = [{"input": str(p)} for p in files]
+            rows = [{"input": p.name} for p in files]          # relative to the folder, like a manifest's
         else:
-            rows = [{"input": str(p)} for p in sorted(src.iterdir())
+            rows = [{"input": p.name} for p in sorted(src.iterdir())
                     if (p.is_dir() and any(p.glob("*.usd*"))) or p.suffix.lower() == ".usdz"]
         base = src
     else:

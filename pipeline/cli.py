@@ -245,7 +245,7 @@ def demo(output: Path = typer.Option(Path("furpipe-demo"), "-o", "--output", hel
     from .convert import convert as run_convert
     from .fsutil import check_output_dir
     from .preview.render import Renderer, display_transform, write_png
-    from .report import write_validate_html
+    from .report import viewer_dir, write_validate_html, write_viewers
     from .validate.run import validate_asset
     try:
         check_output_dir(output)
@@ -259,9 +259,10 @@ def demo(output: Path = typer.Option(Path("furpipe-demo"), "-o", "--output", hel
             picture = output / "spot_preview.png"
             write_png(picture, display_transform(r.render(r.default_camera(150.0, 20.0), (640, 640))))
             r.release()
-            tick("review page")
+            tick("browser viewer + review page")
             page = output / "review.html"
-            write_validate_html([report.as_dict()], page)
+            links = write_viewers(page, {"spot": rep.asset})
+            write_validate_html([report.as_dict()], page, {report.asset: links["spot"]})
             done()
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
@@ -271,6 +272,7 @@ def demo(output: Path = typer.Option(Path("furpipe-demo"), "-o", "--output", hel
               "(USD's, furpipe's and the render checks)", soft_wrap=True)
     out.print("open:\n"
               f"  {escape(str(page))}   the review page: findings, rendered views, fur textures\n"
+              f"  {escape(str(viewer_dir(page, 'spot') / 'index.html'))}   the fur in the browser (WebGL2, offline)\n"
               f"  {escape(str(picture))}   the preview\n"
               f"  {escape(str(rep.root_layer))}   the asset (usdview, or: furpipe view {escape(str(rep.asset))})",
               highlight=False, soft_wrap=True)
@@ -285,7 +287,9 @@ def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset roo
              render: bool = typer.Option(False, "--render", help="also render views and check them"),
              render_dir: Optional[Path] = typer.Option(None, help="where --render writes its views (default: beside "
                                                        "--html or --json, else nowhere: a temporary folder)"),
-             html: Optional[Path] = typer.Option(None, "--html", help="write a self-contained review page")):
+             html: Optional[Path] = typer.Option(None, "--html", help="write a self-contained review page"),
+             web: bool = typer.Option(False, "--web", help="with --html: write each asset's browser viewer beside "
+                                      "the page (PAGE_web/NAME/) and link it")):
     """Validate fur assets with USD's validators and furpipe's rules: exit 0 clean, 1 on errors."""
     from .validate.run import junit_xml, list_rules, validate_asset, write_json
     try:
@@ -295,6 +299,8 @@ def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset roo
             return
         if not assets:
             raise InputError(None, "validate needs at least one asset (or --list-rules)")
+        if web and html is None:
+            raise InputError(None, "--web writes the viewers beside the review page: give --html too")
         with _render_folder(render, render_dir, html or json_out) as views:
             reports = [validate_asset(a, render_dir=views) for a in assets]
         if json_out:
@@ -302,8 +308,13 @@ def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset roo
         if junit:
             junit.write_text(junit_xml(reports, strict))
         if html:
-            from .report import write_validate_html
-            write_validate_html([r.as_dict() for r in reports], html)
+            from .report import viewer_names, write_validate_html, write_viewers
+            viewers = None
+            if web:
+                names = viewer_names([r.asset for r in reports])
+                links = write_viewers(html, {names[r.asset]: r.asset for r in reports})
+                viewers = {r.asset: links[names[r.asset]] for r in reports}
+            write_validate_html([r.as_dict() for r in reports], html, viewers)
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
     failed = False
@@ -519,7 +530,7 @@ app.add_typer(batch_app, name="batch")
 
 
 def _run_batch(kind, source, output, jobs, scheduler, json_out, junit, render=False, html=None, timeout=None,
-               confine_textures=True):
+               confine_textures=True, web=False):
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .batch import run_batch, summary, tasks_from, write_reports
@@ -529,6 +540,8 @@ def _run_batch(kind, source, output, jobs, scheduler, json_out, junit, render=Fa
             raise InputError(source, f"nothing to {kind} here")
         if jobs is not None and jobs < 1:
             raise InputError(None, f"--jobs must be >= 1, got {jobs}")
+        if web and html is None:
+            raise InputError(None, "--web writes the viewers beside the review page: give --html too")
         with Progress(TextColumn(f"{kind}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                       TextColumn("{task.description}"), console=err, disable=not err.is_terminal) as prog:
             bar = prog.add_task("", total=len(tasks))
@@ -538,8 +551,13 @@ def _run_batch(kind, source, output, jobs, scheduler, json_out, junit, render=Fa
             results = run_batch(tasks, output, jobs, scheduler, render, progress=tick, timeout=timeout)
         write_reports(results, json_out, junit)
         if html:
-            from .report import write_batch_html
-            write_batch_html(results, html, output)
+            from .report import write_batch_html, write_viewers
+            viewers = None
+            if web:        # the assets this run has (converted now or before, or validated)
+                ok = [r for r in results if r.status != "failed"]
+                viewers = write_viewers(html, {r.name: (Path(output) / r.name if kind == "convert" else Path(r.input))
+                                               for r in ok})
+            write_batch_html(results, html, output, viewers)
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
     t = Table(title=f"batch {kind}: {source} -> {output}", title_justify="left")
@@ -562,12 +580,13 @@ def batch_convert(source: Path = typer.Argument(..., help="manifest (.toml/.csv/
                   json_out: Optional[Path] = typer.Option(None, "--json", help="batch report as JSON"),
                   junit: Optional[Path] = typer.Option(None, "--junit", help="batch report as JUnit XML"),
                   html: Optional[Path] = typer.Option(None, "--html", help="batch review page"),
+                  web: bool = typer.Option(False, "--web", help="with --html: each asset's browser viewer, linked"),
                   task_timeout: Optional[float] = typer.Option(None, help="seconds one asset may take"),
                   any_texture_path: bool = typer.Option(False, "--any-texture-path", help="let inputs name textures "
                                                         "outside the manifest's folder (by default they may not)")):
     """Convert every input; skips assets whose inputs and options have not changed."""
     _run_batch("convert", source, output, jobs, scheduler, json_out, junit, html=html, timeout=task_timeout,
-               confine_textures=not any_texture_path)
+               confine_textures=not any_texture_path, web=web)
 
 
 @batch_app.command("validate")
@@ -579,10 +598,11 @@ def batch_validate(source: Path = typer.Argument(..., help="manifest or a folder
                    json_out: Optional[Path] = typer.Option(None, "--json"),
                    junit: Optional[Path] = typer.Option(None, "--junit"),
                    html: Optional[Path] = typer.Option(None, "--html", help="batch review page"),
+                   web: bool = typer.Option(False, "--web", help="with --html: each asset's browser viewer, linked"),
                    task_timeout: Optional[float] = typer.Option(None, help="seconds one asset may take")):
     """Validate every asset; skips assets whose files have not changed since they last passed."""
     _run_batch("validate", source, output, jobs, scheduler, json_out, junit, render=render, html=html,
-               timeout=task_timeout)
+               timeout=task_timeout, web=web)
 
 
 def main() -> None:

@@ -107,6 +107,11 @@ def _asset_section(a: dict, anchor: str) -> str:
              f'<h2 id="{e(anchor)}-h">{e(Path(a["asset"]).name)} '
              f'<span class="verdict {"ok" if ok else "failed"}">{verdict}</span></h2>',
              f'<p class="muted">{e(a["asset"])}</p>']
+    if a.get("viewer"):
+        parts.append(f'<p><a class="viewer" href="{e(a["viewer"])}">Open the fur in the browser viewer</a> '
+                     '(WebGL2: orbit, fur length, shells, fins, level of detail)</p>')
+    elif a.get("viewer_note"):
+        parts.append(f'<p class="muted">No browser viewer: {e(a["viewer_note"])}</p>')
     figs = dict(a.get("figures", {}))
     figs.update({f"time: {k}": f"{v:.2f} s" for k, v in a.get("timings", {}).items()})
     if figs:
@@ -146,16 +151,51 @@ def _page(title: str, body: str, data: dict) -> str:
             f'<script>{SORT_JS}</script></main></body></html>\n')
 
 
-def write_validate_html(report_dicts: list[dict], path: Path) -> None:
-    """The review page of `furpipe validate --html` (report_dicts: AssetReport.as_dict())."""
+def viewer_dir(page: Path, name: str) -> Path:
+    """Where a review page keeps an asset's browser viewer: PAGE_web/NAME/ beside it."""
+    return Path(page).with_name(Path(page).stem + "_web") / name
+
+
+def viewer_names(assets: list) -> dict:
+    """{asset: a folder name for its viewer}: the asset's stem, numbered where two share one."""
+    names, seen = {}, {}
+    for a in assets:
+        stem = Path(str(a)).stem or "asset"
+        seen[stem] = seen.get(stem, 0) + 1
+        names[a] = stem if seen[stem] == 1 else f"{stem}_{seen[stem]}"
+    return names
+
+
+def write_viewers(page: Path, assets: dict) -> dict:
+    """Write the browser viewer of each asset {name: asset path} beside the review page.
+    Returns {name: {'viewer': href relative to the page} or {'viewer_note': why not}}."""
+    import os
+
+    from .errors import InputError
+    from .preview.web import write_web_viewer
+    links = {}
+    for name, asset in assets.items():
+        try:
+            index = write_web_viewer(asset, viewer_dir(page, name))
+            links[name] = {"viewer": Path(os.path.relpath(index.resolve(), Path(page).resolve().parent)).as_posix()}
+        except InputError as ex:              # an asset the viewer cannot draw: the page says why
+            links[name] = {"viewer_note": str(ex)}
+    return links
+
+
+def write_validate_html(report_dicts: list[dict], path: Path, viewers: dict | None = None) -> None:
+    """The review page of `furpipe validate --html` (report_dicts: AssetReport.as_dict());
+    viewers: {asset: write_viewers' entry} to link."""
+    report_dicts = [{**a, **(viewers or {}).get(a["asset"], {})} for a in report_dicts]
     n_bad = sum(not a["ok"] for a in report_dicts)
     body = [f"<p>{len(report_dicts)} asset(s), {n_bad} failing.</p>"]
     body += [_asset_section(a, f"asset-{i}") for i, a in enumerate(report_dicts)]
     Path(path).write_text(_page("furpipe validate", "\n".join(body), {"assets": report_dicts}))
 
 
-def write_batch_html(results, path: Path, out_dir: Path) -> None:
-    """The review page of `furpipe batch ... --html`: a sortable table, then one section per asset."""
+def write_batch_html(results, path: Path, out_dir: Path, viewers: dict | None = None) -> None:
+    """The review page of `furpipe batch ... --html`: a sortable table, then one section per asset;
+    viewers: {name: write_viewers' entry} to link."""
     from dataclasses import asdict
     rows = [asdict(r) for r in results]
     head = ('<table class="sortable"><caption class="muted">Select a column heading to sort.</caption><thead><tr>'
@@ -171,7 +211,7 @@ def write_batch_html(results, path: Path, out_dir: Path) -> None:
         asset_root = Path(out_dir) / r["name"]
         asset = str(asset_root) if asset_root.is_dir() else r["input"]
         sec = {"asset": asset, "ok": r["status"] != "failed", "findings": r["findings"],
-               "timings": {"task": r["seconds"]}, "figures": {"status": r["status"]}}
+               "timings": {"task": r["seconds"]}, "figures": {"status": r["status"]}, **(viewers or {}).get(r["name"], {})}
         if r["status"] == "failed" and r["message"] and not r["findings"]:
             sec["findings"] = [{"rule": "furpipe:Input", "severity": "error", "site": r["input"], "message": r["message"]}]
         sections.append(_asset_section(sec, anchor))

@@ -96,3 +96,28 @@ def ctx(gl_context):
     assert gl_context.error == "GL_NO_ERROR"
     yield gl_context
     assert gl_context.error == "GL_NO_ERROR"
+
+
+def breathing_torus(path: Path) -> Path:
+    """A USD torus whose points breathe over 12 time codes (24 per second); returns the layer."""
+    from pxr import Sdf, Usd, UsdGeom, Vt
+
+    from furpipe.shapes import torus
+    t = torus(24, 12)
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, "Z")
+    stage.SetTimeCodesPerSecond(24)
+    root = UsdGeom.Xform.Define(stage, "/Breath")
+    stage.SetDefaultPrim(root.GetPrim())
+    mesh = UsdGeom.Mesh.Define(stage, "/Breath/torus")
+    mesh.CreateFaceVertexCountsAttr([3] * t.n_faces)
+    mesh.CreateFaceVertexIndicesAttr(t.faces.reshape(-1).tolist())
+    pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, "faceVarying")
+    pv.Set(Vt.Vec2fArray.FromNumpy(t.st.astype(np.float32)))
+    pv.SetIndices(Vt.IntArray.FromNumpy(t.st_indices.reshape(-1).astype(np.int32)))
+    for f in range(12):
+        mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy((t.points * (1 + 0.2 * np.sin(f / 2))).astype(np.float32)), f)
+    stage.SetStartTimeCode(0)
+    stage.SetEndTimeCode(11)
+    stage.Save()
+    return path

@@ -49,6 +49,8 @@ def test_demo_walks_the_whole_path(tmp_path):
     page = (d / "review.html").read_text()
     assert "furpipe validate" in page and "data:image/png;base64," in page and "closeup" in page
     assert "passes" in r.stdout and str(d / "review.html") in r.stdout
+    viewer = d / "review_web" / "spot" / "index.html"
+    assert 'href="review_web/spot/index.html"' in page and viewer.is_file() and str(viewer) in r.stdout
     assert run("validate", d / "spot").returncode == 0
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import requires_gl, shared
+from conftest import breathing_torus, requires_gl, shared
 
 from furpipe.convert import ConvertOptions, convert
 from furpipe.motion import MotionParams, fur_offset
@@ -112,26 +112,8 @@ def test_shader_matches_cpu_mirror_and_fins_stay_attached(ctx, time):
 @pytest.fixture(scope="module")
 def deforming(tmp_path_factory):
     """A torus whose points breathe over 12 frames, written as a USD mesh and converted."""
-    from pxr import Sdf, Usd, UsdGeom, Vt
     tmp = tmp_path_factory.mktemp("deform")
-    t = torus(24, 12)
-    stage = Usd.Stage.CreateNew(str(tmp / "breath.usda"))
-    UsdGeom.SetStageUpAxis(stage, "Z")
-    stage.SetTimeCodesPerSecond(24)
-    root = UsdGeom.Xform.Define(stage, "/Breath")
-    stage.SetDefaultPrim(root.GetPrim())
-    mesh = UsdGeom.Mesh.Define(stage, "/Breath/torus")
-    mesh.CreateFaceVertexCountsAttr([3] * t.n_faces)
-    mesh.CreateFaceVertexIndicesAttr(t.faces.reshape(-1).tolist())
-    pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, "faceVarying")
-    pv.Set(Vt.Vec2fArray.FromNumpy(t.st.astype(np.float32)))
-    pv.SetIndices(Vt.IntArray.FromNumpy(t.st_indices.reshape(-1).astype(np.int32)))
-    for f in range(12):
-        mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy((t.points * (1 + 0.2 * np.sin(f / 2))).astype(np.float32)), f)
-    stage.SetStartTimeCode(0)
-    stage.SetEndTimeCode(11)
-    stage.Save()
-    return t, tmp / "breath.usda"
+    return torus(24, 12), breathing_torus(tmp / "breath.usda")
 
 
 def test_usd_input_with_time_samples_is_carried(deforming, tmp_path):

@@ -234,6 +234,22 @@ def test_fur_length_is_a_uniform_in_the_gl_delegate(ctx, assets):
     assert np.abs(a - b).mean() > 1e-3                              # and the fur grew
 
 
+def test_fur_never_writes_depth_and_fins_show(ctx, assets):
+    """Shells and fins are blended with depth writes off: after a frame with fur the depth buffer
+    is the bald skin's alone (a mask left on hid the fins behind the shells: they added nothing)."""
+    from furpipe.preview.gl import RenderOptions
+    r = renderer(ctx, assets / "spot")
+    cam, size = r.default_camera(150.0, 20.0), (128, 128)
+
+    def depth(opts):
+        r.draw(cam, size, opts)
+        return np.frombuffer(r.framebuffer(size).depth_attachment.read(), np.float32).copy()
+    assert np.array_equal(depth(RenderOptions()), depth(RenderOptions(fur=False)))
+    full, bare = r.render(cam, size), r.render(cam, size, RenderOptions(fins=False))
+    gain = full[..., 3] - bare[..., 3]
+    assert gain.max() > 0.2 and (gain > 0.02).sum() > 50          # fins add coverage at the silhouette
+
+
 def test_preview_cli_png_and_turntable(tmp_path, assets):
     r = subprocess.run([sys.executable, "-m", "furpipe", "preview", str(assets / "torus"), "-o", str(tmp_path / "t.png"),
                         "--size", "64x48", "--shells", "4"], capture_output=True, text=True)

@@ -182,3 +182,50 @@ def test_web_refuses_bad_input_and_keeps_other_files(tmp_path, spot):
     meta = json.loads(re.search(r"window.FURPIPE_ASSET = (.*?);\n", (tmp_path / "w" / "asset.js").read_text()).group(1))
     assert set(meta["programs"]) == {"skin", "shell", "fin", "display"}
     assert "http" not in (tmp_path / "w" / "index.html").read_text().replace("http-equiv", "")
+
+
+def test_review_pages_link_the_viewer(chrome, tmp_path):
+    # validate --html --web: a viewer for the asset it can draw, a reason for the one it cannot
+    good, bad = ROOT / "samples" / "good" / "torus", ROOT / "samples" / "bad" / "nan_st"
+    r = run("validate", good, bad, "--html", tmp_path / "v" / "r.html", "--web")
+    assert r.returncode == 1, r.stdout + r.stderr
+    html = (tmp_path / "v" / "r.html").read_text()
+    links = re.findall(r'class="viewer" href="([^"]+)"', html)
+    assert links == ["r_web/torus/index.html"] and "No browser viewer" in html
+    page = browser.Page(chrome, tmp_path / "v" / links[0], (96, 96))
+    assert page.errors == [] and page.evaluate("furpipeViewer.framesDrawn") >= 1
+    page.close()
+    assert run("validate", good, "--web").returncode == 2         # --web needs the page it sits beside
+    # batch validate of a folder given relative to the current one (a usdz among them)
+    b = subprocess.run([sys.executable, "-m", "furpipe", "batch", "validate", "samples/good", "-o", str(tmp_path / "b"),
+                        "--html", str(tmp_path / "b.html"), "--web"], capture_output=True, text=True, cwd=ROOT)
+    assert b.returncode == 0, b.stdout + b.stderr
+    links = re.findall(r'class="viewer" href="([^"]+)"', (tmp_path / "b.html").read_text())
+    assert sorted(links) == ["b_web/torus/index.html", "b_web/torus_usdz/index.html"]
+    page = browser.Page(chrome, tmp_path / links[1], (96, 96))
+    assert page.errors == [] and page.evaluate("furpipeViewer.framesDrawn") >= 1
+    page.close()
+
+
+def test_animation_time_samples_play_in_the_page(chrome, tmp_path):
+    from conftest import breathing_torus
+    src = breathing_torus(tmp_path / "breath.usda")
+    r = run("convert", src, "-o", tmp_path, "--name", "breath", "--set", "resolution=64", "--set", "shells=8")
+    assert r.returncode == 0, r.stderr
+    asset = tmp_path / "breath"
+    assert run("view", asset, "--web", tmp_path / "web").returncode == 0
+    assert run("preview", asset, "-o", tmp_path / "t3.png", "--size", f"{SIZE[0]}x{SIZE[1]}", "--time", "3").returncode == 0
+    page = browser.Page(chrome, tmp_path / "web" / "index.html", SIZE)
+    try:
+        assert page.evaluate("FURPIPE_ASSET.animation.frames.length") == 12
+        first = page.capture()
+        page.set(time=3 / 24)                   # seconds: time code 3 at 24 per second
+        img = page.capture()
+        assert page.errors == []
+    finally:
+        page.close()
+    ref = read_png(tmp_path / "t3.png")
+    bg = background_display()
+    a, b = silhouette(img, bg), silhouette(ref, bg)
+    assert (a & b).sum() / max((a | b).sum(), 1) >= 0.9 and np.abs(img.astype(int) - ref.astype(int)).mean() <= 10
+    assert np.abs(first.astype(int) - img.astype(int)).mean() > 0.5      # the points moved

@@ -59,7 +59,14 @@
     if (Math.abs(dot(unit(moved), up)) < 0.995) off = moved;      // stop short of the poles
     return { ...c, eye: add(c.target, off) };
   }
-  const dolly = (c, k) => ({ ...c, eye: add(c.target, mul(sub(c.eye, c.target), k)) });
+  // zoom, kept between 1/1000 and 100 times the first view's distance (never onto the target)
+  function dolly(c, k) {
+    const d = norm(sub(c.eye, c.target)), d0 = norm(sub(A.camera.eye, A.camera.target));
+    const want = Math.min(Math.max(d * k, 1e-3 * d0), 100 * d0);
+    // the clipping planes follow, so nothing is cut when near or far
+    return { ...c, eye: add(c.target, mul(unit(sub(c.eye, c.target)), want)),
+             near: A.camera.near * want / d0, far: A.camera.far + (want - d0) };
+  }
   function pan(c, dx, dy, height) {
     const [r, u] = basis(c);
     const s = 2 * norm(sub(c.eye, c.target)) * Math.tan(c.fov_y * Math.PI / 360) / Math.max(height, 1);
@@ -82,7 +89,7 @@
   }
 
   // -- GL -------------------------------------------------------------------------------------
-  let gl, progs = {}, prims = [], frame = null, lutTex = null, floatFrame = false;
+  let gl, blob = null, progs = {}, prims = [], frame = null, lutTex = null, floatFrame = false;
 
   function compile(name, src) {
     const make = (type, text) => {
@@ -401,6 +408,7 @@
     if ("shells" in o) state.opts.shells = o.shells;
     if ("fur_length" in o) state.opts.fur_length = o.fur_length;
     if ("camera" in o) state.camera = { ...state.camera, ...o.camera };
+    if ("time" in o) { state.time = o.time; setFrame(blob, o.time); }      // seconds
     state.dirty = true;
   };
 
@@ -440,6 +448,14 @@
       else if (key === " ") { e.preventDefault(); $("play").click(); }
       else if (key === "r") $("reset").click();
       else if (key === "h") $("toggle").click();
+      else if (e.key === "ArrowUp" || e.key === "ArrowDown") {       // fur length, like furpipe view
+        e.preventDefault();
+        length.value = String(parseFloat(length.value) * (e.key === "ArrowUp" ? 1.1 : 1 / 1.1));
+        length.oninput();
+      } else if (e.key === "+" || e.key === "=" || e.key === "-") {  // shells
+        shells.value = String(parseInt(shells.value, 10) + (e.key === "-" ? -1 : 1));
+        shells.oninput();
+      }
     });
     window.addEventListener("resize", () => { state.dirty = true; });
   }
@@ -476,7 +492,7 @@
     viewer.renderer = dbg ? gl.getParameter(dbg.UNMASKED_RENDERER_WEBGL) : gl.getParameter(gl.RENDERER);
     floatFrame = !!gl.getExtension("EXT_color_buffer_float");
     viewer.frameFormat = floatFrame ? "RGBA16F" : "SRGB8_ALPHA8";
-    const data = await inflate(window.FURPIPE_DATA);
+    const data = blob = await inflate(window.FURPIPE_DATA);
     for (const [name, src] of Object.entries(A.programs)) progs[name] = compile(name, src);
     prims = A.prims.map((m) => buildPrim(data, m));
     lutTex = texture(gl.TEXTURE_3D, array(data, A.lut.data), A.blob[A.lut.data].shape,
