@@ -50,3 +50,24 @@ def test_report_has_every_section_and_finite_numbers(tmp_path):
     defaults = text[text.index("## Defaults"):]
     for knob in ("- Shell count:", "- Tile resolution:", "- Fill radius:", "- LOD:"):
         assert knob in defaults, knob
+
+
+@requires_gl
+def test_fill_floor_ablations_compile_and_each_changes_only_its_term(tmp_path):
+    """The bench's cost-share programs are built from the shipped ones: each pattern matches,
+    each compiles, and each changes the frame (colour sourcing and specular are drawn)."""
+    from furpipe.bench.fillfloor import ABLATIONS, ablated_sources, floor_sources
+    from furpipe.convert import ConvertOptions, bundled_sample, convert
+    from furpipe.preview.render import Renderer, headless_context
+    # spot: a textured albedo, so where a hair takes its colour from shows
+    rep = convert(bundled_sample(), tmp_path, ConvertOptions(name="t", overrides={"resolution": 64, "shells": 4}))
+    ctx = headless_context()
+    real = Renderer(rep.asset, ctx=ctx)
+    cam = real.default_camera()
+    ref = real.render(cam, (64, 64))
+    for name in (*ABLATIONS, "floor"):
+        r = Renderer(rep.asset, ctx=ctx, sources=floor_sources() if name == "floor" else ablated_sources(name))
+        img = r.render(cam, (64, 64))
+        assert np.isfinite(img).all() and np.abs(img - ref).max() > 1e-3, name
+        r.release()
+    real.release()

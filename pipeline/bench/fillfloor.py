@@ -7,7 +7,9 @@ The floor programs are built here from the shipped ones (their fragment `main` r
 constant first), so they take the same inputs through the same vertex stage. Times are draw
 times (to the finished frame), medians of alternating runs (real, floor, real, ...) so the
 machine's drift cancels; the ratio is per view. Where the time goes: the skin alone, shells
-alone, fins alone, and the shells without the oblique correction.
+alone, fins alone; and the whole frame without the oblique correction (an option), without
+colour sourcing (the albedo fetched at the fragment's own st) and without specular (programs
+built here from the shipped ones, like the floor's).
 """
 from __future__ import annotations
 
@@ -35,6 +37,28 @@ def floor_sources() -> dict:
     return out
 
 
+# Cost-share variants: (program, pattern, replacement) applied to the shipped sources.
+ABLATIONS = {
+    "no colour sourcing": (("shell", r"v_st \+ mat2\(v_jac\.xy, v_jac\.zw\) \* \(b\.xy / max\(u_tiling, 1e-6\)\)", "v_st"),
+                           ("fin", r"v_albedo_st \+ b\.x \* v_dudv", "v_albedo_st")),
+    "no specular": (("shell", r"vec3 spec = 0\.08 \*[^;]*;", "vec3 spec = vec3(0.0);"),
+                    ("fin", r"vec3 spec = 0\.08 \*[^;]*;", "vec3 spec = vec3(0.0);")),
+}
+
+
+def ablated_sources(name: str) -> dict:
+    """{program: (vertex, fragment)} with one ABLATIONS entry applied (each pattern must match)."""
+    from ..preview.programs import program_sources
+    out = {}
+    for prog, pattern, repl in ABLATIONS[name]:
+        vs, fs = program_sources(f"{prog}.glsl")
+        fs, n = re.subn(pattern, repl, fs)
+        if n == 0:
+            raise ValueError(f"ablation {name!r}: {pattern!r} not found in {prog}.glsl")
+        out[prog] = (vs, fs)
+    return out
+
+
 def _time(r, cam, size, opts) -> float:
     t0 = time.perf_counter()
     r.draw(cam, size, opts)
@@ -51,12 +75,14 @@ def measure(assets: dict, size: int = 512, runs: int = 7) -> list[dict]:
     floor_src = floor_sources()
     for label, asset in assets.items():
         real, floor = Renderer(asset, ctx=ctx), Renderer(asset, ctx=ctx, sources=floor_src)
+        ablated = {k: Renderer(asset, ctx=ctx, sources=ablated_sources(k)) for k in ABLATIONS}
         opts = RenderOptions()
         for az in VIEWS:
             cam = real.default_camera(azimuth=az, elevation=20.0)
             variants = {"real": (real, opts), "floor": (floor, opts), "skin": (real, replace(opts, fur=False)),
                         "no fins": (real, replace(opts, fins=False)),
-                        "no oblique": (real, replace(opts, oblique=False))}
+                        "no oblique": (real, replace(opts, oblique=False)),
+                        **{k: (r, opts) for k, r in ablated.items()}}
             for r, o in variants.values():          # warm-up: programs compile, buffers settle
                 _time(r, cam, (size, size), o)
             ts = {k: [] for k in variants}
@@ -66,19 +92,19 @@ def measure(assets: dict, size: int = 512, runs: int = 7) -> list[dict]:
             med = {k: float(np.median(v)) for k, v in ts.items()}
             ratio = float(np.median(np.array(ts["real"]) / np.array(ts["floor"])))
             rows.append({"asset": label, "azimuth": az, **{f"{k}_ms": 1000 * v for k, v in med.items()}, "ratio": ratio})
-        real.release()
-        floor.release()
+        for r in (real, floor, *ablated.values()):
+            r.release()
     ctx.release()
     return rows
 
 
 def table(rows) -> list[str]:
     out = ["| asset | view | frame ms | floor ms | frame / floor | skin ms | shells only ms (no fins) | fins ms | "
-           "no oblique correction ms |", "|---|---|---|---|---|---|---|---|---|"]
+           "no oblique correction ms | no colour sourcing ms | no specular ms |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for x in rows:
         out.append(f"| {x['asset']} | {x['azimuth']:g} | {x['real_ms']:.1f} | {x['floor_ms']:.1f} | {x['ratio']:.2f}x | "
                    f"{x['skin_ms']:.1f} | {x['no fins_ms']:.1f} | {x['real_ms'] - x['no fins_ms']:.1f} | "
-                   f"{x['no oblique_ms']:.1f} |")
+                   f"{x['no oblique_ms']:.1f} | {x['no colour sourcing_ms']:.1f} | {x['no specular_ms']:.1f} |")
     for a in dict.fromkeys(x["asset"] for x in rows):
         r = [x["ratio"] for x in rows if x["asset"] == a]
         out.append(f"\n{a}: frame / fill floor, median over views {np.median(r):.2f}x (target <= 2x)")
