@@ -234,9 +234,11 @@ def test_fur_length_is_a_uniform_in_the_gl_delegate(ctx, assets):
     assert np.abs(a - b).mean() > 1e-3                              # and the fur grew
 
 
-def test_fur_never_writes_depth_and_fins_show(ctx, assets):
-    """Shells and fins are blended with depth writes off: after a frame with fur the depth buffer
-    is the bald skin's alone (a mask left on hid the fins behind the shells: they added nothing)."""
+def test_fins_write_no_depth_shells_do_and_fins_show(ctx, assets):
+    """Fins are blended with depth writes off, then the shells with depth writes on: the depth
+    after a frame is the same with fins or without, nearer than the bald skin's where the shells
+    drew, and the fins add coverage at the silhouette (a depth mask that did not take once hid
+    every fin behind the shells: they added nothing)."""
     from furpipe.preview.gl import RenderOptions
     r = renderer(ctx, assets / "spot")
     cam, size = r.default_camera(150.0, 20.0), (128, 128)
@@ -244,7 +246,9 @@ def test_fur_never_writes_depth_and_fins_show(ctx, assets):
     def depth(opts):
         r.draw(cam, size, opts)
         return np.frombuffer(r.framebuffer(size).depth_attachment.read(), np.float32).copy()
-    assert np.array_equal(depth(RenderOptions()), depth(RenderOptions(fur=False)))
+    fur, no_fins, bald = depth(RenderOptions()), depth(RenderOptions(fins=False)), depth(RenderOptions(fur=False))
+    assert np.array_equal(fur, no_fins)
+    assert (fur <= bald).all() and (fur < bald).mean() > 0.05
     full, bare = r.render(cam, size), r.render(cam, size, RenderOptions(fins=False))
     gain = full[..., 3] - bare[..., 3]
     assert gain.max() > 0.2 and (gain > 0.02).sum() > 50          # fins add coverage at the silhouette

@@ -63,8 +63,8 @@ def web_and_preview(asset: Path, tmp: Path, *view):
     return tmp / "web" / "index.html", read_png(tmp / "preview.png")
 
 
-def agreement(chrome, page_path: Path, ref: np.ndarray):
-    page = browser.Page(chrome, page_path, SIZE)
+def agreement(chrome, page_path: Path, ref: np.ndarray, query: str = ""):
+    page = browser.Page(chrome, page_path, SIZE, query=query)
     try:
         assert page.errors == [] and page.remote == []
         assert page.evaluate("furpipeViewer.framesDrawn") >= 1
@@ -90,6 +90,9 @@ def test_first_frame_is_the_preview_on_the_sample(chrome, spot, tmp_path):
     bg = background_display()
     beyond = silhouette(img, bg) & ~silhouette(bald, bg)
     assert beyond.sum() > 0.02 * silhouette(bald, bg).sum()
+    # the 8-bit sRGB frame, for browsers without half-float render targets: still the preview
+    img8, _, iou8, mad8 = agreement(chrome, page, ref, query="frame=srgb8")
+    assert iou8 >= 0.9 and mad8 <= 10, (iou8, mad8)
 
 
 def test_first_frame_is_the_preview_on_an_unseen_mesh(chrome, tmp_path):

@@ -51,7 +51,7 @@ class Page:
     """One viewer page, offline, at a size (CSS pixels, device scale 1). It records console
     errors, page errors and every request that is not a file:// or data: URL (then refused)."""
 
-    def __init__(self, browser, index_html: Path, size=(512, 512), timeout_s: float = 60.0):
+    def __init__(self, browser, index_html: Path, size=(512, 512), timeout_s: float = 60.0, query: str = ""):
         self.context = browser.new_context(offline=True, viewport={"width": size[0], "height": size[1]},
                                            device_scale_factor=1)
         self.page = self.context.new_page()
@@ -60,7 +60,7 @@ class Page:
         self.page.on("pageerror", lambda e: self.errors.append(str(e)))
         self.page.route("**/*", lambda route: (self.remote.append(route.request.url), route.abort())
                         if not route.request.url.startswith(("file:", "data:", "blob:")) else route.continue_())
-        self.page.goto(Path(index_html).resolve().as_uri())
+        self.page.goto(Path(index_html).resolve().as_uri() + (f"?{query}" if query else ""))
         self.page.wait_for_function("() => window.furpipeViewer && (window.furpipeViewer.ready || window.furpipeViewer.error)",
                                     timeout=timeout_s * 1000)
         err = self.page.evaluate("window.furpipeViewer.error")

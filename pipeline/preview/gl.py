@@ -1,7 +1,8 @@
 """The moderngl render delegate: handed a context (headless EGL or a window), owns none.
 
-Draws the skin, then all shells in one instanced call per mesh (gl_InstanceID = layer), then
-the fins, blended with depth test on and depth writes off. Everything is placed relative to
+Draws the skin, then the fins near the silhouette, then all shells in one instanced call per
+mesh (gl_InstanceID = layer), blended and depth-tested (see ModernGLRenderDelegate for why in
+this order and which write depth). Everything is placed relative to
 the camera (model translation minus the eye, in float64 on the CPU), so far-away assets keep
 their precision in float32.
 """
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
+
 import numpy as np
 
 from .geometry import silhouette_fins
@@ -254,8 +256,12 @@ class GLFurMesh(FurMeshPrim):
 class ModernGLRenderDelegate:
     """Renders fur meshes with the shell, fin and skin programs into the bound framebuffer.
 
-    A frame is three passes: the opaque skin (depth written), the shells (one instanced draw
-    per mesh) and the fins near the silhouette, both blended premultiplied with depth writes off.
+    A frame is three passes, all depth-tested: the opaque skin (depth written); the fins near
+    the silhouette, blended premultiplied with depth writes off; then the shells (one instanced
+    draw per mesh, inner to outer), blended with depth writes on, so a layer's hair hides the
+    farther layers' where shells wrap round the surface. Measured against the real strands on
+    spot (docs/benchmarks), this order errs 18% less (RMSE and DSSIM) than fins last with no
+    depth writes, which shows the far side's outer shells through the near side's inner ones.
     """
 
     PROGRAMS = ("skin", "shell", "fin")
@@ -352,11 +358,11 @@ class ModernGLRenderDelegate:
             ctx = self.ctx
             ctx.enable(ctx.BLEND)
             ctx.blend_func = ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA     # premultiplied
-            depth_writes(ctx, False)
-            drawn = self.shell_pass(frame)
             if opts.fins:
+                depth_writes(ctx, False)      # fins hide nothing: the shells blend over them
                 self.fin_pass(frame)
-            depth_writes(ctx, True)
+            depth_writes(ctx, True)           # each shell hides the farther layers drawn after it
+            drawn = self.shell_pass(frame)
             ctx.disable(ctx.BLEND)
         return drawn
 

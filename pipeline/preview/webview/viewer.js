@@ -1,7 +1,7 @@
 // furpipe's browser viewer: draws a fur asset with WebGL2 the way the moderngl delegate does
-// (furpipe/preview/gl.py): the bald skin, then every shell in one instanced draw (layer =
-// gl_InstanceID, fur length a uniform), then the fins, blended premultiplied with depth writes
-// off, into a half-float frame; then the preview's OCIO display view (a baked 3D LUT).
+// (furpipe/preview/gl.py): the bald skin, then the fins (depth writes off), then every shell in
+// one instanced draw (layer = gl_InstanceID, fur length a uniform; depth written), blended
+// premultiplied into a half-float frame; then the preview's OCIO display view (a baked 3D LUT).
 // The programs, vertex attribute table, options and lights all come from asset.js, written by
 // furpipe from the same shader bodies and tables the desktop renderer uses.
 "use strict";
@@ -292,11 +292,13 @@
     gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
     const U = uniforms([w, h]);
     skinPass(U);
-    if (state.opts.fur) {
-      gl.enable(gl.BLEND); gl.blendFunc(gl.ONE, gl.ONE_MINUS_SRC_ALPHA); gl.depthMask(false);   // premultiplied
-      shellPass(U);
+    if (state.opts.fur) {      // the order and depth writes of gl.py's render: fins hide nothing, shells do
+      gl.enable(gl.BLEND); gl.blendFunc(gl.ONE, gl.ONE_MINUS_SRC_ALPHA);   // premultiplied
+      gl.depthMask(false);
       finPass(U);
-      gl.depthMask(true); gl.disable(gl.BLEND);
+      gl.depthMask(true);
+      shellPass(U);
+      gl.disable(gl.BLEND);
     }
     gl.bindVertexArray(null);
     displayPass(f);
@@ -490,7 +492,8 @@
     if (!gl) throw new Error("this browser has no WebGL2");
     const dbg = gl.getExtension("WEBGL_debug_renderer_info");
     viewer.renderer = dbg ? gl.getParameter(dbg.UNMASKED_RENDERER_WEBGL) : gl.getParameter(gl.RENDERER);
-    floatFrame = !!gl.getExtension("EXT_color_buffer_float");
+    // ?frame=srgb8 draws into the 8-bit fallback even where half-float works (to check that path)
+    floatFrame = new URLSearchParams(location.search).get("frame") !== "srgb8" && !!gl.getExtension("EXT_color_buffer_float");
     viewer.frameFormat = floatFrame ? "RGBA16F" : "SRGB8_ALPHA8";
     const data = blob = await inflate(window.FURPIPE_DATA);
     for (const [name, src] of Object.entries(A.programs)) progs[name] = compile(name, src);
