@@ -45,22 +45,22 @@ class WebPrim(FurMeshPrim):
         self.textures = None
 
     def _keep(self, **arrays):
-        self.arrays.update({k: np.ascontiguousarray(v) for k, v in arrays.items()})
+        # the GPU's types: float32 attributes (the moderngl delegate's "3f" formats), uint32 indices
+        self.arrays.update({k: np.ascontiguousarray(v, np.uint32 if k.endswith("index") else np.float32)
+                            for k, v in arrays.items()})
 
     def upload_topology(self, st, fur_st, jacobian, tris):
-        self._keep(st=st, fur_st=fur_st, jacobian=jacobian, index=tris.astype(np.uint32))
+        self._keep(st=st, fur_st=fur_st, jacobian=jacobian, index=tris)
 
     def upload_points(self, positions, normals, tangents, per_point):
-        self._keep(position=positions, normal=normals, tangent=tangents,
-                   **{k: per_point[k].astype(np.float32) for k in PER_POINT})
+        self._keep(position=positions, normal=normals, tangent=tangents, **{k: per_point[k] for k in PER_POINT})
 
     def upload_fins(self, static):
         self._keep(fin_fin_uv=static["fin_uv"], fin_albedo_st=static["albedo_st"], fin_dudv=static["dudv"],
-                   fin_index=static["index"].astype(np.uint32))
+                   fin_index=static["index"])
 
     def upload_fin_points(self, arrays):
-        self._keep(**{"fin_" + k: arrays[k].astype(np.float32)
-                      for k in ("position", "normal", "edge_normal", "edge_dir", *PER_POINT)})
+        self._keep(**{"fin_" + k: arrays[k] for k in ("position", "normal", "edge_normal", "edge_dir", *PER_POINT)})
 
     def upload_textures(self, textures):
         self.textures = textures
