@@ -71,3 +71,23 @@ def test_fill_floor_ablations_compile_and_each_changes_only_its_term(tmp_path):
         assert np.isfinite(img).all() and np.abs(img - ref).max() > 1e-3, name
         r.release()
     real.release()
+
+
+@requires_gl
+def test_pass_order_bench_draws_the_product_order_as_the_renderer_does(tmp_path):
+    from furpipe.bench.passes import ORDERS, draw
+    from furpipe.convert import ConvertOptions, bundled_sample, convert
+    from furpipe.preview.render import Renderer, over_background, read_rgba
+    rep = convert(bundled_sample(), tmp_path, ConvertOptions(name="p", overrides={"resolution": 64, "shells": 4}))
+    r = Renderer(rep.asset)
+    cam, size = r.default_camera(150.0), (64, 64)
+    want = r.render(cam, size)
+    label, *product = ORDERS[0]
+    assert "product" in label
+    frames = {}
+    for label, *order in ORDERS:
+        draw(r, cam, size, *order)
+        frames[label] = over_background(read_rgba(r.framebuffer(size)), (0.045, 0.05, 0.06))
+    assert np.array_equal(frames[ORDERS[0][0]], want)
+    assert np.abs(frames[ORDERS[1][0]] - want).max() > 1e-3       # the sketch's order draws another picture
+    r.release()

@@ -260,7 +260,7 @@ class ModernGLRenderDelegate:
     the silhouette, blended premultiplied with depth writes off; then the shells (one instanced
     draw per mesh, inner to outer), blended with depth writes on, so a layer's hair hides the
     farther layers' where shells wrap round the surface. Measured against the real strands on
-    spot (docs/benchmarks), this order errs 18% less (RMSE and DSSIM) than fins last with no
+    spot (docs/benchmarks/passes.md), this order errs 18% less (RMSE and DSSIM) than fins last with no
     depth writes, which shows the far side's outer shells through the near side's inner ones.
     """
 
