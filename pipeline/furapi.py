@@ -139,6 +139,14 @@ class FurParams:
             out[f] = fallback(name) if v is None else _coerce(v, f, prim, name)
         return cls(**out)
 
+    def finite(self) -> "FurParams":
+        """These values with each NaN or Inf (a value the validator flags) replaced by its
+        fallback: what a renderer draws, so no non-finite number reaches a uniform."""
+        from dataclasses import replace
+        bad = {f: fallback(ATTRIBUTE_OF[f]) for f in ATTRIBUTE_OF
+               if getattr(self, f) is not None and not np.isfinite(np.asarray(getattr(self, f), np.float64)).all()}
+        return replace(self, **bad) if bad else self
+
     def write(self, prim) -> None:
         """Author every value that differs from its fallback (values without one always)."""
         for f, name in ATTRIBUTE_OF.items():

@@ -90,3 +90,12 @@ def test_st_gradients_of_a_known_map_and_a_degenerate_one():
     np.testing.assert_allclose(ds[0], [2, 0, 0])
     np.testing.assert_allclose(dt[0], [0, 3, 0])
     assert np.all(ds[1] == 0) and np.all(dt[1] == 0) and np.isfinite(ds).all()
+
+
+def test_finite_params_take_the_fallback_for_nan_and_inf_only():
+    p = fa.FurParams.defaults(length=float("nan"), tiling=float("inf"), density=0.0, gravity=(0.0, float("nan"), 0.0))
+    q = p.finite()
+    fb = fa.FurParams.defaults()
+    assert q.length == fb.length and q.tiling == fb.tiling and q.gravity == fb.gravity
+    assert q.density == 0.0                          # zero is a value, not a defect
+    assert fb.finite() is fb                         # nothing to replace: the same object

@@ -308,3 +308,12 @@ def test_render_check_finds_missing_fur(tmp_path, assets, ctx):
     layer.Save()
     rep = validate_asset(tmp_path / "torus", render_dir=tmp_path / "v")
     assert "furpipe:RenderFurBeyondSkin" in {f.rule for f in rep.findings}
+
+
+def test_unusable_fins_are_refused_in_one_line(tmp_path):
+    """Fin arrays the renderer cannot draw (past the mesh, no finTiling, of the wrong length)."""
+    for name, cause in (("fin_past_last_point", "finEdges"), ("missing_fin_tiling", "finTiling"), ("short_dudv", "entries")):
+        r = subprocess.run([sys.executable, "-m", "furpipe", "preview", str(ROOT / "samples" / "bad" / name),
+                            "-o", str(tmp_path / "x.png")], capture_output=True, text=True)
+        assert r.returncode == 2 and cause in r.stderr and "Traceback" not in r.stderr, r.stderr
+        assert not (tmp_path / "x.png").exists()

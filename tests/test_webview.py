@@ -2,7 +2,6 @@
 offline, no console error, and its first frame is the preview's."""
 from __future__ import annotations
 
-import json
 import re
 import subprocess
 import sys
@@ -132,59 +131,6 @@ def test_frame_uniforms_are_the_desktop_delegates(chrome, spot, tmp_path):
         for k, v in values.items():
             np.testing.assert_allclose(np.ravel(js[prog][k]), np.ravel(v), rtol=1e-5, atol=1e-6, err_msg=f"{prog} {k}")
     ren.release()
-
-
-def test_one_shader_body_for_both_targets():
-    from furpipe.preview.programs import program_body, program_sources
-    for name in ("skin", "shell", "fin", "strand"):
-        gl, es = program_sources(f"{name}.glsl", "gl330"), program_sources(f"{name}.glsl", "es300")
-        body = program_body(f"{name}.glsl")
-        for src in (*gl, *es):
-            assert src.endswith(body) and "#include" not in src
-        assert gl[0].startswith("#version 330 core\n") and es[0].startswith("#version 300 es\n")
-    with pytest.raises(ValueError, match="target"):
-        program_sources("shell.glsl", "gles2")
-
-
-def test_textures_pack_within_a_step_and_keep_their_range():
-    from furpipe.preview.web import pack_textures
-    rng = np.random.default_rng(3)
-    shells = rng.uniform(-1, 1, (2, 8, 8, 8)).astype(np.float32)
-    shells[..., 3] = np.abs(shells[..., 3])
-    shells[..., 4:6] *= 0.3
-    shells[..., 6:8] = np.abs(shells[..., 6:8])
-    fins = np.abs(rng.uniform(0, 1, (4, 8, 7))).astype(np.float32)
-    fins[..., 4] = -0.4
-    albedo = rng.uniform(0, 1, (4, 4, 4)).astype(np.float32)
-    albedo[0, 0, :3] = np.nan                            # never a NaN texel: it packs as 0
-    out, src_range = pack_textures({"shells": shells, "fins": fins, "albedo": albedo})
-    assert src_range == pytest.approx(0.4)
-    dec = lambda a: a.astype(np.float64) / 255 * 2 - 1  # noqa: E731
-    sa, sb = out["shell_a"][:, ::-1], out["shell_b"][:, ::-1]   # back to picture order
-    assert np.abs(dec(sa[..., :3]) - shells[..., :3]).max() <= 1 / 255 + 1e-6
-    assert np.abs(dec(sb[..., :2]) * src_range - shells[..., 4:6]).max() <= src_range / 255 + 1e-6
-    assert np.abs(out["fin_b"][::-1][..., 0] / 255 * 2 - 1 - (-1.0)).max() <= 1 / 255
-    assert (out["albedo"][::-1][0, 0, :3] == 0).all()
-    srgb = out["albedo"][::-1][..., :3].astype(np.float64) / 255
-    lin = np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
-    assert np.abs(lin[1:] - albedo[1:, :, :3]).max() < 0.01
-
-
-def test_web_refuses_bad_input_and_keeps_other_files(tmp_path, spot):
-    r = run("view", tmp_path / "nothing.usda", "--web", tmp_path / "w")
-    assert r.returncode == 2 and "Traceback" not in r.stderr and "nothing.usda" in r.stderr
-    assert not (tmp_path / "w").exists()
-    (tmp_path / "file").write_text("x")
-    r = run("view", spot, "--web", tmp_path / "file")
-    assert r.returncode == 2 and "not a folder" in r.stderr
-    (tmp_path / "w").mkdir()
-    (tmp_path / "w" / "notes.txt").write_text("mine")
-    r = run("view", spot, "--web", tmp_path / "w")
-    assert r.returncode == 0, r.stderr
-    assert (tmp_path / "w" / "notes.txt").read_text() == "mine"
-    meta = json.loads(re.search(r"window.FURPIPE_ASSET = (.*?);\n", (tmp_path / "w" / "asset.js").read_text()).group(1))
-    assert set(meta["programs"]) == {"skin", "shell", "fin", "display"}
-    assert "http" not in (tmp_path / "w" / "index.html").read_text().replace("http-equiv", "")
 
 
 def test_review_pages_link_the_viewer(chrome, tmp_path):

@@ -80,7 +80,7 @@ class FurMeshPrim:
                                     "length_scale": self.length_scale[q["point"]].astype(np.float32),
                                     **{k: q[k] for k in ("normal", "edge_normal", "edge_dir")}})
         if bits & DirtyBits.FUR_PARAMS:
-            self.params = scene.get_fur_params(self.path)
+            self.params = scene.get_fur_params(self.path).finite()
             self.set_params(self.params)
         if bits & DirtyBits.TEXTURES:
             self.upload_textures(scene.get_textures(self.path))

@@ -169,12 +169,36 @@ class UsdSceneDelegate:
         return fa.FurParams.read(self._prim(path), self.time)
 
     def get_fins(self, path: str) -> dict:
-        """Fin arrays (empty where unauthored) and fur:finTiling."""
+        """Fin arrays (empty where unauthored) and fur:finTiling; InputError where they cannot be
+        drawn (arrays of other lengths, indices past the mesh, NaN, no finTiling for the fins)."""
+        from pxr import UsdGeom
         p = self._prim(path)
         a = fa.FinArrays.read(p, self.time)
         z = lambda v, dt: np.zeros((0, 2), dt) if v is None else v  # noqa: E731
-        return {"edges": z(a.edges, np.int64), "faces": z(a.faces, np.int64), "st": z(a.st, np.float64),
-                "dudv": z(a.dudv, np.float64), "tiling": fa.FurParams.read(p, self.time).fin_tiling}
+        out = {"edges": z(a.edges, np.int64), "faces": z(a.faces, np.int64), "st": z(a.st, np.float64),
+               "dudv": z(a.dudv, np.float64), "tiling": fa.FurParams.read(p, self.time).fin_tiling}
+        k = len(out["edges"])
+        if k == 0:
+            return out
+        mesh = UsdGeom.Mesh(p)
+        n_points = len(mesh.GetPointsAttr().Get(self.time) or [])
+        n_faces = len(mesh.GetFaceVertexCountsAttr().Get(self.time) or [])
+        site = lambda name: f"{path}.{name}"  # noqa: E731
+        tip = " (furpipe validate names the defect)"
+        for name, key, want in ((fa.FIN_FACES, "faces", k), (fa.FIN_ST, "st", 2 * k), (fa.FIN_ALBEDO_DUDV, "dudv", k)):
+            if len(out[key]) != want:
+                raise InputError(site(name), f"has {len(out[key])} entries for {k} fins (needs {want}){tip}")
+        e, f = out["edges"], out["faces"]
+        if e.min() < 0 or e.max() >= n_points:
+            raise InputError(site(fa.FIN_EDGES), f"names points outside the mesh's {n_points}{tip}")
+        if f[:, 0].min() < 0 or f.max() >= n_faces or f[:, 1].min() < -1:
+            raise InputError(site(fa.FIN_FACES), f"names faces outside the mesh's {n_faces}{tip}")
+        for name, key in ((fa.FIN_ST, "st"), (fa.FIN_ALBEDO_DUDV, "dudv")):
+            if not np.isfinite(out[key]).all():
+                raise InputError(site(name), f"holds NaN or Inf{tip}")
+        if out["tiling"] is None or not np.isfinite(out["tiling"]):
+            raise InputError(site(fa.FIN_TILING), f"is not authored or not a number: the fins' texture needs it{tip}")
+        return out
 
     def get_textures(self, path: str) -> dict:
         """shells (L, H, W, 8), fins (H, W, 7), albedo (H, W, 4): float32, picture order."""
