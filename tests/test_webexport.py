@@ -98,3 +98,12 @@ def test_every_bad_sample_is_drawn_finite_or_refused_in_one_line(name, tmp_path)
     text = (page.parent / "asset.js").read_text().split("\n")[1]
     assert text.startswith("window.FURPIPE_ASSET = ")
     json.loads(text[len("window.FURPIPE_ASSET = "):-1], parse_constant=lambda c: pytest.fail(f"{name}: {c} in the page"))
+
+
+def test_an_asset_too_big_for_a_page_is_refused_before_anything_is_written(spot, tmp_path):
+    from furpipe.errors import InputError
+    from furpipe.preview.web import WebParams, write_web_viewer
+    with pytest.raises(InputError, match="too big for the browser viewer"):
+        write_web_viewer(spot, tmp_path / "w", params=WebParams(max_bytes=1 << 20))
+    assert not (tmp_path / "w").exists()
+    assert write_web_viewer(spot, tmp_path / "w").is_file()

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import InputError
 from ..fsutil import check_output_dir, staged_dir
 from .gl import ATTRIBUTES, INDEX_BUFFER, LIGHTING, PER_POINT, SAMPLERS, ModernGLRenderDelegate, RenderOptions
 from .index import FurMeshPrim
@@ -32,6 +33,8 @@ FILES = ("index.html", "viewer.js", "asset.js")
 class WebParams:
     lut_size: int = 33                 # display LUT edge: mean 0.26/255, max 1.3/255 from OCIO on spot's preview
     lut_log2: tuple = (-10.0, 6.0)     # its shaper: scene-linear 2^-10 .. 64 on a log2 axis
+    max_bytes: int = 192 << 20         # arrays and textures one page carries, raw (a browser holds it twice
+    #                                    while inflating; spot: 13 MB, a 100k-face mesh about 80 MB)
     animation_bytes: int = 48 << 20    # time samples carried, at most (raw; frames evenly thinned to fit)
     max_frames: int = 240
 
@@ -192,6 +195,14 @@ def pack(view: SceneView, camera, params: WebParams = WebParams()) -> tuple[dict
     """(meta, data): what the page needs, meta as JSON-able dict, the arrays as gzip + base64."""
     blob = Blob()
     prims = view.delegate.prims
+    raw = sum(a.nbytes for p in prims for a in p.arrays.values()) + sum(
+        np.asarray(p.textures[k]).size for p in prims for k in ("shells", "fins", "albedo"))
+    if raw > params.max_bytes:
+        faces = sum(p.arrays["index"].size // 3 for p in prims)
+        fins = sum(p.arrays.get("fin_index", np.zeros(0)).size // 6 for p in prims)
+        raise InputError(view.root, f"too big for the browser viewer: {raw / 2**20:.0f} MB of arrays and textures "
+                                    f"({faces} triangles, {fins} fins; the page takes up to {params.max_bytes / 2**20:.0f} MB); "
+                                    "furpipe preview and furpipe view draw it")
     out = []
     for j, p in enumerate(prims):
         tex, src_range = pack_textures(p.textures)
