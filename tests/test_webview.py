@@ -178,3 +178,33 @@ def test_animation_time_samples_play_in_the_page(chrome, tmp_path):
     a, b = silhouette(img, bg), silhouette(ref, bg)
     assert (a & b).sum() / max((a | b).sum(), 1) >= 0.9 and np.abs(img.astype(int) - ref.astype(int)).mean() <= 10
     assert np.abs(first.astype(int) - img.astype(int)).mean() > 0.5      # the points moved
+
+
+def test_the_controls_orbit_zoom_and_toggle_without_an_error(chrome, spot, tmp_path):
+    assert run("view", spot, "--web", tmp_path / "web").returncode == 0
+    page = browser.Page(chrome, tmp_path / "web" / "index.html", SIZE)
+    try:
+        pg = page.page
+        first, drawn = page.capture(), page.evaluate("furpipeViewer.framesDrawn")
+        pg.mouse.move(160, 128)
+        pg.mouse.down()
+        pg.mouse.move(220, 100, steps=4)                       # orbit
+        pg.mouse.up()
+        pg.wait_for_function(f"() => furpipeViewer.framesDrawn > {drawn}")
+        page.evaluate("furpipeViewer.benchmark(1)")
+        orbited = page.capture()
+        d0 = np.linalg.norm(np.subtract(*page.evaluate("[furpipeViewer.state.camera.eye, furpipeViewer.state.camera.target]")))
+        for _ in range(40):                                    # far past the zoom limit, in
+            pg.mouse.wheel(0, -800)
+        for key in ("f", "l", "ArrowUp", "+"):
+            pg.keyboard.press(key)
+        page.evaluate("furpipeViewer.benchmark(1)")
+        cam = page.evaluate("furpipeViewer.state.camera")
+        opts = page.evaluate("furpipeViewer.state.opts")
+        assert page.errors == []
+        assert np.abs(orbited.astype(int) - first.astype(int)).mean() > 1
+        d = np.linalg.norm(np.subtract(cam["eye"], cam["target"]))
+        assert np.isfinite(cam["eye"]).all() and 0 < d < 0.01 * d0 and cam["near"] > 0   # clamped, never onto the target
+        assert opts["fins"] is False and opts["lod"] is True
+    finally:
+        page.close()

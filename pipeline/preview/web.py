@@ -163,16 +163,16 @@ def _animation(view: SceneView, prims: list[WebPrim], blob: Blob, params: WebPar
     start, end, tps = view.scene.time_range()
     if not end > start:
         return None
-    first = {p.path: dict(p.arrays) for p in prims}
+    first = {p.path: (dict(p.arrays), _motion(p)) for p in prims}
     probe = np.linspace(start, end, min(params.max_frames, int(end - start) + 1))
     view.set_time(float(probe[min(1, len(probe) - 1)]))
     view.index.sync()
     moving = {p.path: [k for k, a in p.arrays.items() if k not in ("index", "fin_index")
-                       and not np.array_equal(a, first[p.path][k])] for p in prims}
+                       and not np.array_equal(a, first[p.path][0][k])] for p in prims}
     per_frame = sum(p.arrays[k].nbytes for p in prims for k in moving[p.path])
-    if per_frame == 0:
-        return None
-    n = int(np.clip(params.animation_bytes // per_frame, 2, len(probe)))
+    if per_frame == 0 and all(_motion(p) == first[p.path][1] for p in prims):
+        return None                   # nothing moves: no frames (wind gusts still play from u_time)
+    n = int(np.clip(params.animation_bytes // max(per_frame, 1), 2, len(probe)))
     codes = np.linspace(start, end, n)
     frames = []
     for i, tc in enumerate(codes):

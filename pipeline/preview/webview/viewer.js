@@ -357,7 +357,7 @@
   }
 
   // Time: wind gusts follow u_time; animated time samples switch the buffers that move.
-  function setFrame(data, seconds) {
+  function setFrame(seconds) {
     const an = A.animation;
     if (!an) return;
     const tc = an.start + ((seconds * an.tps - an.start) % (an.end - an.start) + (an.end - an.start)) % (an.end - an.start);
@@ -368,7 +368,7 @@
     an.frames[k].prims.forEach((fp, j) => {
       for (const [key, name] of Object.entries(fp.buffers)) {
         gl.bindBuffer(gl.ARRAY_BUFFER, prims[j].buf[key]);
-        gl.bufferSubData(gl.ARRAY_BUFFER, 0, array(data, name));
+        gl.bufferSubData(gl.ARRAY_BUFFER, 0, array(blob, name));
       }
       prims[j].motion = fp.motion;
     });
@@ -410,11 +410,11 @@
     if ("shells" in o) state.opts.shells = o.shells;
     if ("fur_length" in o) state.opts.fur_length = o.fur_length;
     if ("camera" in o) state.camera = { ...state.camera, ...o.camera };
-    if ("time" in o) { state.time = o.time; setFrame(blob, o.time); }      // seconds
+    if ("time" in o) { state.time = o.time; setFrame(o.time); }      // seconds
     state.dirty = true;
   };
 
-  function controls(data) {
+  function controls() {
     const p0 = prims[0].meta, maxLayers = Math.max(...prims.map((p) => Math.min(p.meta.fur.shell_count, p.meta.layers)));
     const length = $("length"), shells = $("shells");
     shells.max = maxLayers; shells.value = maxLayers;
@@ -430,6 +430,7 @@
     $("play").onchange = (e) => { state.playing = e.target.checked; last = performance.now(); };
     $("reset").onclick = () => { state.camera = { ...A.camera }; state.dirty = true; };
     $("toggle").onclick = () => $("panel").classList.toggle("hidden");
+    if (window.innerWidth < 640) $("panel").classList.add("hidden");    // a small window: the view first
     show();
     let drag = null;
     canvas.addEventListener("contextmenu", (e) => e.preventDefault());
@@ -463,11 +464,11 @@
   }
 
   let last = performance.now(), shown = 0;
-  function loop(data) {
+  function loop() {
     const tick = (now) => {
       if (state.playing) {
         state.time += (now - last) / 1000;
-        setFrame(data, state.time);
+        setFrame(state.time);
         state.dirty = true;
       }
       last = now;
@@ -495,18 +496,19 @@
     // ?frame=srgb8 draws into the 8-bit fallback even where half-float works (to check that path)
     floatFrame = new URLSearchParams(location.search).get("frame") !== "srgb8" && !!gl.getExtension("EXT_color_buffer_float");
     viewer.frameFormat = floatFrame ? "RGBA16F" : "SRGB8_ALPHA8";
-    const data = blob = await inflate(window.FURPIPE_DATA);
+    canvas.addEventListener("webglcontextlost", (e) => { e.preventDefault(); fail("the browser lost the WebGL context: reload the page"); });
+    blob = await inflate(window.FURPIPE_DATA);
     for (const [name, src] of Object.entries(A.programs)) progs[name] = compile(name, src);
-    prims = A.prims.map((m) => buildPrim(data, m));
-    lutTex = texture(gl.TEXTURE_3D, array(data, A.lut.data), A.blob[A.lut.data].shape,
+    prims = A.prims.map((m) => buildPrim(blob, m));
+    lutTex = texture(gl.TEXTURE_3D, array(blob, A.lut.data), A.blob[A.lut.data].shape,
       { internal: gl.RGB16F, format: gl.RGB, type: gl.HALF_FLOAT, mip: false, repeat: [false, false] });
-    controls(data);
+    controls();
     resize();
     draw();
     const err = gl.getError();
     if (err !== gl.NO_ERROR) throw new Error("WebGL error " + err);
     viewer.ready = true;
-    loop(data);
+    loop();
   }
   start().catch((e) => { fail(e.message || e); console.error("furpipe viewer:", e); });
 })();
