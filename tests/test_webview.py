@@ -116,8 +116,15 @@ def test_frame_uniforms_are_the_desktop_delegates(chrome, spot, tmp_path):
         js = page.evaluate("furpipeViewer.uniforms()")[0]
     finally:
         page.close()
+    page = browser.Page(chrome, tmp_path / "web" / "index.html", SIZE)
+    try:
+        fins_js = page.evaluate("furpipeViewer.finsDrawn()")[0]          # the default frame's fin cull
+    finally:
+        page.close()
     ren = Renderer(spot)
     cam = ren.default_camera(200.0, 15.0, fov=40.0)
+    ren.draw(cam, SIZE)
+    assert fins_js == ren.delegate.prims[0].fins_drawn and 0 < fins_js < len(ren.delegate.prims[0].fin_centre)
     d, p = ren.delegate, ren.delegate.prims[0]
     opts = RenderOptions(lod=True, fur_length=0.05)
     vp = cam.projection(SIZE[0] / SIZE[1]) @ cam.view_rotation()

@@ -211,6 +211,10 @@ def pack(view: SceneView, camera, params: WebParams = WebParams()) -> tuple[dict
             "path": p.path,
             "buffers": {k: blob.add(f"{j}/{k}", a) for k, a in p.arrays.items()},
             "textures": {k: blob.add(f"{j}/tex/{k}", a) for k, a in tex.items()},
+            # what the page's fin cull reads (gl.py's silhouette_fins), object space
+            "fin_select": ({k: blob.add(f"{j}/sel/{k}", np.asarray(getattr(p, k), np.float32))
+                            for k in ("fin_centre", "fin_normal", "fin_half")} if p.arrays.get("fin_index") is not None
+                           and p.arrays["fin_index"].size else None),
             "src_range": src_range,
             "transform": p.transform.tolist(),
             "centre": np.asarray(p.centre, float).tolist(),

@@ -189,7 +189,38 @@
       gl.bindVertexArray(null);
       p.vao[name] = vao;
     }
+    if (m.fin_select) p.sel = Object.fromEntries(Object.entries(m.fin_select).map(([k, n]) => [k, array(data, n)]));
     return p;
+  }
+
+  // The fins a frame can show, as gl.py's silhouette_fins picks them (the same picture as drawing
+  // all, less work): near the silhouette, with a margin for how far the view turns across a fin.
+  // Writes their index list to the front of the fin index buffer; returns the index count.
+  function selectFins(p, cam, reach, fadeOut) {
+    const T = p.meta.transform, c = p.sel.fin_centre, n = p.sel.fin_normal, hl = p.sel.fin_half;
+    const col = (j) => Math.hypot(T[0][j], T[1][j], T[2][j]);
+    const scale = Math.max(col(0), col(1), col(2)), e = hl.length, idx = new Uint32Array(6 * e);
+    let k = 0;
+    for (let i = 0; i < e; i++) {
+      const x = c[3 * i], y = c[3 * i + 1], z = c[3 * i + 2], a = n[3 * i], b = n[3 * i + 1], g = n[3 * i + 2];
+      const vx = cam.eye[0] - (T[0][0] * x + T[0][1] * y + T[0][2] * z + T[0][3]);
+      const vy = cam.eye[1] - (T[1][0] * x + T[1][1] * y + T[1][2] * z + T[1][3]);
+      const vz = cam.eye[2] - (T[2][0] * x + T[2][1] * y + T[2][2] * z + T[2][3]);
+      const nx = T[0][0] * a + T[0][1] * b + T[0][2] * g, ny = T[1][0] * a + T[1][1] * b + T[1][2] * g,
+            nz = T[2][0] * a + T[2][1] * b + T[2][2] * g;
+      const d = Math.hypot(vx, vy, vz), ln = Math.max(Math.hypot(nx, ny, nz), 1e-300);
+      const s = Math.abs(nx * vx + ny * vy + nz * vz) / ln / Math.max(d, 1e-300);
+      if (s < fadeOut + 0.02 + (hl[i] * scale + reach) / Math.max(d, 1e-300) || !(d > 1e-12)) {
+        const q = 4 * i;
+        idx[k] = q; idx[k + 1] = q + 1; idx[k + 2] = q + 2; idx[k + 3] = q; idx[k + 4] = q + 2; idx[k + 5] = q + 3;
+        k += 6;
+      }
+    }
+    gl.bindVertexArray(p.vao.fin);
+    gl.bufferSubData(gl.ELEMENT_ARRAY_BUFFER, 0, idx.subarray(0, k));
+    gl.bindVertexArray(null);
+    p.finsDrawn = k / 6;
+    return k;
   }
 
   function bind(prog, p, ...keys) {
@@ -281,6 +312,7 @@
     });
   }
   viewer.uniforms = () => uniforms([canvas.width, canvas.height]);
+  viewer.finsDrawn = () => prims.map((p) => p.finsDrawn);      // per prim, in the last frame
 
   function draw() {
     const w = canvas.width, h = canvas.height;
@@ -329,17 +361,21 @@
     });
   }
 
-  // Every fin, both sides: the fade hides those away from the silhouette (the desktop also
-  // culls them on the CPU first: the same picture, less work).
+  // The fins near the silhouette, both sides (all of them where the points move: the cull reads
+  // the first frame's edges).
   function finPass(U) {
     gl.disable(gl.CULL_FACE);
     gl.useProgram(progs.fin.p);
+    const opts = state.opts;
     prims.forEach((p, i) => {
       if (!U[i].fins_drawn) return;
+      const count = opts.fin_cull && p.sel && !A.animation
+        ? selectFins(p, state.camera, Math.abs(furLength(p, opts)), opts.fin_fade[1]) : p.meta.counts.fin_index;
+      if (!count) return;
       setUniforms(progs.fin, U[i].fin);
       bind(progs.fin, p, "albedo", "fin_a", "fin_b");
       gl.bindVertexArray(p.vao.fin);
-      gl.drawElements(gl.TRIANGLES, p.meta.counts.fin_index, gl.UNSIGNED_INT, 0);
+      gl.drawElements(gl.TRIANGLES, count, gl.UNSIGNED_INT, 0);
     });
   }
 
