@@ -505,7 +505,8 @@ def view(asset: Path = typer.Argument(..., help="asset root layer, usdz or folde
             return
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
-    size_mb = sum(f.stat().st_size for f in page.parent.iterdir() if f.name in ("index.html", "viewer.js", "asset.js")) / 1e6
+    from .preview.web import FILES
+    size_mb = sum((page.parent / f).stat().st_size for f in FILES) / 1e6
     out.print(f"wrote {escape(str(page))} ({size_mb:.1f} MB, offline: open it in a browser)", highlight=False, soft_wrap=True)
 
 

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -10,32 +9,22 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-playwright = pytest.importorskip("playwright.sync_api")
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no chromium here (.ci/run installs it)")
-ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync"]
+pytest.importorskip("playwright.sync_api")
+from furpipe.preview import browser as chromium  # noqa: E402
+
+pytestmark = pytest.mark.skipif(chromium.chromium() is None, reason="no chromium here (.ci/run installs it)")
 
 
 @pytest.fixture(scope="module")
 def browser():
-    with playwright.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+    with chromium.launch() as b:
         yield b
-        b.close()
 
 
 def open_page(browser, path: Path, **ctx):
-    context = browser.new_context(offline=True, **ctx)
-    page = context.new_page()
-    errors, remote = [], []
-    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-    page.on("pageerror", lambda e: errors.append(str(e)))
-    page.route("**/*", lambda route: (remote.append(route.request.url), route.abort())
-               if not route.request.url.startswith(("file:", "data:")) else route.continue_())
-    page.goto(path.resolve().as_uri())
-    page.wait_for_load_state("load")
-    return context, page, errors, remote
+    """The page at the browser's usual 1280x720 (options such as viewport override it)."""
+    p = chromium.Page(browser, path, (1280, 720), viewer=False, **ctx)
+    return p.context, p.page, p.errors, p.remote
 
 
 @pytest.fixture(scope="module")

@@ -48,12 +48,16 @@ def launch(gpu: bool = False):
 
 
 class Page:
-    """One viewer page, offline, at a size (CSS pixels, device scale 1). It records console
-    errors, page errors and every request that is not a file:// or data: URL (then refused)."""
+    """One page, offline, at a size (CSS pixels, device scale 1; `context` options such as
+    color_scheme or viewport pass to the browser context). It records console errors, page
+    errors and every request that is not a file://, data: or blob: URL (then refused). viewer:
+    wait until the furpipe viewer has drawn (or failed); else until the page has loaded."""
 
-    def __init__(self, browser, index_html: Path, size=(512, 512), timeout_s: float = 60.0, query: str = ""):
-        self.context = browser.new_context(offline=True, viewport={"width": size[0], "height": size[1]},
-                                           device_scale_factor=1)
+    def __init__(self, browser, index_html: Path, size=(512, 512), timeout_s: float = 60.0, query: str = "",
+                 viewer: bool = True, **context):
+        context.setdefault("viewport", {"width": size[0], "height": size[1]})
+        context.setdefault("device_scale_factor", 1)
+        self.context = browser.new_context(offline=True, **context)
         self.page = self.context.new_page()
         self.errors, self.remote = [], []
         self.page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)
@@ -61,6 +65,9 @@ class Page:
         self.page.route("**/*", lambda route: (self.remote.append(route.request.url), route.abort())
                         if not route.request.url.startswith(("file:", "data:", "blob:")) else route.continue_())
         self.page.goto(Path(index_html).resolve().as_uri() + (f"?{query}" if query else ""))
+        if not viewer:
+            self.page.wait_for_load_state("load")
+            return
         self.page.wait_for_function("() => window.furpipeViewer && (window.furpipeViewer.ready || window.furpipeViewer.error)",
                                     timeout=timeout_s * 1000)
         err = self.page.evaluate("window.furpipeViewer.error")
