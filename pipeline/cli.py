@@ -299,8 +299,7 @@ def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset roo
             return
         if not assets:
             raise InputError(None, "validate needs at least one asset (or --list-rules)")
-        if web and html is None:
-            raise InputError(None, "--web writes the viewers beside the review page: give --html too")
+        _web_beside(web, html)
         with _render_folder(render, render_dir, html or json_out) as views:
             reports = [validate_asset(a, render_dir=views) for a in assets]
         if json_out:
@@ -329,6 +328,12 @@ def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset roo
             out.print(f"  [{colour}]{f.severity}[/] {f.rule}  {escape(f.site)}: {escape(f.message)}", highlight=False,
                       soft_wrap=True)
     raise typer.Exit(1 if failed else 0)
+
+
+def _web_beside(web: bool, html: Optional[Path]) -> None:
+    """--web writes each asset's viewer beside the review page: it needs --html."""
+    if web and html is None:
+        raise InputError(None, "--web writes the viewers beside the review page: give --html too")
 
 
 @contextmanager
@@ -541,8 +546,7 @@ def _run_batch(kind, source, output, jobs, scheduler, json_out, junit, render=Fa
             raise InputError(source, f"nothing to {kind} here")
         if jobs is not None and jobs < 1:
             raise InputError(None, f"--jobs must be >= 1, got {jobs}")
-        if web and html is None:
-            raise InputError(None, "--web writes the viewers beside the review page: give --html too")
+        _web_beside(web, html)
         with Progress(TextColumn(f"{kind}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                       TextColumn("{task.description}"), console=err, disable=not err.is_terminal) as prog:
             bar = prog.add_task("", total=len(tasks))
