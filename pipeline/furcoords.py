@@ -260,7 +260,8 @@ def _chart_vertices(faces, chart, n_points):
 
 
 def _projection(points, chart, vchart, vpoint, normals, area, k):
-    """Each chart projected onto the plane of its mean normal (the LSCM pins and fallback)."""
+    """Each chart projected onto the plane of its mean normal (the LSCM pins and fallback).
+    Returns (vertex coordinates (v, 2), chart mean normals (k, 3))."""
     mean = np.zeros((k, 3))
     np.add.at(mean, chart, normals * area[:, None])
     ln = np.linalg.norm(mean, axis=1, keepdims=True)
@@ -273,7 +274,7 @@ def _projection(points, chart, vchart, vpoint, normals, area, k):
     np.add.at(origin, vchart, points[vpoint])
     origin /= np.maximum(np.bincount(vchart, minlength=k), 1)[:, None]
     rel = points[vpoint] - origin[vchart]
-    return np.stack([np.einsum("ij,ij->i", rel, t[vchart]), np.einsum("ij,ij->i", rel, b[vchart])], 1)
+    return np.stack([np.einsum("ij,ij->i", rel, t[vchart]), np.einsum("ij,ij->i", rel, b[vchart])], 1), mean
 
 
 def _lscm_rows(points, faces, corners):
@@ -327,18 +328,32 @@ def flatten_charts(points, faces, chart, params: FurCoordParams = FurCoordParams
     k = int(chart.max()) + 1 if len(chart) else 0
     normals, area, _ = _face_frames(points, faces)
     vchart, vpoint, corners = _chart_vertices(faces, chart, len(points))
-    proj = _projection(points, chart, vchart, vpoint, normals, area, k)
-    wr, wi = _lscm_rows(points, faces, corners)
+    proj, mean = _projection(points, chart, vchart, vpoint, normals, area, k)
     st = proj.copy()
+    # A chart flat enough keeps its projection, unsolved: a face tilted by t from the chart's
+    # plane maps with singular values 1 and cos t, so its density is cos t and its angles move by
+    # at most 2 asin((1 - cos t) / (1 + cos t)) (0.9 degrees at 10, 3.5 at 20). On dense meshes
+    # most charts are this flat, and their solves were most of the fur coordinates' time.
+    c = np.clip(np.einsum("ij,ij->i", normals, mean[chart]), -1.0, 1.0)
+    real = area > 0
+    bound = np.degrees(2.0 * np.arcsin(np.clip((1.0 - c) / np.maximum(1.0 + c, TOL.tiny), 0.0, 1.0)))
+    tot = np.maximum(np.bincount(chart, weights=area, minlength=k), TOL.tiny)
+    steep = np.bincount(chart, weights=real & (c < np.cos(np.radians(params.flat_deg))), minlength=k) > 0
+    solve = steep | (np.bincount(chart, weights=area * bound, minlength=k) / tot > params.flat_angle_deg)
     # groups of whole charts, about params.solve_vertices vertices each: bounded fill, bounded memory
     vcount = np.bincount(vchart, minlength=k)
-    group = np.cumsum(vcount) // max(params.solve_vertices, 1)
-    fgroup = group[chart]
-    forder = np.argsort(fgroup, kind="stable")
-    n_groups = int(group.max()) + 1
-    fstart = np.searchsorted(fgroup[forder], np.arange(n_groups + 1))
-    vstart = np.concatenate([[0], np.cumsum(vcount)])          # vertices are sorted by chart
-    gstart = np.searchsorted(group, np.arange(n_groups + 1))
+    group = np.where(solve, np.cumsum(vcount * solve) // max(params.solve_vertices, 1), -1)
+    vsel = np.flatnonzero(solve[vchart])                       # the vertices solved, by chart
+    local = np.full(len(vchart), -1, np.int64)
+    local[vsel] = np.arange(len(vsel))
+    fsel = np.flatnonzero(solve[chart])
+    fgroup = group[chart[fsel]]
+    forder = fsel[np.argsort(fgroup, kind="stable")]
+    n_groups = int(group.max()) + 1 if solve.any() else 0
+    fstart = np.searchsorted(np.sort(fgroup), np.arange(n_groups + 1))
+    wr, wi = _lscm_rows(points, faces[forder], corners[forder])     # rows in forder
+    vgroup = group[vchart[vsel]]                               # ascending: charts are in order
+    gstart = np.searchsorted(vgroup, np.arange(n_groups + 1))
     # pins: per chart the vertices with the least and the greatest projected s
     o = np.lexsort((proj[:, 0], vchart))
     s0 = np.flatnonzero(np.concatenate([[True], vchart[o][1:] != vchart[o][:-1]]))
@@ -347,14 +362,14 @@ def flatten_charts(points, faces, chart, params: FurCoordParams = FurCoordParams
     pin[o[s0]] = True
     pin[o[s1]] = True
     for gi in range(n_groups):            # a loop over groups of charts, each solve vectorized
-        fs = forder[fstart[gi]:fstart[gi + 1]]
-        v0, v1 = vstart[gstart[gi]], vstart[gstart[gi + 1]]
-        if len(fs) == 0 or v1 <= v0:
+        rows = slice(fstart[gi], fstart[gi + 1])
+        vs = vsel[gstart[gi]:gstart[gi + 1]]
+        if fstart[gi + 1] <= fstart[gi] or len(vs) == 0:
             continue
-        x0 = np.concatenate([proj[v0:v1, 0], proj[v0:v1, 1]])
-        pv = np.concatenate([pin[v0:v1], pin[v0:v1]])
-        x = _solve_group(wr[fs], wi[fs], corners[fs] - v0, x0, pv)
-        st[v0:v1] = np.stack([x[: v1 - v0], x[v1 - v0:]], 1)
+        x0 = np.concatenate([proj[vs, 0], proj[vs, 1]])
+        pv = np.concatenate([pin[vs], pin[vs]])
+        x = _solve_group(wr[rows], wi[rows], local[corners[forder[rows]]] - gstart[gi], x0, pv)
+        st[vs] = np.stack([x[: len(vs)], x[len(vs):]], 1)
     ok = np.isfinite(st).all(axis=1)
     bad_chart = np.bincount(vchart, weights=~ok, minlength=k) > 0
     st[bad_chart[vchart]] = proj[bad_chart[vchart]]

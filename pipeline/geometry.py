@@ -64,7 +64,7 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
     if mesh.n_faces == 0:
         raise InputError(mesh.source, "no faces are left after cleaning (all degenerate)")
     nrm = timed("normals", vertex_normals, mesh.points, mesh.faces, mesh.up_axis)
-    mesh, uvrep = timed("parameterize", parameterize, mesh, params.force_xatlas)
+    mesh, uvrep = timed("parameterize", parameterize, mesh, params.force_xatlas, params.clean)
     tile = params.tile_size if params.tile_size else default_tile_size(mesh)
     if not (tile > 0 and np.isfinite(tile)):
         raise InputError(mesh.source, f"tile size must be a positive number, got {tile}")

@@ -40,12 +40,13 @@ def _signed_st_area(st: np.ndarray, st_idx: np.ndarray) -> np.ndarray:
     return 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
 
 
-def st_quality(mesh: MeshData) -> tuple[UVReport, bool, str]:
-    """Measure the mesh's st. Returns (report with source 'input', valid?, reason)."""
+def st_quality(mesh: MeshData, welded: bool = False) -> tuple[UVReport, bool, str]:
+    """Measure the mesh's st. Returns (report with source 'input', valid?, reason).
+    welded : the st is welded already (clean does it), so islands are counted as they are."""
     from .clean import face_components
     from .topology import weld_st
     # count islands on welded st: one st per face corner (as some exporters write) is no seam
-    st, si, _ = weld_st(mesh.points, mesh.faces, mesh.st, mesh.st_indices)
+    st, si = (mesh.st, mesh.st_indices) if welded else weld_st(mesh.points, mesh.faces, mesh.st, mesh.st_indices)[:2]
     m = mesh.n_faces
     sa = _signed_st_area(st, si)
     deg = np.abs(sa) <= TOL.uv_zero_area
@@ -139,14 +140,14 @@ def unwrap_xatlas(mesh: MeshData) -> MeshData:
     return mesh.with_(st=uvs.astype(np.float64), st_indices=idx)
 
 
-def parameterize(mesh: MeshData, force_xatlas: bool = False) -> tuple[MeshData, UVReport]:
+def parameterize(mesh: MeshData, force_xatlas: bool = False, welded: bool = False) -> tuple[MeshData, UVReport]:
     """The albedo's st: the input's, whatever its quality (the albedo was painted for it; the
     fur no longer depends on it), or xatlas's when forced. A mesh without st keeps none.
-    Returns (mesh, report)."""
+    welded : clean has welded the st (st_quality). Returns (mesh, report)."""
     if mesh.n_faces == 0:
         return mesh, UVReport("none", "no faces", 0, 0.0, 0.0, 0, 1.0, 0.0)
     if mesh.has_st and not force_xatlas:
-        rep, valid, reason = st_quality(mesh)
+        rep, valid, reason = st_quality(mesh, welded)
         reason = "input st kept" if valid else f"input st kept for the albedo ({reason})"
         return mesh, UVReport("input", reason, rep.charts, rep.degenerate_share, rep.flipped_share,
                               rep.mirrored_charts, rep.area_ratio_spread, rep.angle_distortion_deg)

@@ -45,6 +45,8 @@ class FurCoordParams:
     bend_penalty: float = 20.0    # growing across a fold costs (1 + this x (1 - cos)) x distance
     max_rounds: int = 40          # splitting rounds (each a graph search over the bad charts only)
     solve_vertices: int = 50_000  # chart vertices per sparse solve: bounds fill-in and memory
+    flat_deg: float = 30.0        # a chart keeps its projection (no solve) where no face tilts more than
+    flat_angle_deg: float = 1.5   # ... this from its plane and the angles move by at most this on average
     density_ratio: float = 1.3    # after flattening, a chart splits where more than density_share
     density_share: float = 0.02   # ... of its area has a density off its mean by more than this
     density_rounds: int = 4

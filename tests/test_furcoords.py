@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 from conftest import SHARED_MESHES, grid, shared, uv_sphere
 
-from furpipe.furcoords import coordinate_quality, fur_coordinates, seams
+from furpipe.furcoords import coordinate_quality, flatten_charts, fur_coordinates, seams
+from furpipe.params import FurCoordParams
 
 
 def even(q) -> bool:
@@ -101,6 +102,29 @@ def test_single_triangle_and_planar_grid_are_exact():
     fc = fur_coordinates(p, f)
     assert fc.charts == 1 and fc.seam_edges == 0
     assert fc.quality.spread == pytest.approx(1.0, abs=1e-9) and fc.quality.angle_deg < 1e-6
+
+
+def _one_chart_quality(p, f, params):
+    st = flatten_charts(p, f, np.zeros(len(f), np.int64), params)
+    idx = np.arange(3 * len(f)).reshape(-1, 3)
+    return st, coordinate_quality(p, f, st.reshape(-1, 2), idx)
+
+
+@pytest.mark.parametrize("height, solved", [(0.08, False), (0.6, True)])
+def test_flat_charts_keep_their_projection_and_steep_ones_are_solved(height, solved):
+    """A chart flat enough (no face tilted past flat_deg, angles moved by at most flat_angle_deg
+    on average) keeps its projection; a steeper one is solved by LSCM. Both come out even."""
+    p, f, _ = grid(24)
+    p[:, 2] = height * np.sin(3 * p[:, 0]) * np.cos(2 * p[:, 1])
+    st, q = _one_chart_quality(p, f, FurCoordParams())
+    st_solved, q_solved = _one_chart_quality(p, f, FurCoordParams(flat_deg=0.0))
+    if solved:
+        np.testing.assert_array_equal(st, st_solved)
+    else:
+        assert np.abs(st - st_solved).max() > 1e-6          # the projection, not the solve
+        assert q.angle_deg <= FurCoordParams().flat_angle_deg and q.spread < 1.1
+        assert q_solved.angle_deg < q.angle_deg
+    assert even(q) and q.flipped == 0.0 and np.isfinite(st).all()
 
 
 def test_seams_count_edges_whose_sides_differ():
