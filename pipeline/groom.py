@@ -5,8 +5,9 @@ the hair leans, its length the lean at the tip in radians, on the same arc as gr
 shaders bend shells and fins along it; furpipe.motion mirrors them). Three sources:
 - a world direction, projected onto each tangent plane (`comb_from_direction`);
 - a tangent-space flow map over the albedo's st, RG as game engines' flow maps (`comb_from_map`);
-- a few guide strokes spread to a smooth field by the vector heat method (Sharp, Soliman and
-  Crane 2019, through potpourri3d), with its singular points counted (`comb_from_guides`).
+- a few guide strokes spread to a smooth field (a long diffusion of the guides with the
+  connection Laplacian, as in the vector heat method of Sharp, Soliman and Crane 2019, then a
+  heat flow of the unit field), with its singular points counted (`comb_from_guides`).
 Lean then never depends on how the fur's coordinates are oriented.
 """
 from __future__ import annotations
@@ -139,32 +140,85 @@ class GuidedComb:
     weak: np.ndarray
 
 
-def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, guides: list[Guide],
-                     strength: float, smoothing: float = 5.0, iterations: int = 30) -> GuidedComb:
-    """The guides spread to a smooth tangent field: the guide vectors diffused with the
-    surface's connection Laplacian (the vector heat method's diffusion, through potpourri3d),
-    then a heat flow of the unit field (normalize, diffuse again, the guides held) that blends
-    the guides smoothly; potpourri3d's own transport copies the nearest guide instead, with
-    seams where two guides' regions meet. The lean is the guides' strength, blended by a scalar
-    heat extension.
+def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(T, B) (n, 3) each: any right-handed unit frame of each point's tangent plane (T x B = n);
+    0 where the normal is 0."""
+    a = np.where(np.abs(normals[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
+    t = _scaled(np.cross(normals, a), 1.0)
+    return t, np.cross(normals, t)
 
-    smoothing : diffusion time per step, in squared mean edge lengths (1 to 20 measured alike on
-    spot; see the note of the grooming issue); iterations : steps of the unit-field flow.
-    """
+
+def transport(v: np.ndarray, n_from: np.ndarray, n_to: np.ndarray) -> np.ndarray:
+    """(k, 3): vectors v carried from the tangent planes of n_from to those of n_to by the least
+    rotation (about n_from x n_to); unchanged where the normals agree or are opposite."""
+    k = np.cross(n_from, n_to)
+    sn = np.linalg.norm(k, axis=1)
+    ku = np.divide(k, sn[:, None], out=np.zeros_like(k), where=sn[:, None] > TOL.tiny)
+    th = np.arctan2(sn, np.einsum("ij,ij->i", n_from, n_to))[:, None]
+    return (np.cos(th) * v + np.sin(th) * np.cross(ku, v)
+            + (1.0 - np.cos(th)) * ku * np.einsum("ij,ij->i", ku, v)[:, None])
+
+
+def connection_laplacian(points: np.ndarray, faces: np.ndarray, normals: np.ndarray):
+    """The surface's connection Laplacian on its own edges, for fields of complex coordinates
+    in tangent_frames(normals): sum over edges of w |u_i - r_ij u_j|^2, r_ij carrying j's frame
+    into i's by the least rotation of the point normals (the transport the smoothness of a comb
+    is measured with), w the cotan weights (potpourri3d's), clamped positive.
+
+    Any triangle soup works: no manifold or orientation is needed (geometry-central's vector heat
+    solver refuses non-orientable meshes such as bun_zipper_res2). Returns (L (n, n) complex csc,
+    scalar Laplacian with the same weights (n, n) csc, lumped point areas (n,), T, B)."""
     import potpourri3d as pp3d
-    from scipy.sparse import diags
-    from scipy.sparse.linalg import splu
+    from scipy.sparse import coo_matrix
 
     from .topology import face_areas_doubled, unique_edges
-    solver = pp3d.MeshVectorHeatSolver(np.ascontiguousarray(points, np.float64), np.ascontiguousarray(faces, np.int64))
-    bx, by, _ = solver.get_tangent_frames()
+    n = len(points)
+    T, B = tangent_frames(normals)
+    e, _ = unique_edges(faces, n)
+    i, j = e[:, 0], e[:, 1]
+    tj = transport(T[j], normals[j], normals[i])
+    r = np.einsum("ij,ij->i", tj, T[i]) + 1j * np.einsum("ij,ij->i", tj, B[i])
+    r = np.divide(r, np.abs(r), out=np.ones_like(r), where=np.abs(r) > TOL.tiny)
+    cot = pp3d.cotan_laplacian(np.ascontiguousarray(points, np.float64), np.ascontiguousarray(faces, np.int64)).tocsr()
+    w = -np.asarray(cot[i, j]).reshape(-1)
+    w = np.where(np.isfinite(w), w, 0.0)
+    w = np.maximum(w, 1e-3 * max(float(np.median(w)) if len(w) else 0.0, TOL.tiny))   # obtuse pairs: keep it definite
+    d = np.bincount(i, weights=w, minlength=n) + np.bincount(j, weights=w, minlength=n)
+    rows, cols = np.concatenate([np.arange(n), i, j]), np.concatenate([np.arange(n), j, i])
+    L = coo_matrix((np.concatenate([d, -w * r, -w * np.conj(r)]), (rows, cols)), shape=(n, n)).tocsc()
+    Ls = coo_matrix((np.concatenate([d, -w, -w]), (rows, cols)), shape=(n, n)).tocsc()
+    area = np.bincount(faces.reshape(-1), weights=np.repeat(face_areas_doubled(points, faces) / 6.0, 3), minlength=n)
+    return L, Ls, area, T, B
+
+
+def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, guides: list[Guide],
+                     strength: float, smoothing: float = 1.0, iterations: int = 30) -> GuidedComb:
+    """The guides spread to a smooth tangent field. First the smoothest field that leans the
+    guides' way: the guide vectors diffused for a long time (100 squared mean edge lengths) with
+    the connection Laplacian (globally smooth, no walls, but fading between guides); then a heat
+    flow of the unit field (normalize, diffuse briefly, the guides held) that lifts the fading
+    parts back to full lean, turning only near the field's zeros: its singular points. The lean
+    is the guides' strength, blended by a scalar heat extension.
+
+    Measured on spot with three guides (the grooming issue's note): edges turning more than 30
+    degrees away from the singular points' two rings 55 -> 8 against the vector heat method's
+    intrinsic connection (potpourri3d), which also refused non-orientable meshes.
+
+    smoothing : diffusion time per step of the flow, in squared mean edge lengths; iterations :
+    its steps.
+    """
+    from scipy.sparse import diags, identity
+    from scipy.sparse.linalg import splu
+
+    from .topology import unique_edges
+    L, Ls, area, bx, by = connection_laplacian(points, faces, normals)
     used = np.unique(faces)
     q = np.zeros(len(points), complex)
     idx, amp = [], []
     for g in guides:             # a few strokes: a loop over guides, not over points
         i = used[int(np.argmin(np.linalg.norm(points[used] - g.point, axis=1)))]
         d = g.direction - normals[i] * float(normals[i] @ g.direction)
-        if np.linalg.norm(d) <= 1e-9 * np.linalg.norm(g.direction):
+        if not np.linalg.norm(d) > 1e-9 * np.linalg.norm(g.direction):
             continue             # along the normal there: no lean to give
         d = d / np.linalg.norm(d)
         q[i] += float(d @ bx[i]) + 1j * float(d @ by[i])
@@ -172,21 +226,28 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
         amp.append(strength if g.strength is None else g.strength)
     if not idx:
         raise InputError(None, "--comb-guides: every guide points along the surface normal where it sits")
-    area = np.zeros(len(points))
-    np.add.at(area, faces.reshape(-1), np.repeat(face_areas_doubled(points, faces) / 6.0, 3))
     e, _ = unique_edges(faces, len(points))
     h2 = float(np.mean(np.sum((points[e[:, 0]] - points[e[:, 1]]) ** 2, axis=1))) if len(e) else 1.0
-    L = solver.get_connection_laplacian()
-    lu = splu((diags(area) + smoothing * h2 * L).tocsc())
-    z = lu.solve(area * q)
-    for _ in range(iterations):        # heat flow of a unit field: blends, and keeps far points' directions
+    h2 = h2 if h2 > 0 and np.isfinite(h2) else 1.0
+    M = diags(area) + max(1e-12 * float(area.mean()), TOL.tiny) * identity(len(points))   # points of no face
+    far = splu((M + 100.0 * h2 * L).tocsc())
+    z = far.solve(area * q)
+    lu = splu((M + smoothing * h2 * L).tocsc())
+    for _ in range(iterations):
         u = z / np.maximum(np.abs(z), TOL.tiny)
         u[idx] = q[idx]
         z = lu.solve(area * u)
     z = np.where(np.isfinite(z), z, 0)
     z[idx] = q[idx] / np.maximum(np.abs(q[idx]), TOL.tiny) * np.maximum(np.abs(z[idx]), TOL.tiny)   # the guides hold
     world = bx * z.real[:, None] + by * z.imag[:, None]
-    s = solver.extend_scalar(idx, amp) if len(set(amp)) > 1 else np.full(len(points), amp[0])
+    if len(set(amp)) > 1:        # the heat method's scalar extension: diffused values over diffused indicator
+        heat = splu((M + 100.0 * h2 * Ls).tocsc())
+        src, ind = np.zeros(len(points)), np.zeros(len(points))
+        np.add.at(src, idx, amp)
+        np.add.at(ind, idx, 1.0)
+        s = heat.solve(src) / np.maximum(heat.solve(ind), TOL.tiny)
+    else:
+        s = np.full(len(points), amp[0])
     mag = np.abs(z)
     weak = mag < 0.05 * max(float(np.median(mag[used])), TOL.tiny)
     return GuidedComb(_scaled(_tangential(world, normals), np.clip(np.nan_to_num(s), 0.0, MAX_BEND)), weak)

@@ -12,7 +12,7 @@ import pytest
 from conftest import grid, requires_gl, shared
 
 from furpipe.convert import ConvertOptions, convert
-from furpipe.groom import comb_from_direction, comb_from_guides, read_guides, singular_faces
+from furpipe.groom import Guide, comb_from_direction, comb_from_guides, read_guides, singular_faces
 from furpipe.motion import MotionParams, fur_offset
 from furpipe.normals import vertex_normals
 from furpipe.shapes import blob, write_obj
@@ -99,9 +99,10 @@ def transported_angle(ci, cj, ni, nj):
 
 def test_three_guides_on_spot_give_a_smooth_field():
     """Measured: on spot (2.9k points, 10 degrees of normal change per edge at the median) the
-    field turns by 2.6 degrees per edge at the median; about 1.5% of the edges away from the
-    singular points turn by more than 30 degrees (where one edge crosses a horn, an ear or a
-    hoof). The issue's bound is 30 degrees on every edge: not met on this coarse mesh."""
+    field turns by 3.1 degrees per edge at the median; 1.24% of the edges away from the singular
+    faces turn by more than 30 degrees (1.5% with the intrinsic connection before), 44 beyond
+    their two rings (55), where one edge crosses a horn, an ear or a hoof. The issue's bound is
+    30 degrees on every edge: not met on this coarse mesh."""
     from furpipe.topology import unique_edges
     m = cleaned("spot_triangulated.obj")
     n = vertex_normals(m.points, m.faces)
@@ -124,6 +125,39 @@ def test_three_guides_on_spot_give_a_smooth_field():
         assert angle_deg(comb[i:i + 1], d[None])[0] < 5.0
     s = {g.strength for g in guides}
     assert np.linalg.norm(comb, axis=1).max() <= 0.7 + 1e-9 and None in s
+
+
+def moebius(nu: int = 48, nv: int = 6):
+    """A Moebius strip: one side, no orientation; clean leaves its one conflicting seam."""
+    u = np.linspace(0, 2 * np.pi, nu, endpoint=False)
+    v = np.linspace(-0.3, 0.3, nv)
+    U, V = np.meshgrid(u, v, indexing="ij")
+    p = np.stack([(1 + V * np.cos(U / 2)) * np.cos(U), (1 + V * np.cos(U / 2)) * np.sin(U), V * np.sin(U / 2)], -1)
+    idx = np.arange(nu * nv).reshape(nu, nv)
+    nxt = np.concatenate([idx[1:], idx[:1, ::-1]])          # the last column joins the first, turned over
+    a, b, c, d = idx[:, :-1], nxt[:, :-1], nxt[:, 1:], idx[:, 1:]
+    f = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
+    return p.reshape(-1, 3), f
+
+
+def test_guides_spread_over_a_non_orientable_surface():
+    """The field needs no manifold orientation (potpourri3d's vector heat solver raised an
+    internal error on such meshes, e.g. the shared bun_zipper_res2): a Moebius strip gets a
+    finite tangent comb that holds each guide's lean."""
+    from furpipe.clean import clean
+    from furpipe.meshdata import MeshData
+    p, f = moebius()
+    m, rep = clean(MeshData(p, f, None, None, name="strip", up_axis="Z"))
+    assert not rep.orientable
+    n = vertex_normals(m.points, m.faces)
+    guides = [Guide(m.points[0], np.array([0.0, 0.0, 1.0]), None), Guide(m.points[100], np.array([1.0, 0.0, 0.0]), 0.3)]
+    gc = comb_from_guides(m.points, m.faces, n, guides, 0.6)
+    ln = np.linalg.norm(gc.comb, axis=1)
+    assert np.isfinite(gc.comb).all() and np.abs(np.einsum("ij,ij->i", gc.comb, n)).max() < 1e-9
+    assert ln.max() <= 0.6 + 1e-9 and (ln > 0.25).mean() > 0.9        # strengths blended between 0.3 and 0.6
+    for g, k in zip(guides, (0, 100)):
+        d = g.direction - n[k] * (n[k] @ g.direction)
+        assert angle_deg(gc.comb[k:k + 1], d[None])[0] < 5.0
 
 
 def test_convert_writes_comb_and_length_scale_and_they_validate(tmp_path):
