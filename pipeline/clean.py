@@ -251,6 +251,7 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
     ms.meshing_repair_non_manifold_vertices()
     m = ms.current_mesh()
     rep.add("non-manifold vertices", "vertices added", m.vertex_number() - nv)
+    split = bool(nsplit) or m.vertex_number() != nv        # repairs that give a position two points
     out_pts = np.ascontiguousarray(m.vertex_matrix(), np.float64)
     out_faces = np.ascontiguousarray(m.face_matrix(), np.int64)
     src_face = np.asarray(m.face_scalar_array()).round().astype(np.int64)
@@ -277,7 +278,7 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
         source = np.asarray(mesh.vertex_source)[source]
     st = mesh.st if mesh.has_st else None
     if st is not None:     # welded points: their corners' equal st become one (one island, not one per face)
-        st, st_idx, merged = weld_st(out_pts, oriented, st, st_idx)
+        st, st_idx, merged = weld_st(out_pts, oriented, st, st_idx, distinct_points=weld_relative > 0 and not split)
         rep.add("st", "face corners given the shared st of their point", merged)
     out = mesh.with_(points=out_pts + centre, faces=oriented, st=st, st_indices=st_idx, normals=None,
                      vertex_source=source)

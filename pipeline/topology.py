@@ -126,7 +126,8 @@ def bbox_diagonal(points: np.ndarray) -> float:
     return float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
 
 
-def weld_st(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices: np.ndarray):
+def weld_st(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices: np.ndarray,
+            distinct_points: bool = False):
     """Give the corners at one position that carry equal st one index.
 
     Exporters often write one st per face corner without indices (Blender's USD export, unwelded
@@ -136,11 +137,15 @@ def weld_st(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices: n
 
     points : (n, 3) float (corners at bit-equal positions count as one point, so split vertices
     weld too); faces, st_indices : (m, 3) int; st : (k, 2) float. Returns (st, st_indices,
-    corners re-indexed); the inputs themselves where nothing merges.
+    corners re-indexed); the inputs themselves where nothing merges. distinct_points: no two
+    points share a position (a welded mesh), so points are compared by index, not by sorting.
     """
-    pos = np.ascontiguousarray(np.asarray(points, np.float64) + 0.0).view(np.int64).reshape(-1, 3)
-    _, f = np.unique(pos, axis=0, return_inverse=True)
-    f = f.reshape(-1)[np.asarray(faces, np.int64).reshape(-1)]
+    if distinct_points:
+        f = np.asarray(faces, np.int64).reshape(-1)
+    else:
+        pos = np.ascontiguousarray(np.asarray(points, np.float64) + 0.0).view(np.int64).reshape(-1, 3)
+        _, f = np.unique(pos, axis=0, return_inverse=True)
+        f = f.reshape(-1)[np.asarray(faces, np.int64).reshape(-1)]
     si = np.asarray(st_indices, np.int64).reshape(-1)
     if not len(f):
         return st, st_indices, 0
