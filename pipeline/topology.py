@@ -149,10 +149,17 @@ def weld_st(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices: n
     si = np.asarray(st_indices, np.int64).reshape(-1)
     if not len(f):
         return st, st_indices, 0
-    v = np.ascontiguousarray(np.asarray(st, np.float64)[si] + 0.0)          # + 0.0: -0.0 equals 0.0
-    bits = v.view(np.int64).reshape(-1, 2)
-    o = np.lexsort((si, bits[:, 1], bits[:, 0], f))
-    same = (f[o][1:] == f[o][:-1]) & (bits[o][1:] == bits[o][:-1]).all(axis=1)
+    # one id per distinct st value (over the k values, not the 3m corners); where every index
+    # holds its own value, nothing can merge
+    bits = np.ascontiguousarray(np.asarray(st, np.float64) + 0.0).view(np.int64).reshape(-1, 2)   # + 0.0: -0.0 is 0.0
+    _, vid = np.unique(bits, axis=0, return_inverse=True)
+    vid = vid.reshape(-1)
+    n_values = int(vid.max()) + 1 if len(vid) else 0
+    if n_values == len(bits):
+        return st, st_indices, 0
+    key = f * np.int64(n_values) + vid[si]                  # (point, value): < 2^63 for any real mesh
+    o = np.lexsort((si, key))
+    same = key[o][1:] == key[o][:-1]
     start = np.concatenate([[True], ~same])
     canon = si[o][start][np.cumsum(start) - 1]             # the group's smallest index (sorted last by si)
     moved = int((canon != si[o]).sum())
