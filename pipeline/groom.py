@@ -150,7 +150,8 @@ def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def transport(v: np.ndarray, n_from: np.ndarray, n_to: np.ndarray) -> np.ndarray:
     """(k, 3): vectors v carried from the tangent planes of n_from to those of n_to by the least
-    rotation (about n_from x n_to); unchanged where the normals agree or are opposite."""
+    rotation (about n_from x n_to); unchanged where the normals agree, reversed where they are
+    opposite (no axis: the plane is the same)."""
     k = np.cross(n_from, n_to)
     sn = np.linalg.norm(k, axis=1)
     ku = np.divide(k, sn[:, None], out=np.zeros_like(k), where=sn[:, None] > TOL.tiny)
@@ -200,9 +201,10 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
     parts back to full lean, turning only near the field's zeros: its singular points. The lean
     is the guides' strength, blended by a scalar heat extension.
 
-    Measured on spot with three guides (the grooming issue's note): edges turning more than 30
-    degrees away from the singular points' two rings 55 -> 8 against the vector heat method's
-    intrinsic connection (potpourri3d), which also refused non-orientable meshes.
+    Against the vector heat method's intrinsic connection (potpourri3d, which also refused
+    non-orientable meshes), measured over 11 sets of three guides on six meshes (the grooming
+    issue's note): fewer edges turning more than 30 degrees on 9; on spot with
+    tests/data/spot_guides.json 128 -> 107 away from the singular faces.
 
     smoothing : diffusion time per step of the flow, in squared mean edge lengths; iterations :
     its steps.

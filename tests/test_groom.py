@@ -12,7 +12,7 @@ import pytest
 from conftest import grid, requires_gl, shared
 
 from furpipe.convert import ConvertOptions, convert
-from furpipe.groom import Guide, comb_from_direction, comb_from_guides, read_guides, singular_faces
+from furpipe.groom import Guide, comb_from_direction, comb_from_guides, read_guides, singular_faces, transport
 from furpipe.motion import MotionParams, fur_offset
 from furpipe.normals import vertex_normals
 from furpipe.shapes import blob, write_obj
@@ -89,12 +89,21 @@ def test_shader_bend_follows_the_comb_and_the_length_scale(ctx):
 
 def transported_angle(ci, cj, ni, nj):
     """Degrees between ci and cj carried from nj's tangent plane to ni's by the least rotation."""
-    k = np.cross(nj, ni)
-    sn = np.linalg.norm(k, axis=1)
-    ku = np.divide(k, sn[:, None], out=np.zeros_like(k), where=sn[:, None] > 1e-12)
-    th = np.arctan2(sn, np.einsum("ij,ij->i", nj, ni))[:, None]
-    cr = np.cos(th) * cj + np.sin(th) * np.cross(ku, cj) + (1 - np.cos(th)) * ku * np.einsum("ij,ij->i", ku, cj)[:, None]
-    return angle_deg(ci, cr)
+    return angle_deg(ci, transport(cj, nj, ni))
+
+
+def test_transport_is_the_least_rotation():
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(50, 3)), rng.normal(size=(50, 3))
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    b /= np.linalg.norm(b, axis=1, keepdims=True)
+    v = np.cross(a, rng.normal(size=(50, 3)))                  # tangent to a
+    w = transport(v, a, b)
+    np.testing.assert_allclose(np.einsum("ij,ij->i", w, b), 0.0, atol=1e-12)          # tangent to b
+    np.testing.assert_allclose(np.linalg.norm(w, axis=1), np.linalg.norm(v, axis=1), rtol=1e-12)
+    axis = np.cross(a, b)                                       # the rotation axis stays put
+    np.testing.assert_allclose(np.einsum("ij,ij->i", w, axis), np.einsum("ij,ij->i", v, axis), atol=1e-12)
+    np.testing.assert_allclose(transport(v, a, a), v, atol=1e-12)
 
 
 def test_three_guides_on_spot_give_a_smooth_field():

@@ -130,6 +130,7 @@ def shared_meshes(folder: Path = SHARED) -> list[dict]:
 
 def converts(folder: Path = SHARED) -> list[dict]:
     """Whole converts at scale, each against the comparison the fur-coordinates issue names."""
+    from ..furcoords import fur_coordinates
     from ..shapes import blob, torus_with_faces, write_obj
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -164,6 +165,15 @@ def converts(folder: Path = SHARED) -> list[dict]:
         ld = child("--load", str(tor))
         rows.append({"what": "torus (1M, valid UVs): convert / pymeshlab's bare load", "a": d["s"], "b": ld["s"],
                      "peak_mb": d["peak_mb"], "target": "<= 3", "stages": d["stages"]})
+        # valid and even UVs (as a careful unwrap gives): no fur coordinates, the rest of the path alone
+        m = blob(8)
+        fc = fur_coordinates(m.points, m.faces)
+        even = Path(tmp) / "blob_even_st.obj"
+        write_obj(m.with_(st=fc.st, st_indices=fc.st_indices), even)
+        e = child("--convert", str(even))
+        le = child("--load", str(even))
+        rows.append({"what": f"blob ({e['faces']:,} faces, valid and even UVs): convert / pymeshlab's bare load",
+                     "a": e["s"], "b": le["s"], "peak_mb": e["peak_mb"], "target": "<= 3", "stages": e["stages"]})
     return rows
 
 
@@ -205,10 +215,10 @@ def tables(sc: dict, sweep: list, shared: list, conv: list | None) -> list[str]:
             ratio = f"{x['a'] / x['b']:.2f}" if x["b"] else "-"
             out.append(f"| {x['what']} | {x['a']:.1f} s | {x['b']:.1f} s | {ratio} | {x['peak_mb']:.0f} | {x['target']} |"
                        if x["b"] else f"| {x['what']} | {x['a']:.1f} s | - | - | {x['peak_mb']:.0f} | {x['target']} |")
-        st = [x for x in conv if "stages" in x]
-        if st:
-            out += ["", "Stages of the 1M convert with valid UVs: " + ", ".join(
-                f"{k} {v:.2f} s" for k, v in st[0]["stages"].items()) + "."]
+        for x in conv:
+            if "stages" in x:
+                out += ["", f"Stages of the convert, {x['what'].split(':')[0]}: " + ", ".join(
+                    f"{k} {v:.2f} s" for k, v in x["stages"].items()) + "."]
         out.append("")
     return out
 
