@@ -91,3 +91,12 @@ def test_pass_order_bench_draws_the_product_order_as_the_renderer_does(tmp_path)
     assert np.array_equal(frames[ORDERS[0][0]], want)
     assert np.abs(frames[ORDERS[1][0]] - want).max() > 1e-3       # the sketch's order draws another picture
     r.release()
+
+
+def test_groom_table_compares_means_and_gives_the_per_seed_range():
+    from furpipe.bench.groom import table
+    rows = [{"case": "uncombed", "strands": [10, 12], "rmse": [0.10, 0.20], "dssim": [0.01, 0.02]},
+            {"case": "combed", "strands": [10, 12], "rmse": [0.105, 0.24], "dssim": [0.01, 0.02]}]
+    line = table(rows)[-1]
+    assert "| combed | 11 | 0.1725 |" in line
+    assert "+15.0% (+5.0 .. +20.0)" in line and "+0.0% (+0.0 .. +0.0)" in line   # (0.1725 / 0.15) - 1; per seed 5% and 20%
