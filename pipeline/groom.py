@@ -202,9 +202,9 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
     is the guides' strength, blended by a scalar heat extension.
 
     Against the vector heat method's intrinsic connection (potpourri3d, which also refused
-    non-orientable meshes), measured over 11 sets of three guides on six meshes (the grooming
-    issue's note): fewer edges turning more than 30 degrees on 9; on spot with
-    tests/data/spot_guides.json 128 -> 107 away from the singular faces.
+    non-orientable meshes), measured over 11 sets of three guides on five meshes (the grooming
+    issue's note): fewer edges turning more than 30 degrees away from the singular faces on 8,
+    more on 2; on spot with tests/data/spot_guides.json 128 -> 107.
 
     smoothing : diffusion time per step of the flow, in squared mean edge lengths; iterations :
     its steps.
