@@ -160,15 +160,26 @@ def transport(v: np.ndarray, n_from: np.ndarray, n_to: np.ndarray) -> np.ndarray
             + (1.0 - np.cos(th)) * ku * np.einsum("ij,ij->i", ku, v)[:, None])
 
 
-def connection_laplacian(points: np.ndarray, faces: np.ndarray, normals: np.ndarray):
+@dataclass(frozen=True)
+class Connection:
+    """What the field solves need of a surface (connection_laplacian)."""
+
+    L: object          # (n, n) complex csc: the connection Laplacian
+    Ls: object         # (n, n) csc: the scalar Laplacian with the same weights
+    area: np.ndarray   # (n,) lumped point areas
+    T: np.ndarray      # (n, 3) tangent frames: complex coordinates z = c.T + i c.B
+    B: np.ndarray
+    h2: float          # mean squared edge length (diffusion times are in these units)
+
+
+def connection_laplacian(points: np.ndarray, faces: np.ndarray, normals: np.ndarray) -> Connection:
     """The surface's connection Laplacian on its own edges, for fields of complex coordinates
     in tangent_frames(normals): sum over edges of w |u_i - r_ij u_j|^2, r_ij carrying j's frame
     into i's by the least rotation of the point normals (the transport the smoothness of a comb
     is measured with), w the cotan weights (potpourri3d's), clamped positive.
 
     Any triangle soup works: no manifold or orientation is needed (geometry-central's vector heat
-    solver refuses non-orientable meshes such as bun_zipper_res2). Returns (L (n, n) complex csc,
-    scalar Laplacian with the same weights (n, n) csc, lumped point areas (n,), T, B)."""
+    solver refuses non-orientable meshes such as bun_zipper_res2)."""
     import potpourri3d as pp3d
     from scipy.sparse import coo_matrix
 
@@ -189,7 +200,8 @@ def connection_laplacian(points: np.ndarray, faces: np.ndarray, normals: np.ndar
     L = coo_matrix((np.concatenate([d, -w * r, -w * np.conj(r)]), (rows, cols)), shape=(n, n)).tocsc()
     Ls = coo_matrix((np.concatenate([d, -w, -w]), (rows, cols)), shape=(n, n)).tocsc()
     area = np.bincount(faces.reshape(-1), weights=np.repeat(face_areas_doubled(points, faces) / 6.0, 3), minlength=n)
-    return L, Ls, area, T, B
+    h2 = float(np.mean(np.sum((points[i] - points[j]) ** 2, axis=1))) if len(e) else 1.0
+    return Connection(L, Ls, area, T, B, h2 if h2 > 0 and np.isfinite(h2) else 1.0)
 
 
 def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, guides: list[Guide],
@@ -212,8 +224,8 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
     from scipy.sparse import diags, identity
     from scipy.sparse.linalg import splu
 
-    from .topology import unique_edges
-    L, Ls, area, bx, by = connection_laplacian(points, faces, normals)
+    con = connection_laplacian(points, faces, normals)
+    L, Ls, area, bx, by, h2 = con.L, con.Ls, con.area, con.T, con.B, con.h2
     used = np.unique(faces)
     q = np.zeros(len(points), complex)
     idx, amp = [], []
@@ -228,9 +240,6 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
         amp.append(strength if g.strength is None else g.strength)
     if not idx:
         raise InputError(None, "--comb-guides: every guide points along the surface normal where it sits")
-    e, _ = unique_edges(faces, len(points))
-    h2 = float(np.mean(np.sum((points[e[:, 0]] - points[e[:, 1]]) ** 2, axis=1))) if len(e) else 1.0
-    h2 = h2 if h2 > 0 and np.isfinite(h2) else 1.0
     M = diags(area) + max(1e-12 * float(area.mean()), TOL.tiny) * identity(len(points))   # points of no face
     far = splu((M + 100.0 * h2 * L).tocsc())
     z = far.solve(area * q)
