@@ -204,6 +204,26 @@ def connection_laplacian(points: np.ndarray, faces: np.ndarray, normals: np.ndar
     return Connection(L, Ls, area, T, B, h2 if h2 > 0 and np.isfinite(h2) else 1.0)
 
 
+def _harmonic(con: Connection, idx: list[int], values: list[float]) -> np.ndarray:
+    """(n,) the smoothest blend of values held at points idx: Ls s = 0 elsewhere (positive
+    weights, so it stays within the values' range and equals each at its point; a point given
+    two values takes their mean). A slight pull to the mean settles parts no guide reaches."""
+    from scipy.sparse import diags
+    from scipy.sparse.linalg import spsolve
+    n = con.Ls.shape[0]
+    cnt = np.bincount(idx, minlength=n)
+    held = cnt > 0
+    s = np.full(n, float(np.mean(values)))
+    s[held] = np.bincount(idx, weights=values, minlength=n)[held] / cnt[held]
+    pull = diags(1e-9 * np.maximum(con.area, TOL.tiny) / con.h2)
+    A = (con.Ls + pull).tocsr()
+    free = np.flatnonzero(~held)
+    if len(free):
+        rhs = pull.diagonal()[free] * s[free] - A[free][:, np.flatnonzero(held)] @ s[held]
+        s[free] = spsolve(A[free][:, free].tocsc(), rhs)
+    return s
+
+
 def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, guides: list[Guide],
                      strength: float, smoothing: float = 1.0, iterations: int = 30) -> GuidedComb:
     """The guides spread to a smooth tangent field. First the smoothest field that leans the
@@ -211,7 +231,7 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
     the connection Laplacian (globally smooth, no walls, but fading between guides); then a heat
     flow of the unit field (normalize, diffuse briefly, the guides held) that lifts the fading
     parts back to full lean, turning only near the field's zeros: its singular points. The lean
-    is the guides' strength, blended by a scalar heat extension.
+    is each guide's strength at its point, blended harmonically between them.
 
     Against the vector heat method's intrinsic connection (potpourri3d, which also refused
     non-orientable meshes), measured over 11 sets of three guides on five meshes (the grooming
@@ -251,12 +271,8 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
     z = np.where(np.isfinite(z), z, 0)
     z[idx] = q[idx] / np.maximum(np.abs(q[idx]), TOL.tiny) * np.maximum(np.abs(z[idx]), TOL.tiny)   # the guides hold
     world = bx * z.real[:, None] + by * z.imag[:, None]
-    if len(set(amp)) > 1:        # the heat method's scalar extension: diffused values over diffused indicator
-        heat = splu((M + 100.0 * h2 * Ls).tocsc())
-        src, ind = np.zeros(len(points)), np.zeros(len(points))
-        np.add.at(src, idx, amp)
-        np.add.at(ind, idx, 1.0)
-        s = heat.solve(src) / np.maximum(heat.solve(ind), TOL.tiny)
+    if len(set(amp)) > 1:
+        s = _harmonic(con, idx, amp)
     else:
         s = np.full(len(points), amp[0])
     mag = np.abs(z)

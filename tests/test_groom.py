@@ -152,7 +152,7 @@ def moebius(nu: int = 48, nv: int = 6):
 def test_guides_spread_over_a_non_orientable_surface():
     """The field needs no manifold orientation (potpourri3d's vector heat solver raised an
     internal error on such meshes, e.g. the shared bun_zipper_res2): a Moebius strip gets a
-    finite tangent comb that holds each guide's lean."""
+    finite tangent comb that holds each guide's lean and strength."""
     from furpipe.clean import clean
     from furpipe.meshdata import MeshData
     p, f = moebius()
@@ -163,7 +163,8 @@ def test_guides_spread_over_a_non_orientable_surface():
     gc = comb_from_guides(m.points, m.faces, n, guides, 0.6)
     ln = np.linalg.norm(gc.comb, axis=1)
     assert np.isfinite(gc.comb).all() and np.abs(np.einsum("ij,ij->i", gc.comb, n)).max() < 1e-9
-    assert ln.max() <= 0.6 + 1e-9 and (ln > 0.25).mean() > 0.9        # strengths blended between 0.3 and 0.6
+    assert ln.max() <= 0.6 + 1e-9 and ln.min() >= 0.3 - 1e-9           # strengths blended between 0.3 and 0.6 ...
+    np.testing.assert_allclose(ln[[0, 100]], [0.6, 0.3], atol=1e-9)      # ... each held at its guide
     for g, k in zip(guides, (0, 100)):
         d = g.direction - n[k] * (n[k] @ g.direction)
         assert angle_deg(gc.comb[k:k + 1], d[None])[0] < 5.0
