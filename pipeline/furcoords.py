@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .params import TOL, FurCoordParams
-from .topology import directed_edges, edge_keys, face_areas_doubled
+from .topology import directed_edges, edge_keys, face_areas_doubled, normal_frames
 
 
 @dataclass(frozen=True)
@@ -266,10 +266,7 @@ def _projection(points, chart, vchart, vpoint, normals, area, k):
     np.add.at(mean, chart, normals * area[:, None])
     ln = np.linalg.norm(mean, axis=1, keepdims=True)
     mean = np.where(ln > TOL.tiny, mean / np.maximum(ln, TOL.tiny), np.array([[0.0, 0.0, 1.0]]))
-    ax = np.where(np.abs(mean[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
-    t = np.cross(mean, ax)
-    t /= np.linalg.norm(t, axis=1, keepdims=True)
-    b = np.cross(mean, t)
+    t, b = normal_frames(mean)
     origin = np.zeros((k, 3))
     np.add.at(origin, vchart, points[vpoint])
     origin /= np.maximum(np.bincount(vchart, minlength=k), 1)[:, None]
@@ -348,9 +345,10 @@ def flatten_charts(points, faces, chart, params: FurCoordParams = FurCoordParams
     local[vsel] = np.arange(len(vsel))
     fsel = np.flatnonzero(solve[chart])
     fgroup = group[chart[fsel]]
-    forder = fsel[np.argsort(fgroup, kind="stable")]
+    by_group = np.argsort(fgroup, kind="stable")
+    forder = fsel[by_group]
     n_groups = int(group.max()) + 1 if solve.any() else 0
-    fstart = np.searchsorted(np.sort(fgroup), np.arange(n_groups + 1))
+    fstart = np.searchsorted(fgroup[by_group], np.arange(n_groups + 1))
     wr, wi = _lscm_rows(points, faces[forder], corners[forder])     # rows in forder
     vgroup = group[vchart[vsel]]                               # ascending: charts are in order
     gstart = np.searchsorted(vgroup, np.arange(n_groups + 1))

@@ -140,14 +140,6 @@ class GuidedComb:
     weak: np.ndarray
 
 
-def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(T, B) (n, 3) each: any right-handed unit frame of each point's tangent plane (T x B = n);
-    0 where the normal is 0."""
-    a = np.where(np.abs(normals[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
-    t = _scaled(np.cross(normals, a), 1.0)
-    return t, np.cross(normals, t)
-
-
 def transport(v: np.ndarray, n_from: np.ndarray, n_to: np.ndarray) -> np.ndarray:
     """(k, 3): vectors v carried from the tangent planes of n_from to those of n_to by the least
     rotation (about n_from x n_to); unchanged where the normals agree, reversed where they are
@@ -174,7 +166,7 @@ class Connection:
 
 def connection_laplacian(points: np.ndarray, faces: np.ndarray, normals: np.ndarray) -> Connection:
     """The surface's connection Laplacian on its own edges, for fields of complex coordinates
-    in tangent_frames(normals): sum over edges of w |u_i - r_ij u_j|^2, r_ij carrying j's frame
+    in topology.normal_frames(normals): sum over edges of w |u_i - r_ij u_j|^2, r_ij carrying j's frame
     into i's by the least rotation of the point normals (the transport the smoothness of a comb
     is measured with), w the cotan weights (potpourri3d's), clamped positive.
 
@@ -183,9 +175,9 @@ def connection_laplacian(points: np.ndarray, faces: np.ndarray, normals: np.ndar
     import potpourri3d as pp3d
     from scipy.sparse import coo_matrix
 
-    from .topology import face_areas_doubled, unique_edges
+    from .topology import face_areas_doubled, normal_frames, unique_edges
     n = len(points)
-    T, B = tangent_frames(normals)
+    T, B = normal_frames(normals)
     e, _ = unique_edges(faces, n)
     i, j = e[:, 0], e[:, 1]
     tj = transport(T[j], normals[j], normals[i])
@@ -245,7 +237,7 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
     from scipy.sparse.linalg import splu
 
     con = connection_laplacian(points, faces, normals)
-    L, Ls, area, bx, by, h2 = con.L, con.Ls, con.area, con.T, con.B, con.h2
+    L, area, bx, by, h2 = con.L, con.area, con.T, con.B, con.h2
     used = np.unique(faces)
     q = np.zeros(len(points), complex)
     idx, amp = [], []

@@ -113,6 +113,16 @@ def face_components(faces: np.ndarray, n_points: int) -> tuple[int, np.ndarray]:
     return int(lab_f.max()) + 1, lab_f.astype(np.int64)
 
 
+def normal_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(T, B) (n, 3) each: a right-handed unit frame of the plane of each unit normal (T x B = n),
+    T across the axis the normal is least along; 0 where the normal is 0."""
+    a = np.where(np.abs(normals[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
+    t = np.cross(normals, a)
+    ln = np.linalg.norm(t, axis=1, keepdims=True)
+    t = np.divide(t, ln, out=np.zeros_like(t), where=ln > 0)
+    return t, np.cross(normals, t)
+
+
 def face_areas_doubled(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(m,) float64: twice the area of each triangle."""
     p = points[faces]
