@@ -43,6 +43,14 @@ ABLATIONS = {
                            ("fin", r"v_albedo_st \+ b\.x \* v_dudv", "v_albedo_st")),
     "no specular": (("shell", r"vec3 spec = 0\.08 \*[^;]*;", "vec3 spec = vec3(0.0);"),
                     ("fin", r"vec3 spec = 0\.08 \*[^;]*;", "vec3 spec = vec3(0.0);")),
+    # the fetch-free bound: every texture read a constant, all other shading kept (no fragment
+    # is discarded, so it blends more than the real frame does)
+    "no texture fetches": tuple((prog, rf"vec4 {v} = [^;]*texture\({tex}[^;]*;", f"vec4 {v} = {c};")
+                                for prog, fetches in (("shell", (("a", "u_shell_a"), ("b", "u_shell_b"))),
+                                                      ("fin", (("a", "u_fin_a"), ("b", "u_fin_b"))))
+                                for v, tex in (*fetches, ("alb", "u_albedo"))
+                                for c in [{"a": "vec4(0.0, 0.0, 1.0, 0.5)", "b": "vec4(0.0)",
+                                           "alb": "vec4(0.4, 0.3, 0.2, 1.0)"}[v]]),
 }
 
 
@@ -51,7 +59,7 @@ def ablated_sources(name: str) -> dict:
     from ..preview.programs import program_sources
     out = {}
     for prog, pattern, repl in ABLATIONS[name]:
-        vs, fs = program_sources(f"{prog}.glsl")
+        vs, fs = out.get(prog) or program_sources(f"{prog}.glsl")
         fs, n = re.subn(pattern, repl, fs)
         if n == 0:
             raise ValueError(f"ablation {name!r}: {pattern!r} not found in {prog}.glsl")
@@ -91,7 +99,9 @@ def measure(assets: dict, size: int = 512, runs: int = 7) -> list[dict]:
                     ts[k].append(_time(r, cam, (size, size), o))
             med = {k: float(np.median(v)) for k, v in ts.items()}
             ratio = float(np.median(np.array(ts["real"]) / np.array(ts["floor"])))
-            rows.append({"asset": label, "azimuth": az, **{f"{k}_ms": 1000 * v for k, v in med.items()}, "ratio": ratio})
+            nofetch = float(np.median(np.array(ts["no texture fetches"]) / np.array(ts["floor"])))
+            rows.append({"asset": label, "azimuth": az, **{f"{k}_ms": 1000 * v for k, v in med.items()}, "ratio": ratio,
+                         "nofetch_ratio": nofetch})
         for r in (real, floor, *ablated.values()):
             r.release()
     ctx.release()
@@ -100,14 +110,18 @@ def measure(assets: dict, size: int = 512, runs: int = 7) -> list[dict]:
 
 def table(rows) -> list[str]:
     out = ["| asset | view | frame ms | floor ms | frame / floor | skin ms | shells only ms (no fins) | fins ms | "
-           "no oblique correction ms | no colour sourcing ms | no specular ms |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+           "no oblique correction ms | no colour sourcing ms | no specular ms | no texture fetches ms | "
+           "no fetches / floor |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for x in rows:
         out.append(f"| {x['asset']} | {x['azimuth']:g} | {x['real_ms']:.1f} | {x['floor_ms']:.1f} | {x['ratio']:.2f}x | "
                    f"{x['skin_ms']:.1f} | {x['no fins_ms']:.1f} | {x['real_ms'] - x['no fins_ms']:.1f} | "
-                   f"{x['no oblique_ms']:.1f} | {x['no colour sourcing_ms']:.1f} | {x['no specular_ms']:.1f} |")
+                   f"{x['no oblique_ms']:.1f} | {x['no colour sourcing_ms']:.1f} | {x['no specular_ms']:.1f} | "
+                   f"{x['no texture fetches_ms']:.1f} | {x['nofetch_ratio']:.2f}x |")
     for a in dict.fromkeys(x["asset"] for x in rows):
         r = [x["ratio"] for x in rows if x["asset"] == a]
-        out.append(f"\n{a}: frame / fill floor, median over views {np.median(r):.2f}x (target <= 2x)")
+        nf = [x["nofetch_ratio"] for x in rows if x["asset"] == a]
+        out.append(f"\n{a}: frame / fill floor, median over views {np.median(r):.2f}x (target <= 2x); "
+                   f"with no texture fetches at all {np.median(nf):.2f}x")
     return out
 
 
