@@ -26,7 +26,7 @@ from .params import TOL
 from .topology import bbox_diagonal, face_areas_doubled, face_components, unique_edges, weld_st
 
 __all__ = ["CleanReport", "clean", "degenerate_faces", "orientation_conflicts", "face_components",
-           "orient_coherently", "orient_outward", "split_nonmanifold_edges"]
+           "orient_coherently", "orient_outward", "split_nonmanifold_edges", "vertex_fans"]
 
 
 @dataclass
@@ -65,6 +65,7 @@ class _Manifold:
     same: np.ndarray       # both faces run the edge the same way: one must flip
     counts: np.ndarray     # faces per unique edge
     inverse: np.ndarray    # unique edge of each directed edge (3m,)
+    rows: np.ndarray       # (k, 2) the two directed edges (3 face + corner) of each pair
 
 
 def _manifold_pairs(faces: np.ndarray, n_points: int, topo=None) -> _Manifold:
@@ -77,7 +78,27 @@ def _manifold_pairs(faces: np.ndarray, n_points: int, topo=None) -> _Manifold:
     fa, fb = pair[:, 0] // 3, pair[:, 1] // 3
     same = start[pair[:, 0]] == start[pair[:, 1]]
     ok = fa != fb
-    return _Manifold(fa[ok], fb[ok], same[ok], cnt, inv)
+    return _Manifold(fa[ok], fb[ok], same[ok], cnt, inv, pair[ok])
+
+
+def vertex_fans(faces: np.ndarray, n_points: int, mp: _Manifold | None = None) -> int:
+    """Number of face fans around the mesh's points: the corners at a point joined across its
+    two-face edges, counted as connected components (every used point has at least one fan; more
+    than one is a non-manifold point: a bowtie, or two surfaces touching at it). Equals the number
+    of used points exactly when no point is non-manifold."""
+    from scipy.sparse.csgraph import connected_components
+    m = len(faces)
+    if m == 0:
+        return 0
+    mp = mp or _manifold_pairs(faces, n_points)
+    ra, rb = mp.rows[:, 0], mp.rows[:, 1]
+    # directed edge 3f + c runs from corner c to c + 1: the corners at its two ends
+    a0, a1 = ra, ra - ra % 3 + (ra % 3 + 1) % 3
+    b0, b1 = rb, rb - rb % 3 + (rb % 3 + 1) % 3
+    u = np.concatenate([a0, a1])
+    w = np.concatenate([np.where(mp.same, b0, b1), np.where(mp.same, b1, b0)])
+    g = coo_matrix((np.ones(len(u), np.int8), (u, w)), shape=(3 * m, 3 * m))
+    return int(connected_components(g, directed=False)[0])
 
 
 def orientation_conflicts(faces: np.ndarray, n_points: int) -> int:
@@ -152,8 +173,9 @@ def orient_outward(points: np.ndarray, faces: np.ndarray, report: CleanReport,
     open_face = (mp.counts[mp.inverse] != 2).reshape(-1, 3).any(axis=1)
     closed = np.bincount(lab, weights=open_face, minlength=ncomp) == 0
     c = (points.max(axis=0) + points.min(axis=0)) * 0.5
-    p = points[faces] - c  # relative to the centre: keeps precision far from the origin
-    vol = np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2]))
+    q = points - c  # relative to the centre: keeps precision far from the origin
+    a, b, d = q[faces[:, 0]], q[faces[:, 1]], q[faces[:, 2]]   # contiguous corners: cross is 2-3x faster
+    vol = np.einsum("ij,ij->i", a, np.cross(b, d))
     comp_vol = np.bincount(lab, weights=vol, minlength=ncomp)
     flip = closed & (comp_vol < 0)
     report.flipped_components = int(flip.sum())
@@ -198,6 +220,32 @@ def split_nonmanifold_edges(points: np.ndarray, faces: np.ndarray, topo=None) ->
     return np.concatenate([points, new_pts]), faces, int((cnt > 2).sum())
 
 
+def points_may_weld(points: np.ndarray, tol: float) -> bool:
+    """Whether two points may lie within tol of each other: False is certain, True may be a
+    near miss (the weld then decides). Cells of 2 tol on the 8 grids shifted by 0 or tol per
+    axis: two points within tol differ by at most one tol-cell on each axis, so they share a
+    cell of at least one grid. Costs eight sorts of the points' cell keys: less than the weld
+    itself on meshes it would leave unchanged (measured in the scaling issue's note)."""
+    if len(points) < 2:
+        return False
+    if not (np.isfinite(tol) and tol > 0):
+        return True
+    c = np.floor((points - points.min(axis=0)) / tol)
+    span = float(c.max(initial=0.0)) + 2.0
+    if not np.isfinite(span) or span ** 3 >= 2.0 ** 62:   # keys would overflow: let the weld look
+        return True
+    c = c.astype(np.int64)
+    K = int(span) // 2 + 2
+    for sx in (0, 1):
+        for sy in (0, 1):
+            for sz in (0, 1):
+                key = ((c[:, 0] + sx) // 2 * K + (c[:, 1] + sy) // 2) * K + (c[:, 2] + sz) // 2
+                key.sort()
+                if (key[1:] == key[:-1]).any():
+                    return True
+    return False
+
+
 def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[MeshData, CleanReport]:
     """Clean a mesh; returns the new mesh and a report of every change."""
     import pymeshlab
@@ -218,8 +266,9 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
     # far-away origin; the offset is added back in float64.
     centre = (pts.max(axis=0) + pts.min(axis=0)) * 0.5
     ms = pymeshlab.MeshSet()
-    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=pts - centre, face_matrix=faces.astype(np.int32),
-                               f_scalar_array=orig.astype(np.float64)))
+    # column-major arrays: pymeshlab's Eigen matrices take them without a transposing copy (0.3 s at 1M faces)
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asfortranarray(pts - centre),
+                               face_matrix=np.asfortranarray(faces, np.int32), f_scalar_array=orig.astype(np.float64)))
 
     def step(name: str, fn, **params):
         m = ms.current_mesh()
@@ -229,9 +278,12 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
         rep.add(name, "vertices removed", v0 - m.vertex_number())
         rep.add(name, "faces removed", f0 - m.face_number())
 
-    if weld_relative > 0:   # merges exact duplicates too, in one pass
-        step("weld", "meshing_merge_close_vertices",
-             threshold=pymeshlab.PercentageValue(weld_relative * 100.0))
+    if weld_relative > 0:   # merges exact duplicates too, in one pass; skipped where no two points are that close
+        # an absolute threshold: pymeshlab's PercentageValue(p) merged only within p / 10^4 of the
+        # diagonal (measured), 100x tighter than the p / 100 it is documented as
+        tol = weld_relative * bbox_diagonal(pts)
+        if points_may_weld(pts, 1.001 * tol):
+            step("weld", "meshing_merge_close_vertices", threshold=pymeshlab.PureValue(tol))
     else:
         step("weld", "meshing_remove_duplicate_vertices")
     step("degenerate", "meshing_remove_null_faces")
@@ -243,21 +295,24 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
     topo = unique_edges(f, len(v))
     v2, f2, nsplit = split_nonmanifold_edges(v, f, topo)
     if nsplit:
-        ms.add_mesh(pymeshlab.Mesh(vertex_matrix=v2, face_matrix=f2.astype(np.int32),
+        ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asfortranarray(v2), face_matrix=np.asfortranarray(f2, np.int32),
                                    f_scalar_array=np.asarray(m.face_scalar_array(), np.float64)))
         rep.add("non-manifold edges", "edges split", nsplit)
         rep.add("non-manifold edges", "vertices added", len(v2) - len(v))
     nv = ms.current_mesh().vertex_number()
-    ms.meshing_repair_non_manifold_vertices()
+    topo2 = topo if not nsplit else unique_edges(f2, len(v2))
+    mp = _manifold_pairs(f2, len(v2), topo2)
+    if vertex_fans(f2, len(v2), mp) != np.count_nonzero(np.bincount(f2.reshape(-1), minlength=len(v2))):
+        ms.meshing_repair_non_manifold_vertices()     # pymeshlab's repair, where there is one to make
     m = ms.current_mesh()
     rep.add("non-manifold vertices", "vertices added", m.vertex_number() - nv)
     split = bool(nsplit) or m.vertex_number() != nv        # repairs that give a position two points
     out_pts = np.ascontiguousarray(m.vertex_matrix(), np.float64)
     out_faces = np.ascontiguousarray(m.face_matrix(), np.int64)
     src_face = np.asarray(m.face_scalar_array()).round().astype(np.int64)
-    # the edge topology still holds unless a repair above changed the points
-    same_topo = not nsplit and len(out_pts) == len(v) and np.array_equal(out_faces, f)
-    mp = _manifold_pairs(out_faces, len(out_pts), topo if same_topo else None)
+    # the edge topology still holds unless the vertex repair changed the points
+    if not (len(out_pts) == len(v2) and np.array_equal(out_faces, f2)):
+        mp = _manifold_pairs(out_faces, len(out_pts))
     oriented, nflip, conflicts = orient_coherently(out_faces, len(out_pts), mp)
     flipped = (oriented != out_faces).any(axis=1)
     rep.add("orient", "faces flipped to agree with neighbours", nflip)

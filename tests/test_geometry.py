@@ -155,6 +155,38 @@ def test_duplicate_vertices_and_faces_are_welded_and_removed():
     assert {"weld", "duplicate faces"} <= steps
 
 
+def test_weld_tolerance_is_the_documented_share_of_the_diagonal():
+    """Corners split apart (a triangle soup, as STL gives) and moved by a quarter of the weld
+    tolerance each (so any two copies of a point are within half of it) weld back into the
+    sphere; copies set 2.5 tolerances apart stay apart."""
+    sp, sf, _, _ = uv_sphere(24, 12)
+    soup, soup_f = sp[sf].reshape(-1, 3), np.arange(3 * len(sf)).reshape(-1, 3)
+    tol = TOL.weld_relative * np.linalg.norm(soup.max(0) - soup.min(0))
+    d = np.random.default_rng(1).normal(size=soup.shape)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    c, _ = clean(_mesh(soup + 0.25 * tol * d, soup_f))
+    assert c.n_points == len(sp), c.n_points
+    apart = soup + np.arange(len(soup))[:, None] * [2.5 * tol, 0.0, 0.0]
+    c, _ = clean(_mesh(apart, soup_f))
+    assert c.n_points == len(soup), c.n_points
+
+
+def test_points_may_weld_never_misses_a_close_pair():
+    """The pre-check that lets clean skip pymeshlab's weld: for random clouds with one pair
+    planted within the tolerance (any direction, any cell position) it always says yes; for the
+    same clouds without the pair, no (their points are far apart)."""
+    from furpipe.clean import points_may_weld
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        p = rng.random((300, 3)) * rng.choice([1e-3, 1.0, 1e4])
+        tol = 1e-6 * np.linalg.norm(p.max(0) - p.min(0))
+        assert not points_may_weld(p, tol)
+        d = rng.normal(size=3)
+        q = p[rng.integers(len(p))] + d / np.linalg.norm(d) * tol * rng.random()
+        assert points_may_weld(np.concatenate([p, q[None]]), tol)
+    assert not points_may_weld(np.zeros((1, 3)), 1.0) and points_may_weld(np.zeros((2, 3)), 1.0)
+
+
 def test_weld_never_merges_st_across_a_seam():
     p, f, st, si = uv_sphere()
     c, _ = clean(_mesh(p, f, st, si))
@@ -183,6 +215,34 @@ def test_edge_shared_by_k_faces(k):
     assert c.n_faces == k
 
 
+def test_vertex_fans_find_the_points_pymeshlab_repairs():
+    """clean runs pymeshlab's non-manifold-vertex repair only where vertex_fans finds a point
+    with two fans: a bowtie, two closed surfaces touching at a point, a fan broken open in the
+    middle; a closed sphere, an open grid and a non-orientable band have one fan per point."""
+    from furpipe.clean import vertex_fans
+    bow_p = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]]
+    bow_f = [[0, 1, 2], [0, 3, 4]]
+    tet = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    tets_p = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [-1, 0, 0], [0, -1, 0], [0, 0, -1]]
+    tets_f = np.concatenate([tet, np.where(tet == 0, 0, tet + 3)])
+    sp, sf, _, _ = uv_sphere(12, 6)
+    gp, gf, _ = grid(3)
+    # a fan around the centre of a hexagon with two opposite triangles removed: two fans there
+    ang = np.linspace(0, 2 * np.pi, 6, endpoint=False)
+    hex_p = np.concatenate([[[0, 0, 0]], np.stack([np.cos(ang), np.sin(ang), 0 * ang], 1)])
+    hex_f = np.array([[0, 1 + k, 1 + (k + 1) % 6] for k in (0, 1, 3, 4)])
+    cases = {"bowtie": (bow_p, bow_f, 1), "touching tetrahedra": (tets_p, tets_f, 1), "broken fan": (hex_p, hex_f, 1),
+             "sphere": (sp, sf, 0), "grid": (gp, gf, 0)}
+    for name, (p, f, extra) in cases.items():
+        f = np.asarray(f)
+        used = len(np.unique(f))
+        assert vertex_fans(f, len(p)) == used + extra, name
+        c, rep = clean(_mesh(p, f))
+        added = sum(n for step, what, n in rep.rows if step == "non-manifold vertices")
+        assert added == extra, (name, rep.rows)
+        assert vertex_fans(c.faces, c.n_points) == len(np.unique(c.faces)), name
+
+
 def test_open_strip_has_boundary_fins():
     p, f, st = grid(1)
     p = np.concatenate([p, [[2, 0, 0], [2, 1, 0]]])
@@ -208,6 +268,8 @@ def test_moebius_band_is_reported_not_crashed():
     b = np.where(j == 0, n, j)
     f = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
     m = _mesh(p, f)
+    from furpipe.clean import vertex_fans
+    assert vertex_fans(f, len(p)) == len(np.unique(f))          # one fan per point, twist or not
     c_mesh, rep = clean(m)
     assert not rep.orientable
     assert any("non-orientable" in w for _, w, _ in rep.rows)
