@@ -44,8 +44,9 @@ def vertex_normals(points: np.ndarray, faces: np.ndarray, up_axis: str = "Y", re
     acc = np.zeros((n, 3))
     fn = None
     if len(faces):
-        p = points[faces] - centre  # relative coordinates keep precision far from the origin
-        e = [p[:, (c + 1) % 3] - p[:, c] for c in range(3)]
+        q = points - centre  # relative coordinates keep precision far from the origin
+        p = [q[faces[:, c]] for c in range(3)]     # contiguous corners (the same values as q[faces])
+        e = [p[(c + 1) % 3] - p[c] for c in range(3)]
         fn = np.cross(e[0], -e[2])
         fu, _ = _unit(fn)
         w = np.empty((len(faces), 3, 3))
