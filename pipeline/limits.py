@@ -58,7 +58,8 @@ def _refuse(path, what: str, n: int, limit: int, name: str):
 
 
 def _count_obj_faces(path: Path) -> tuple[int, int]:
-    """Approximate (faces, points) of an OBJ by counting 'f'/'v' record starts, streaming."""
+    """Approximate (faces, points) of an OBJ by counting 'f'/'v ' record starts, streaming
+    (bytes.count: one C pass per chunk; a 'v ' whose space opens the next chunk is missed)."""
     faces = points = 0
     prev = b"\n"
     with open(path, "rb") as f:
@@ -66,12 +67,9 @@ def _count_obj_faces(path: Path) -> tuple[int, int]:
             buf = f.read(CHUNK)
             if not buf:
                 break
-            a = np.frombuffer(prev + buf, np.uint8)
-            starts = a[:-1] == 10
-            nxt = a[1:]
-            faces += int(np.count_nonzero(starts & (nxt == ord("f"))))
-            after = np.frombuffer(buf + b" ", np.uint8)
-            points += int(np.count_nonzero(starts[:-1] & (nxt[:-1] == ord("v")) & (after[1:-1] == 32)))
+            a = prev + buf
+            faces += a.count(b"\nf")
+            points += a.count(b"\nv ")
             prev = buf[-1:]
     return faces, points
 
