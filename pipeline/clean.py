@@ -11,7 +11,10 @@ Ours, in vectorized numpy, where pymeshlab fell short on the shared meshes (meas
   bun_zipper_res2 (8k points), so we detach the third and later faces of such edges;
 - coherent orientation: pymeshlab's re_orient_faces_coherently raised the conflicting edges
   of bun_zipper_res2 from 15 to 554, so we orient by parity over a spanning forest;
-- outward orientation of each closed component by its signed volume.
+- outward orientation of each closed component by its signed volume;
+- pre-checks that skip pymeshlab's weld and its non-manifold-vertex repair where they would
+  change nothing (`points_may_weld`, `vertex_fans`): at 1.3M faces the two filters cost 1.4 s
+  and 1.2 s, the checks 0.1 s and 0.35 s.
 """
 from __future__ import annotations
 
@@ -224,8 +227,8 @@ def points_may_weld(points: np.ndarray, tol: float) -> bool:
     """Whether two points may lie within tol of each other: False is certain, True may be a
     near miss (the weld then decides). Cells of 2 tol on the 8 grids shifted by 0 or tol per
     axis: two points within tol differ by at most one tol-cell on each axis, so they share a
-    cell of at least one grid. Costs eight sorts of the points' cell keys: less than the weld
-    itself on meshes it would leave unchanged (measured in the scaling issue's note)."""
+    cell of at least one grid. Costs eight sorts of the points' cell keys (0.1 s for 650k
+    points, where pymeshlab's weld takes 1.4 s to find nothing)."""
     if len(points) < 2:
         return False
     if not (np.isfinite(tol) and tol > 0):

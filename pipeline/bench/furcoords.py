@@ -94,6 +94,13 @@ def child(*args) -> dict:
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
+def _median_load(path: Path, runs: int = 3) -> dict:
+    """pymeshlab's bare load, each run in its own process (as the convert is): the median run
+    (one load swings by 40% here)."""
+    loads = sorted((child("--load", str(path)) for _ in range(runs)), key=lambda x: x["s"])
+    return loads[len(loads) // 2]
+
+
 def scaling(levels=LEVELS, xatlas_levels=XATLAS_LEVELS) -> dict:
     rows = []
     for lvl in levels:
@@ -162,7 +169,7 @@ def converts(folder: Path = SHARED) -> list[dict]:
         tor = Path(tmp) / "torus1m.obj"
         write_obj(torus_with_faces(1_000_000), tor)
         d = child("--convert", str(tor))
-        ld = child("--load", str(tor))
+        ld = _median_load(tor)
         rows.append({"what": "torus (1M, valid UVs): convert / pymeshlab's bare load", "a": d["s"], "b": ld["s"],
                      "peak_mb": d["peak_mb"], "target": "<= 3", "stages": d["stages"]})
         # valid and even UVs (as a careful unwrap gives): no fur coordinates, the rest of the path alone
@@ -171,7 +178,7 @@ def converts(folder: Path = SHARED) -> list[dict]:
         even = Path(tmp) / "blob_even_st.obj"
         write_obj(m.with_(st=fc.st, st_indices=fc.st_indices), even)
         e = child("--convert", str(even))
-        le = child("--load", str(even))
+        le = _median_load(even)
         rows.append({"what": f"blob ({e['faces']:,} faces, valid and even UVs): convert / pymeshlab's bare load",
                      "a": e["s"], "b": le["s"], "peak_mb": e["peak_mb"], "target": "<= 3", "stages": e["stages"]})
     return rows
@@ -215,6 +222,7 @@ def tables(sc: dict, sweep: list, shared: list, conv: list | None) -> list[str]:
             ratio = f"{x['a'] / x['b']:.2f}" if x["b"] else "-"
             out.append(f"| {x['what']} | {x['a']:.1f} s | {x['b']:.1f} s | {ratio} | {x['peak_mb']:.0f} | {x['target']} |"
                        if x["b"] else f"| {x['what']} | {x['a']:.1f} s | - | - | {x['peak_mb']:.0f} | {x['target']} |")
+        out += ["", "Each convert and each load runs in its own process; a bare load is the median of three."]
         for x in conv:
             if "stages" in x:
                 out += ["", f"Stages of the convert, {x['what'].split(':')[0]}: " + ", ".join(
