@@ -12,9 +12,10 @@ Ours, in vectorized numpy, where pymeshlab fell short on the shared meshes (meas
 - coherent orientation: pymeshlab's re_orient_faces_coherently raised the conflicting edges
   of bun_zipper_res2 from 15 to 554, so we orient by parity over a spanning forest;
 - outward orientation of each closed component by its signed volume;
-- pre-checks that skip pymeshlab's weld and its non-manifold-vertex repair where they would
-  change nothing (`points_may_weld`, `vertex_fans`): at 1.3M faces the two filters cost 1.4 s
-  and 1.2 s, the checks 0.1 s and 0.35 s.
+- pre-checks that hand the mesh to pymeshlab only where one of its filters has work
+  (`points_may_weld`, duplicate faces, unused points; `vertex_fans` for its non-manifold-vertex
+  repair): at 1.3M faces the hand-off and the weld cost 2.5 s and the repair 1.2 s where they
+  found nothing, the checks 0.5 s in all.
 """
 from __future__ import annotations
 
@@ -249,6 +250,34 @@ def points_may_weld(points: np.ndarray, tol: float) -> bool:
     return False
 
 
+def _has_duplicate_faces(faces: np.ndarray, n_points: int) -> bool:
+    """Whether two faces use the same three points (in any order): pymeshlab's duplicates.
+    True where the key would overflow (the filter then looks)."""
+    if n_points ** 3 >= 2 ** 62:
+        return True
+    s = np.sort(faces, axis=1)
+    key = (s[:, 0] * n_points + s[:, 1]) * n_points + s[:, 2]
+    key.sort()
+    return bool((key[1:] == key[:-1]).any())
+
+
+def _pymeshlab_mesh(points: np.ndarray, faces: np.ndarray, src_face: np.ndarray):
+    import pymeshlab
+    ms = pymeshlab.MeshSet()
+    # column-major arrays: pymeshlab's Eigen matrices take them without a transposing copy (0.3 s at 1M faces)
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asfortranarray(points), face_matrix=np.asfortranarray(faces, np.int32),
+                               f_scalar_array=src_face.astype(np.float64)))
+    return ms
+
+
+def _from_pymeshlab(ms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(points, faces, source face of each face) of the MeshSet's current mesh (pymeshlab keeps
+    per-face scalars and corner order through its filters)."""
+    m = ms.current_mesh()
+    return (np.ascontiguousarray(m.vertex_matrix(), np.float64), np.ascontiguousarray(m.face_matrix(), np.int64),
+            np.asarray(m.face_scalar_array()).round().astype(np.int64))
+
+
 def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[MeshData, CleanReport]:
     """Clean a mesh; returns the new mesh and a report of every change."""
     import pymeshlab
@@ -257,7 +286,11 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
     pts, faces = mesh.points, mesh.faces.astype(np.int64)
     if len(faces) == 0:
         return mesh, rep
-    r, z = degenerate_faces(pts, faces)
+    # Relative to the box centre: pymeshlab's float tolerances and the zero-area test are then
+    # unaffected by a far-away origin; the offset is added back in float64.
+    centre = (pts.max(axis=0) + pts.min(axis=0)) * 0.5
+    rel = pts - centre
+    r, z = degenerate_faces(rel, faces)
     rep.add("degenerate", "repeated-index faces removed", int(r.sum()))
     rep.add("degenerate", "zero-area faces removed", int(z.sum()))
     orig = np.flatnonzero(~(r | z))          # original face of each face we keep
@@ -265,56 +298,49 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
     if len(faces) == 0:
         return mesh.with_(faces=faces, st=None, st_indices=None), rep
 
-    # Relative to the box centre: pymeshlab's float tolerances are then unaffected by a
-    # far-away origin; the offset is added back in float64.
-    centre = (pts.max(axis=0) + pts.min(axis=0)) * 0.5
-    ms = pymeshlab.MeshSet()
-    # column-major arrays: pymeshlab's Eigen matrices take them without a transposing copy (0.3 s at 1M faces)
-    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asfortranarray(pts - centre),
-                               face_matrix=np.asfortranarray(faces, np.int32), f_scalar_array=orig.astype(np.float64)))
+    # pymeshlab's weld, null, duplicate-face and unreferenced-point filters, where one has work:
+    # the zero-area test above already removed every null face a weld did not make
+    tol = weld_relative * bbox_diagonal(rel)
+    weld = weld_relative <= 0 or points_may_weld(rel, 1.001 * tol)
+    if weld or _has_duplicate_faces(faces, len(rel)) or \
+            np.count_nonzero(np.bincount(faces.reshape(-1), minlength=len(rel))) < len(rel):
+        ms = _pymeshlab_mesh(rel, faces, orig)
 
-    def step(name: str, fn, **params):
-        m = ms.current_mesh()
-        v0, f0 = m.vertex_number(), m.face_number()
-        getattr(ms, fn)(**params)
-        m = ms.current_mesh()
-        rep.add(name, "vertices removed", v0 - m.vertex_number())
-        rep.add(name, "faces removed", f0 - m.face_number())
+        def step(name: str, fn, **params):
+            m = ms.current_mesh()
+            v0, f0 = m.vertex_number(), m.face_number()
+            getattr(ms, fn)(**params)
+            m = ms.current_mesh()
+            rep.add(name, "vertices removed", v0 - m.vertex_number())
+            rep.add(name, "faces removed", f0 - m.face_number())
 
-    if weld_relative > 0:   # merges exact duplicates too, in one pass; skipped where no two points are that close
-        # an absolute threshold: pymeshlab's PercentageValue(p) merged only within p / 10^4 of the
-        # diagonal (measured), 100x tighter than the p / 100 it is documented as
-        tol = weld_relative * bbox_diagonal(pts)
-        if points_may_weld(pts, 1.001 * tol):
+        if weld_relative <= 0:
+            step("weld", "meshing_remove_duplicate_vertices")
+        elif weld:
+            # an absolute threshold: pymeshlab's PercentageValue(p) merged only within p / 10^4
+            # of the diagonal (measured), 100x tighter than the p / 100 it is documented as
             step("weld", "meshing_merge_close_vertices", threshold=pymeshlab.PureValue(tol))
+        step("degenerate", "meshing_remove_null_faces")
+        step("duplicate faces", "meshing_remove_duplicate_faces")
+        step("unreferenced", "meshing_remove_unreferenced_vertices")
+        v, f, src = _from_pymeshlab(ms)
     else:
-        step("weld", "meshing_remove_duplicate_vertices")
-    step("degenerate", "meshing_remove_null_faces")
-    step("duplicate faces", "meshing_remove_duplicate_faces")
-    step("unreferenced", "meshing_remove_unreferenced_vertices")
-    m = ms.current_mesh()
-    v = np.asarray(m.vertex_matrix(), np.float64)
-    f = np.asarray(m.face_matrix(), np.int64)
+        v, f, src = rel, faces, orig
     topo = unique_edges(f, len(v))
     v2, f2, nsplit = split_nonmanifold_edges(v, f, topo)
     if nsplit:
-        ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asfortranarray(v2), face_matrix=np.asfortranarray(f2, np.int32),
-                                   f_scalar_array=np.asarray(m.face_scalar_array(), np.float64)))
         rep.add("non-manifold edges", "edges split", nsplit)
         rep.add("non-manifold edges", "vertices added", len(v2) - len(v))
-    nv = ms.current_mesh().vertex_number()
-    topo2 = topo if not nsplit else unique_edges(f2, len(v2))
-    mp = _manifold_pairs(f2, len(v2), topo2)
+    mp = _manifold_pairs(f2, len(v2), topo if not nsplit else unique_edges(f2, len(v2)))
+    out_pts, out_faces, src_face = v2, f2, src
     if vertex_fans(f2, len(v2), mp) != np.count_nonzero(np.bincount(f2.reshape(-1), minlength=len(v2))):
-        ms.meshing_repair_non_manifold_vertices()     # pymeshlab's repair, where there is one to make
-    m = ms.current_mesh()
-    rep.add("non-manifold vertices", "vertices added", m.vertex_number() - nv)
-    split = bool(nsplit) or m.vertex_number() != nv        # repairs that give a position two points
-    out_pts = np.ascontiguousarray(m.vertex_matrix(), np.float64)
-    out_faces = np.ascontiguousarray(m.face_matrix(), np.int64)
-    src_face = np.asarray(m.face_scalar_array()).round().astype(np.int64)
+        ms = _pymeshlab_mesh(v2, f2, src)        # pymeshlab's repair, where there is one to make
+        ms.meshing_repair_non_manifold_vertices()
+        out_pts, out_faces, src_face = _from_pymeshlab(ms)
+        rep.add("non-manifold vertices", "vertices added", len(out_pts) - len(v2))
+    split = bool(nsplit) or len(out_pts) != len(v2)        # repairs that give a position two points
     # the edge topology still holds unless the vertex repair changed the points
-    if not (len(out_pts) == len(v2) and np.array_equal(out_faces, f2)):
+    if out_faces is not f2:
         mp = _manifold_pairs(out_faces, len(out_pts))
     oriented, nflip, conflicts = orient_coherently(out_faces, len(out_pts), mp)
     flipped = (oriented != out_faces).any(axis=1)

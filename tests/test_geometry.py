@@ -155,6 +155,19 @@ def test_duplicate_vertices_and_faces_are_welded_and_removed():
     assert {"weld", "duplicate faces"} <= steps
 
 
+def test_duplicate_faces_and_unused_points_go_without_a_weld():
+    """clean hands a mesh to pymeshlab only where a filter has work: a face repeated (turned
+    over) and a point no face uses, on a mesh with nothing to weld, still go."""
+    p, f, _ = grid(3)
+    p2 = np.concatenate([p, [[5.0, 5.0, 5.0]]])                   # used by no face
+    f2 = np.concatenate([f, f[2:3, ::-1]])
+    c, rep = clean(_mesh(p2, f2))
+    assert c.n_points == len(p) and c.n_faces == len(f), rep.rows
+    assert {"duplicate faces", "unreferenced"} <= {s for s, _, _ in rep.rows}
+    c, rep = clean(_mesh(p, f))                                      # nothing to do: nothing reported
+    assert c.n_points == len(p) and c.n_faces == len(f) and not rep.rows
+
+
 def test_weld_tolerance_is_the_documented_share_of_the_diagonal():
     """Corners split apart (a triangle soup, as STL gives) and moved by a quarter of the weld
     tolerance each (so any two copies of a point are within half of it) weld back into the
