@@ -94,11 +94,11 @@ def child(*args) -> dict:
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
-def _median_load(path: Path, runs: int = 3) -> dict:
-    """pymeshlab's bare load, each run in its own process (as the convert is): the median run
-    (one load swings by 40% here)."""
-    loads = sorted((child("--load", str(path)) for _ in range(runs)), key=lambda x: x["s"])
-    return loads[len(loads) // 2]
+def _median_run(*args, runs: int = 3) -> dict:
+    """A child case run `runs` times, each in its own process: the median run (one convert or
+    load swings by 30-40% on this machine)."""
+    out = sorted((child(*args) for _ in range(runs)), key=lambda x: x["s"])
+    return out[len(out) // 2]
 
 
 def scaling(levels=LEVELS, xatlas_levels=XATLAS_LEVELS) -> dict:
@@ -168,8 +168,8 @@ def converts(folder: Path = SHARED) -> list[dict]:
                      "peak_mb": c["peak_mb"], "target": "< 180 s, < 2500 MB"})
         tor = Path(tmp) / "torus1m.obj"
         write_obj(torus_with_faces(1_000_000), tor)
-        d = child("--convert", str(tor))
-        ld = _median_load(tor)
+        d = _median_run("--convert", str(tor))
+        ld = _median_run("--load", str(tor))
         rows.append({"what": "torus (1M, valid UVs): convert / pymeshlab's bare load", "a": d["s"], "b": ld["s"],
                      "peak_mb": d["peak_mb"], "target": "<= 3", "stages": d["stages"]})
         # valid and even UVs (as a careful unwrap gives): no fur coordinates, the rest of the path alone
@@ -177,8 +177,8 @@ def converts(folder: Path = SHARED) -> list[dict]:
         fc = fur_coordinates(m.points, m.faces)
         even = Path(tmp) / "blob_even_st.obj"
         write_obj(m.with_(st=fc.st, st_indices=fc.st_indices), even)
-        e = child("--convert", str(even))
-        le = _median_load(even)
+        e = _median_run("--convert", str(even))
+        le = _median_run("--load", str(even))
         rows.append({"what": f"blob ({e['faces']:,} faces, valid and even UVs): convert / pymeshlab's bare load",
                      "a": e["s"], "b": le["s"], "peak_mb": e["peak_mb"], "target": "<= 3", "stages": e["stages"]})
     return rows
@@ -222,7 +222,8 @@ def tables(sc: dict, sweep: list, shared: list, conv: list | None) -> list[str]:
             ratio = f"{x['a'] / x['b']:.2f}" if x["b"] else "-"
             out.append(f"| {x['what']} | {x['a']:.1f} s | {x['b']:.1f} s | {ratio} | {x['peak_mb']:.0f} | {x['target']} |"
                        if x["b"] else f"| {x['what']} | {x['a']:.1f} s | - | - | {x['peak_mb']:.0f} | {x['target']} |")
-        out += ["", "Each convert and each load runs in its own process; a bare load is the median of three."]
+        out += ["", "Each convert and each load runs in its own process; in the rows against the bare load, "
+                    "both are the median of three runs (the stages are the median convert's)."]
         for x in conv:
             if "stages" in x:
                 out += ["", f"Stages of the convert, {x['what'].split(':')[0]}: " + ", ".join(
