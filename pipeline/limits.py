@@ -13,8 +13,6 @@ import zipfile
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-import numpy as np
-
 from .errors import LimitError
 
 CHUNK = 64 << 20          # bytes read at a time when counting records in a text file
