@@ -333,7 +333,7 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
         rep.add("non-manifold edges", "vertices added", len(v2) - len(v))
     mp = _manifold_pairs(f2, len(v2), topo if not nsplit else unique_edges(f2, len(v2)))
     out_pts, out_faces, src_face = v2, f2, src
-    if vertex_fans(f2, len(v2), mp) != np.count_nonzero(np.bincount(f2.reshape(-1), minlength=len(v2))):
+    if vertex_fans(f2, len(v2), mp) != len(v2):     # every point is used by now: one fan each, or a repair
         ms = _pymeshlab_mesh(v2, f2, src)        # pymeshlab's repair, where there is one to make
         ms.meshing_repair_non_manifold_vertices()
         out_pts, out_faces, src_face = _from_pymeshlab(ms)
