@@ -280,8 +280,6 @@ def _from_pymeshlab(ms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[MeshData, CleanReport]:
     """Clean a mesh; returns the new mesh and a report of every change."""
-    import pymeshlab
-
     rep = CleanReport()
     pts, faces = mesh.points, mesh.faces.astype(np.int64)
     if len(faces) == 0:
@@ -304,6 +302,7 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
     weld = weld_relative <= 0 or points_may_weld(rel, 1.001 * tol)
     if weld or _has_duplicate_faces(faces, len(rel)) or \
             np.count_nonzero(np.bincount(faces.reshape(-1), minlength=len(rel))) < len(rel):
+        import pymeshlab      # only here: a mesh with nothing for these filters never loads it
         ms = _pymeshlab_mesh(rel, faces, orig)
 
         def step(name: str, fn, **params):

@@ -46,11 +46,9 @@ ABLATIONS = {
     # the fetch-free bound: every texture read a constant, all other shading kept (no fragment
     # is discarded, so it blends more than the real frame does)
     "no texture fetches": tuple((prog, rf"vec4 {v} = [^;]*texture\({tex}[^;]*;", f"vec4 {v} = {c};")
-                                for prog, fetches in (("shell", (("a", "u_shell_a"), ("b", "u_shell_b"))),
-                                                      ("fin", (("a", "u_fin_a"), ("b", "u_fin_b"))))
-                                for v, tex in (*fetches, ("alb", "u_albedo"))
-                                for c in [{"a": "vec4(0.0, 0.0, 1.0, 0.5)", "b": "vec4(0.0)",
-                                           "alb": "vec4(0.4, 0.3, 0.2, 1.0)"}[v]]),
+                                for prog, tex_a, tex_b in (("shell", "u_shell_a", "u_shell_b"), ("fin", "u_fin_a", "u_fin_b"))
+                                for v, tex, c in (("a", tex_a, "vec4(0.0, 0.0, 1.0, 0.5)"), ("b", tex_b, "vec4(0.0)"),
+                                                  ("alb", "u_albedo", "vec4(0.4, 0.3, 0.2, 1.0)"))),
 }
 
 
