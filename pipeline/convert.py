@@ -185,7 +185,7 @@ def groom_mesh(g, opts: ConvertOptions, maps: dict):
     if "length" in maps:
         require_st(m, opts.length_map, "length map")
         length = groom.length_from_map(m, maps["length"])
-    singular = groom.singular_faces(m.points, m.faces, comb) if comb is not None else np.zeros(0, np.int64)
+    singular = groom.singular_faces(m.faces, n, comb) if comb is not None else np.zeros(0, np.int64)
     return comb, length, singular
 
 

@@ -7,7 +7,8 @@ shaders bend shells and fins along it; furpipe.motion mirrors them). Three sourc
 - a tangent-space flow map over the albedo's st, RG as game engines' flow maps (`comb_from_map`);
 - a few guide strokes spread to a smooth field (a long diffusion of the guides with the
   connection Laplacian, as in the vector heat method of Sharp, Soliman and Crane 2019, then a
-  heat flow of the unit field), with its singular points counted (`comb_from_guides`).
+  heat flow of the unit field, each guide's pull tapered over its neighbourhood), with its
+  singular points counted (`comb_from_guides`, `comb_index`).
 Lean then never depends on how the fur's coordinates are oriented.
 """
 from __future__ import annotations
@@ -152,6 +153,14 @@ def transport(v: np.ndarray, n_from: np.ndarray, n_to: np.ndarray) -> np.ndarray
             + (1.0 - np.cos(th)) * ku * np.einsum("ij,ij->i", ku, v)[:, None])
 
 
+def frame_rotations(normals: np.ndarray, T: np.ndarray, B: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """(k,) complex of modulus 1: r carrying a vector's complex coordinate in point j's frame
+    (topology.normal_frames) into point i's, by the least rotation between their normals."""
+    tj = transport(T[j], normals[j], normals[i])
+    r = np.einsum("ij,ij->i", tj, T[i]) + 1j * np.einsum("ij,ij->i", tj, B[i])
+    return np.divide(r, np.abs(r), out=np.ones_like(r), where=np.abs(r) > TOL.tiny)
+
+
 @dataclass(frozen=True)
 class Connection:
     """What the field solves need of a surface (connection_laplacian)."""
@@ -180,13 +189,14 @@ def connection_laplacian(points: np.ndarray, faces: np.ndarray, normals: np.ndar
     T, B = normal_frames(normals)
     e, _ = unique_edges(faces, n)
     i, j = e[:, 0], e[:, 1]
-    tj = transport(T[j], normals[j], normals[i])
-    r = np.einsum("ij,ij->i", tj, T[i]) + 1j * np.einsum("ij,ij->i", tj, B[i])
-    r = np.divide(r, np.abs(r), out=np.ones_like(r), where=np.abs(r) > TOL.tiny)
+    r = frame_rotations(normals, T, B, i, j)
     cot = pp3d.cotan_laplacian(np.ascontiguousarray(points, np.float64), np.ascontiguousarray(faces, np.int64)).tocsr()
     w = -np.asarray(cot[i, j]).reshape(-1)
     w = np.where(np.isfinite(w), w, 0.0)
-    w = np.maximum(w, 1e-3 * max(float(np.median(w)) if len(w) else 0.0, TOL.tiny))   # obtuse pairs: keep it definite
+    # No edge couples less than the median one. Cotan weights vanish on the diagonals of a
+    # triangulated quad mesh (spot) and go negative across obtuse pairs, so a field could turn
+    # freely across edges the smoothness bound counts like any other (walls of 40-50 degrees).
+    w = np.maximum(w, max(float(np.median(w)) if len(w) else 0.0, TOL.tiny))
     d = np.bincount(i, weights=w, minlength=n) + np.bincount(j, weights=w, minlength=n)
     rows, cols = np.concatenate([np.arange(n), i, j]), np.concatenate([np.arange(n), j, i])
     L = coo_matrix((np.concatenate([d, -w * r, -w * np.conj(r)]), (rows, cols)), shape=(n, n)).tocsc()
@@ -216,8 +226,26 @@ def _harmonic(con: Connection, idx: list[int], values: list[float]) -> np.ndarra
     return s
 
 
+def _guide_taper(con: Connection, M, z: np.ndarray, q: np.ndarray, idx: np.ndarray, time: float = 16.0) -> np.ndarray:
+    """(n,) radians: a smooth turn of the settled field z that takes each guide's neighbourhood
+    to the guide's direction, fading over a heat kernel of `time` squared mean edge lengths.
+    Where a guide disagrees with the field its neighbours settle into, holding the guide at
+    its point alone leaves a one-point cowlick (on spot's test set, edges of 36 and 40 degrees
+    round one guide). A turn by a smooth angle moves no singular point."""
+    from scipy.sparse.linalg import splu
+    u = z / np.maximum(np.abs(z), TOL.tiny)
+    L = con.L.tocsr()
+    heard = L.diagonal()[idx] * u[idx] - L[idx] @ u          # sum over j of w_ij r_ij u_j: the neighbours' say
+    delta = np.angle(q[idx] * np.conj(heard))                # 0 where a guide has no neighbours
+    rhs = np.zeros((len(z), len(idx)))
+    rhs[idx, np.arange(len(idx))] = con.area[idx]
+    kern = splu((M + time * con.h2 * con.Ls).tocsc()).solve(rhs)          # (n, g) heat kernels
+    c = np.linalg.lstsq(kern[idx], delta, rcond=None)[0]     # exact at every guide (two on one point: their mean)
+    return np.where(np.isfinite(kern @ c), kern @ c, 0.0)
+
+
 def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, guides: list[Guide],
-                     strength: float, smoothing: float = 1.0, iterations: int = 30) -> GuidedComb:
+                     strength: float, smoothing: float = 0.5, iterations: int = 60) -> GuidedComb:
     """The guides spread to a smooth tangent field. First the smoothest field that leans the
     guides' way: the guide vectors diffused for a long time (100 squared mean edge lengths) with
     the connection Laplacian (globally smooth, no walls, but fading between guides); then a heat
@@ -225,13 +253,16 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
     parts back to full lean, turning only near the field's zeros: its singular points. The lean
     is each guide's strength at its point, blended harmonically between them.
 
-    Against the vector heat method's intrinsic connection (potpourri3d, which also refused
-    non-orientable meshes), measured over 11 sets of three guides on five meshes (the grooming
-    issue's note): fewer edges turning more than 30 degrees away from the singular faces on 8,
-    more on 2; on spot with tests/data/spot_guides.json 128 -> 107.
+    Measured over 26 sets of three guides on five meshes (spot's test set and five seeded sets
+    each on spot, bunny, hand_lowres, Fox and fandisk; the grooming issue's note), edges turning
+    more than 30 degrees away from the singular faces (comb_index) fell from 1281 to 827 and
+    those beyond the faces' two rings from 193 to 94 against the flow before (cotan weights
+    clamped at 1e-3 of the median, 30 steps of 1, each guide held at its point alone): smaller
+    steps follow the flow more closely, the weight floor (connection_laplacian) closes walls
+    along the quad diagonals, and each guide's pull fades smoothly (_guide_taper).
 
     smoothing : diffusion time per step of the flow, in squared mean edge lengths; iterations :
-    its steps.
+    its steps (the flow's whole time, smoothing x iterations, stays 30).
     """
     from scipy.sparse import diags, identity
     from scipy.sparse.linalg import splu
@@ -261,6 +292,7 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
         u[idx] = q[idx]
         z = lu.solve(area * u)
     z = np.where(np.isfinite(z), z, 0)
+    z = z * np.exp(1j * _guide_taper(con, M, z, q, np.asarray(idx)))
     z[idx] = q[idx] / np.maximum(np.abs(q[idx]), TOL.tiny) * np.maximum(np.abs(z[idx]), TOL.tiny)   # the guides hold
     world = bx * z.real[:, None] + by * z.imag[:, None]
     if len(set(amp)) > 1:
@@ -272,22 +304,33 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
     return GuidedComb(_scaled(_tangential(world, normals), np.clip(np.nan_to_num(s), 0.0, MAX_BEND)), weak)
 
 
-def singular_faces(points: np.ndarray, faces: np.ndarray, comb: np.ndarray) -> np.ndarray:
-    """Faces holding a singular point of the comb field: its direction turns a whole turn around
-    the face (index +-1), or vanishes at a corner. Returns (k,) int64 face indices."""
-    p = points[faces]
-    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-    ln = np.linalg.norm(n, axis=1, keepdims=True)
-    n = np.divide(n, ln, out=np.zeros_like(n), where=ln > TOL.tiny)
-    c = comb[faces]                                                  # (m, 3, 3)
-    c = c - n[:, None, :] * np.einsum("mcj,mj->mc", c, n)[..., None]
+def comb_index(faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> np.ndarray:
+    """(m,) int64: the comb field's index in each face, +1 where it leaves or meets a point or
+    circles it, -1 at a saddle, 0 elsewhere; on a closed surface they sum to its Euler
+    characteristic. Measured with the connection the field is solved and judged with: the turn
+    between corners after the least rotation of their normals, less the face's holonomy (the
+    rotation that transport gathers around it). Projecting the corners onto the face's plane
+    instead, as before, missed some where the surface bends fast and reported others where there
+    are none (three seeded guide fields: 4 of hand_lowres's 9 missed; Fox 4 of 10 missed, 3 false)."""
+    from .topology import normal_frames
+    T, B = normal_frames(normals)
+    z = np.einsum("ij,ij->i", comb, T) + 1j * np.einsum("ij,ij->i", comb, B)
     turn = np.zeros(len(faces))
-    for k in range(3):           # the three corners of every face, vectorized over faces
-        a, b = c[:, k], c[:, (k + 1) % 3]
-        turn += np.arctan2(np.einsum("ij,ij->i", np.cross(a, b), n), np.einsum("ij,ij->i", a, b))
+    hol = np.ones(len(faces), complex)
+    for k in range(3):           # the three edges of every face, vectorized over faces
+        i, j = faces[:, k], faces[:, (k + 1) % 3]
+        r = frame_rotations(normals, T, B, i, j)
+        turn += np.angle(r * z[j] * np.conj(z[i]))      # 0 where a corner's comb is 0
+        hol *= r
+    return np.rint((turn - np.angle(hol)) / (2.0 * np.pi)).astype(np.int64)
+
+
+def singular_faces(faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> np.ndarray:
+    """(k,) int64: faces holding a singular point of the comb field: a non-zero index
+    (comb_index), or a comb that vanishes at some corners but not all."""
     zero = np.linalg.norm(comb[faces], axis=2) <= 1e-9
-    vanishes = zero.any(axis=1) & ~zero.all(axis=1)           # a comb everywhere but at a corner
-    return np.flatnonzero((np.abs(turn) > np.pi) | vanishes)
+    vanishes = zero.any(axis=1) & ~zero.all(axis=1)
+    return np.flatnonzero((comb_index(faces, normals, comb) != 0) | vanishes)
 
 
 def length_from_map(mesh, img: np.ndarray) -> np.ndarray:

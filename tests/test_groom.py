@@ -9,10 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import grid, requires_gl, shared
+from conftest import grid, requires_gl, shared, uv_sphere
 
 from furpipe.convert import ConvertOptions, convert
-from furpipe.groom import Guide, comb_from_direction, comb_from_guides, read_guides, singular_faces, transport
+from furpipe.groom import (Guide, comb_from_direction, comb_from_guides, comb_index, read_guides, singular_faces,
+                           transport)
 from furpipe.motion import MotionParams, fur_offset
 from furpipe.normals import vertex_normals
 from furpipe.shapes import blob, write_obj
@@ -106,12 +107,59 @@ def test_transport_is_the_least_rotation():
     np.testing.assert_allclose(transport(v, a, a), v, atol=1e-12)
 
 
+def test_comb_index_finds_sources_saddles_and_vortices():
+    """On a flat grid the index is the field's winding: +1 round a source or a vortex, -1 round a
+    saddle, 0 for a uniform field, wherever the centre sits (in a face or on a point, whose own
+    comb is then any direction)."""
+    p, f, _ = grid(12)
+    n = np.tile([0.0, 0.0, 1.0], (len(p), 1))
+    for c in ([0.53, 0.46, 0.0], [0.5, 0.5, 0.0]):
+        d = p - c
+        on_point = np.linalg.norm(d, axis=1) < 1e-9
+        d[on_point] = [1.0, 0.0, 0.0]
+        fields = {+1: [d, np.stack([-d[:, 1], d[:, 0], 0 * d[:, 0]], 1)], -1: [d * [1.0, -1.0, 0.0]]}
+        for want, combs in fields.items():
+            for comb in combs:
+                k = comb_index(f, n, comb)
+                assert k.sum() == want and np.count_nonzero(k) == 1, (c, want, np.flatnonzero(k))
+                hit = np.flatnonzero(k)
+                assert np.linalg.norm(p[f[hit]].mean(axis=1) - c, axis=1).max() < 0.1
+        assert not comb_index(f, n, np.tile([0.3, -0.2, 0.0], (len(p), 1))).any()
+
+
+@pytest.mark.parametrize("shape", ["sphere", "torus", "Fox.glb", "bunny.obj"])
+def test_comb_index_sums_to_the_euler_characteristic(shape):
+    """Poincare-Hopf on closed surfaces, with the connection's holonomy: guided fields' indices sum
+    to 2 on spheres (Fox: 14 mirrored islands, no effect on a comb) and to 0 on a torus. The face
+    projection used before gave no sign and missed some on Fox's curved parts."""
+    from furpipe.shapes import torus
+    if shape == "sphere":
+        p, f = uv_sphere()[:2]
+    elif shape == "torus":
+        t = torus(24, 12)
+        p, f = t.points, t.faces
+    else:
+        mm = cleaned(shape)
+        p, f = mm.points, mm.faces
+    n = vertex_normals(p, f)
+    rng = np.random.default_rng(7)
+    used = np.unique(f)
+    guides = [Guide(p[i], rng.normal(size=3), None) for i in rng.choice(used, 3, replace=False)]
+    comb = comb_from_guides(p, f, n, guides, 0.5).comb
+    k = comb_index(f, n, comb)
+    assert k.sum() == (0 if shape == "torus" else 2) and np.abs(k).max() <= 1, np.flatnonzero(k)
+    assert set(singular_faces(f, n, comb)) >= set(np.flatnonzero(k))
+
+
 def test_three_guides_on_spot_give_a_smooth_field():
     """Measured: on spot (2.9k points, 10 degrees of normal change per edge at the median) the
-    field turns by 3.1 degrees per edge at the median; 1.24% of the edges away from the singular
-    faces turn by more than 30 degrees (1.5% with the intrinsic connection before), 44 beyond
-    their two rings (55), where one edge crosses a horn, an ear or a hoof. The issue's bound is
-    30 degrees on every edge: not met on this coarse mesh."""
+    field turns by 3.0 degrees per edge at the median; 50 of 8784 edges (0.6%) away from the
+    singular faces' corners turn by more than 30 degrees (107 before the weight floor, the finer
+    flow and the guides' taper), 10 beyond their two rings (44 before). The bound is 30 degrees on every
+    edge but at the singular points: not met on this coarse mesh (the note of the grooming issue
+    shows that the first loop round most of spot's singular faces must break it)."""
+    from scipy.sparse import coo_matrix
+
     from furpipe.topology import unique_edges
     m = cleaned("spot_triangulated.obj")
     n = vertex_normals(m.points, m.faces)
@@ -120,14 +168,21 @@ def test_three_guides_on_spot_give_a_smooth_field():
     gc = comb_from_guides(m.points, m.faces, n, guides, 0.7)
     comb = gc.comb
     assert np.isfinite(comb).all() and np.abs(np.einsum("ij,ij->i", comb, n)).max() < 1e-6
-    sing = singular_faces(m.points, m.faces, comb)
-    assert 2 <= len(sing) <= 20                       # a sphere's field has singular points (index sum 2)
+    sing = singular_faces(m.faces, n, comb)
+    assert 2 <= len(sing) <= 20
+    assert comb_index(m.faces, n, comb).sum() == 2           # a sphere's Euler characteristic
     e, _ = unique_edges(m.faces, m.n_points)
     near = gc.weak.copy()
     near[m.faces[sing].reshape(-1)] = True
-    ok = ~(near[e[:, 0]] | near[e[:, 1]])
-    a = transported_angle(comb[e[ok, 0]], comb[e[ok, 1]], n[e[ok, 0]], n[e[ok, 1]])
-    assert np.median(a) < 5.0 and (a > 30).mean() < 0.02, (np.median(a), (a > 30).mean())
+    a = transported_angle(comb[e[:, 0]], comb[e[:, 1]], n[e[:, 0]], n[e[:, 1]])
+    away = ~(near[e[:, 0]] | near[e[:, 1]])
+    adj = coo_matrix((np.ones(2 * len(e)), (e.reshape(-1), e[:, ::-1].reshape(-1))), shape=(m.n_points,) * 2).tocsr()
+    ring2 = near.copy()
+    for _ in range(2):
+        ring2 |= adj @ ring2.astype(float) > 0
+    beyond = ~(ring2[e[:, 0]] | ring2[e[:, 1]])
+    assert np.median(a[away]) < 5.0 and (a[away] > 30).sum() < 0.01 * len(e), (np.median(a[away]), (a[away] > 30).sum())
+    assert (a[beyond] > 30).sum() < 0.002 * len(e), (a[beyond] > 30).sum()
     for g in guides:                                  # each guide's own point leans the guide's way
         i = int(np.argmin(np.linalg.norm(m.points - g.point, axis=1)))
         d = g.direction - n[i] * (n[i] @ g.direction)
@@ -147,6 +202,25 @@ def moebius(nu: int = 48, nv: int = 6):
     a, b, c, d = idx[:, :-1], nxt[:, :-1], nxt[:, 1:], idx[:, 1:]
     f = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
     return p.reshape(-1, 3), f
+
+
+def test_a_guide_that_fights_the_field_turns_its_neighbourhood_smoothly():
+    """Two guides along x and one across them between: the field holds every guide at its point
+    and turns towards the middle one over a neighbourhood, not at its point alone (52.6 degrees
+    on the edges round it without the taper, 26.7 with it)."""
+    from furpipe.topology import unique_edges
+    p, f, _ = grid(24)
+    n = np.tile([0.0, 0.0, 1.0], (len(p), 1))
+    guides = [Guide(np.array([x, 0.5, 0.0]), np.array(d, float), None)
+              for x, d in ((0.1, [1, 0, 0]), (0.9, [1, 0, 0]), (0.5, [0, 1, 0]))]
+    comb = comb_from_guides(p, f, n, guides, 0.5).comb
+    e, _ = unique_edges(f, len(p))
+    a = angle_deg(comb[e[:, 0]], comb[e[:, 1]])
+    assert a.max() < 30.0, a.max()
+    assert not comb_index(f, n, comb).any()                   # no singular point: the field only bends
+    for g in guides:
+        k = int(np.argmin(np.linalg.norm(p - g.point, axis=1)))
+        assert angle_deg(comb[k:k + 1], g.direction[None])[0] < 1e-6
 
 
 def test_guides_spread_over_a_non_orientable_surface():
