@@ -193,10 +193,12 @@ def connection_laplacian(points: np.ndarray, faces: np.ndarray, normals: np.ndar
     cot = pp3d.cotan_laplacian(np.ascontiguousarray(points, np.float64), np.ascontiguousarray(faces, np.int64)).tocsr()
     w = -np.asarray(cot[i, j]).reshape(-1)
     w = np.where(np.isfinite(w), w, 0.0)
-    # No edge couples less than the median one. Cotan weights vanish on the diagonals of a
-    # triangulated quad mesh (spot) and go negative across obtuse pairs, so a field could turn
+    # No edge couples less than 0.3 of the median one. Cotan weights vanish on the diagonals of
+    # a triangulated quad mesh (spot) and go negative across obtuse pairs, so a field could turn
     # freely across edges the smoothness bound counts like any other (walls of 40-50 degrees).
-    w = np.maximum(w, max(float(np.median(w)) if len(w) else 0.0, TOL.tiny))
+    # A floor at the median smooths more but moves spot's singular points where shells draw the
+    # guided comb worse (+11.5% against the strands, bound +10%; the grooming issue's note).
+    w = np.maximum(w, 0.3 * max(float(np.median(w)) if len(w) else 0.0, TOL.tiny))
     d = np.bincount(i, weights=w, minlength=n) + np.bincount(j, weights=w, minlength=n)
     rows, cols = np.concatenate([np.arange(n), i, j]), np.concatenate([np.arange(n), j, i])
     L = coo_matrix((np.concatenate([d, -w * r, -w * np.conj(r)]), (rows, cols)), shape=(n, n)).tocsc()
@@ -230,8 +232,9 @@ def _guide_taper(con: Connection, M, z: np.ndarray, q: np.ndarray, idx: np.ndarr
     """(n,) radians: a smooth turn of the settled field z that takes each guide's neighbourhood
     to the guide's direction, fading over a heat kernel of `time` squared mean edge lengths.
     Where a guide disagrees with the field its neighbours settle into, holding the guide at
-    its point alone leaves a one-point cowlick (on spot's test set, edges of 36 and 40 degrees
-    round one guide). A turn by a smooth angle moves no singular point."""
+    its point alone leaves a one-point cowlick (over comb_from_guides' 26 guide sets, 51 edges
+    at guides turned more than 30 degrees beyond the singular faces' two rings; 15 with the
+    taper). A turn by a smooth angle moves no singular point."""
     from scipy.sparse.linalg import splu
     u = z / np.maximum(np.abs(z), TOL.tiny)
     L = con.L.tocsr()
@@ -255,8 +258,8 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
 
     Measured over 26 sets of three guides on five meshes (spot's test set and five seeded sets
     each on spot, bunny, hand_lowres, Fox and fandisk; the grooming issue's note), edges turning
-    more than 30 degrees away from the singular faces (comb_index) fell from 1281 to 827 and
-    those beyond the faces' two rings from 193 to 94 against the flow before (cotan weights
+    more than 30 degrees away from the singular faces (comb_index) fell from 1281 to 1073 and
+    those beyond the faces' two rings from 193 to 93 against the flow before (cotan weights
     clamped at 1e-3 of the median, 30 steps of 1, each guide held at its point alone): smaller
     steps follow the flow more closely, the weight floor (connection_laplacian) closes walls
     along the quad diagonals, and each guide's pull fades smoothly (_guide_taper).

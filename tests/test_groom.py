@@ -153,11 +153,12 @@ def test_comb_index_sums_to_the_euler_characteristic(shape):
 
 def test_three_guides_on_spot_give_a_smooth_field():
     """Measured: on spot (2.9k points, 10 degrees of normal change per edge at the median) the
-    field turns by 3.0 degrees per edge at the median; 50 of 8784 edges (0.6%) away from the
+    field turns by 3.0 degrees per edge at the median; 80 of 8784 edges (0.9%) away from the
     singular faces' corners turn by more than 30 degrees (107 before the weight floor, the finer
-    flow and the guides' taper), 10 beyond their two rings (44 before). The bound is 30 degrees on every
-    edge but at the singular points: not met on this coarse mesh (the note of the grooming issue
-    shows that the first loop round most of spot's singular faces must break it)."""
+    flow and the guides' taper), 4 beyond their two rings (44 before; 31-40 degrees, three of
+    them three rings out). The bound is 30 degrees on every edge but at the singular points:
+    not met on this coarse mesh (the grooming issue's note shows that the first loop round
+    most of spot's singular faces must break it)."""
     from scipy.sparse import coo_matrix
 
     from furpipe.topology import unique_edges
@@ -182,7 +183,7 @@ def test_three_guides_on_spot_give_a_smooth_field():
         ring2 |= adj @ ring2.astype(float) > 0
     beyond = ~(ring2[e[:, 0]] | ring2[e[:, 1]])
     assert np.median(a[away]) < 5.0 and (a[away] > 30).sum() < 0.01 * len(e), (np.median(a[away]), (a[away] > 30).sum())
-    assert (a[beyond] > 30).sum() < 0.002 * len(e), (a[beyond] > 30).sum()
+    assert (a[beyond] > 30).sum() < 0.001 * len(e), (a[beyond] > 30).sum()
     for g in guides:                                  # each guide's own point leans the guide's way
         i = int(np.argmin(np.linalg.norm(m.points - g.point, axis=1)))
         d = g.direction - n[i] * (n[i] @ g.direction)
@@ -205,18 +206,18 @@ def moebius(nu: int = 48, nv: int = 6):
 
 
 def test_a_guide_that_fights_the_field_turns_its_neighbourhood_smoothly():
-    """Two guides along x and one across them between: the field holds every guide at its point
-    and turns towards the middle one over a neighbourhood, not at its point alone (52.6 degrees
-    on the edges round it without the taper, 26.7 with it)."""
+    """Two guides along x and one between them 60 degrees off: the field holds every guide at its
+    point and turns towards the middle one over a neighbourhood, not at its point alone (the
+    edges round it turn by 32.9 degrees without the taper, 19.4 with it)."""
     from furpipe.topology import unique_edges
     p, f, _ = grid(24)
     n = np.tile([0.0, 0.0, 1.0], (len(p), 1))
     guides = [Guide(np.array([x, 0.5, 0.0]), np.array(d, float), None)
-              for x, d in ((0.1, [1, 0, 0]), (0.9, [1, 0, 0]), (0.5, [0, 1, 0]))]
+              for x, d in ((0.1, [1, 0, 0]), (0.9, [1, 0, 0]), (0.5, [0.5, 0.75 ** 0.5, 0]))]
     comb = comb_from_guides(p, f, n, guides, 0.5).comb
     e, _ = unique_edges(f, len(p))
     a = angle_deg(comb[e[:, 0]], comb[e[:, 1]])
-    assert a.max() < 30.0, a.max()
+    assert a.max() < 25.0, a.max()
     assert not comb_index(f, n, comb).any()                   # no singular point: the field only bends
     for g in guides:
         k = int(np.argmin(np.linalg.norm(p - g.point, axis=1)))
