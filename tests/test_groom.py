@@ -151,17 +151,33 @@ def test_comb_index_sums_to_the_euler_characteristic(shape):
     assert set(singular_faces(f, n, comb)) >= set(np.flatnonzero(k))
 
 
+def turns_by_ring(points, faces, normals, gc):
+    """(degrees each edge turns, after transport; the rings each edge lies beyond the singular
+    faces' corners and the weak points: 0 for an edge touching them, 1 one ring out, ...)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import shortest_path
+
+    from furpipe.topology import unique_edges
+    comb = gc.comb
+    e, _ = unique_edges(faces, len(points))
+    a = transported_angle(comb[e[:, 0]], comb[e[:, 1]], normals[e[:, 0]], normals[e[:, 1]])
+    near = gc.weak.copy()
+    near[faces[singular_faces(faces, normals, comb)].reshape(-1)] = True
+    adj = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(len(points),) * 2)
+    hops = shortest_path(adj, directed=False, unweighted=True, indices=np.flatnonzero(near)).min(axis=0)
+    return a, np.minimum(hops[e[:, 0]], hops[e[:, 1]])
+
+
 def test_three_guides_on_spot_give_a_smooth_field():
     """Measured: on spot (2.9k points, 10 degrees of normal change per edge at the median) the
     field turns by 3.0 degrees per edge at the median; 80 of 8784 edges (0.9%) away from the
     singular faces' corners turn by more than 30 degrees (107 before the weight floor, the finer
-    flow and the guides' taper), 4 beyond their two rings (44 before; 31-40 degrees, three of
-    them three rings out). The bound is 30 degrees on every edge but at the singular points:
-    not met on this coarse mesh (the grooming issue's note shows that the first loop round
-    most of spot's singular faces must break it)."""
-    from scipy.sparse import coo_matrix
-
-    from furpipe.topology import unique_edges
+    flow and the guides' taper), 4 beyond their two rings (44 before; 31-40 degrees), 1 beyond
+    three rings: a horn edge across which the normal turns by 34 degrees. The bound is 30
+    degrees on every edge but at the singular points: not met on this coarse mesh (the grooming
+    issue's note shows that the first loop round most of spot's singular faces must break it).
+    Spot subdivided once (Loop, 23k faces): none beyond two rings."""
+    import pymeshlab
     m = cleaned("spot_triangulated.obj")
     n = vertex_normals(m.points, m.faces)
     guides = read_guides(Path(__file__).parent / "data" / "spot_guides.json")
@@ -169,27 +185,26 @@ def test_three_guides_on_spot_give_a_smooth_field():
     gc = comb_from_guides(m.points, m.faces, n, guides, 0.7)
     comb = gc.comb
     assert np.isfinite(comb).all() and np.abs(np.einsum("ij,ij->i", comb, n)).max() < 1e-6
-    sing = singular_faces(m.faces, n, comb)
-    assert 2 <= len(sing) <= 20
+    assert 2 <= len(singular_faces(m.faces, n, comb)) <= 20
     assert comb_index(m.faces, n, comb).sum() == 2           # a sphere's Euler characteristic
-    e, _ = unique_edges(m.faces, m.n_points)
-    near = gc.weak.copy()
-    near[m.faces[sing].reshape(-1)] = True
-    a = transported_angle(comb[e[:, 0]], comb[e[:, 1]], n[e[:, 0]], n[e[:, 1]])
-    away = ~(near[e[:, 0]] | near[e[:, 1]])
-    adj = coo_matrix((np.ones(2 * len(e)), (e.reshape(-1), e[:, ::-1].reshape(-1))), shape=(m.n_points,) * 2).tocsr()
-    ring2 = near.copy()
-    for _ in range(2):
-        ring2 |= adj @ ring2.astype(float) > 0
-    beyond = ~(ring2[e[:, 0]] | ring2[e[:, 1]])
-    assert np.median(a[away]) < 5.0 and (a[away] > 30).sum() < 0.01 * len(e), (np.median(a[away]), (a[away] > 30).sum())
-    assert (a[beyond] > 30).sum() < 0.001 * len(e), (a[beyond] > 30).sum()
+    a, ring = turns_by_ring(m.points, m.faces, n, gc)
+    away = ring >= 1
+    assert np.median(a[away]) < 5.0 and (a[away] > 30).sum() < 0.01 * len(a), (np.median(a[away]), (a[away] > 30).sum())
+    assert (a[ring >= 3] > 30).sum() < 0.001 * len(a) and (a[ring >= 4] > 30).sum() <= 1
     for g in guides:                                  # each guide's own point leans the guide's way
         i = int(np.argmin(np.linalg.norm(m.points - g.point, axis=1)))
         d = g.direction - n[i] * (n[i] @ g.direction)
         assert angle_deg(comb[i:i + 1], d[None])[0] < 5.0
     s = {g.strength for g in guides}
     assert np.linalg.norm(comb, axis=1).max() <= 0.7 + 1e-9 and None in s
+    ms = pymeshlab.MeshSet()                           # where the mesh resolves the field
+    ms.add_mesh(pymeshlab.Mesh(m.points, m.faces))
+    ms.meshing_surface_subdivision_loop(iterations=1, threshold=pymeshlab.PercentageValue(0))
+    p, f = ms.current_mesh().vertex_matrix().astype(np.float64), ms.current_mesh().face_matrix().astype(np.int64)
+    n = vertex_normals(p, f)
+    gc = comb_from_guides(p, f, n, guides, 0.7)
+    a, ring = turns_by_ring(p, f, n, gc)
+    assert not (a[ring >= 3] > 30).any() and comb_index(f, n, gc.comb).sum() == 2
 
 
 def moebius(nu: int = 48, nv: int = 6):
