@@ -314,7 +314,8 @@ def comb_index(faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> np.n
     between corners after the least rotation of their normals, less the face's holonomy (the
     rotation that transport gathers around it). Projecting the corners onto the face's plane
     instead, as before, missed some where the surface bends fast and reported others where there
-    are none (three seeded guide fields: 4 of hand_lowres's 9 missed; Fox 4 of 10 missed, 3 false)."""
+    are none (16 guided fields on five meshes: 14 missed in 8 of them, 5 false in 4; most on Fox
+    and hand_lowres)."""
     from .topology import normal_frames
     T, B = normal_frames(normals)
     z = np.einsum("ij,ij->i", comb, T) + 1j * np.einsum("ij,ij->i", comb, B)
