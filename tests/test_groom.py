@@ -316,6 +316,44 @@ def test_length_scale_zero_draws_no_fur_and_no_fins(tmp_path, ctx):
         assert cols.min() >= 60 and fur[:, 70:].mean() > 0.05, (cols.min(), fur[:, 70:].mean())
 
 
+@requires_gl
+def test_comb_overlay_draws_the_lean_and_rings_the_singular_points(tmp_path, ctx):
+    """Seen from above, a plane combed along x gets short lines along x and no ring; combed
+    outwards from its middle by a flow map, it gets a ring there (its singular point). Two
+    renderers one after the other on one context: the fixture finds no GL error (a released
+    renderer's framebuffer stayed bound and made the next one's GL_INVALID_OPERATION)."""
+    import OpenImageIO as oiio
+
+    from furpipe.meshdata import MeshData
+    from furpipe.preview.camera import Camera
+    from furpipe.preview.render import Renderer
+    p, f, st = grid(24)
+    write_obj(MeshData(p, f, st, f, name="plane", up_axis="Z"), tmp_path / "plane.obj")
+    k = 32
+    s, t = np.meshgrid((np.arange(k) + 0.5) / k, 1 - (np.arange(k) + 0.5) / k)     # picture order: row 0 is t = 1
+    d = np.stack([s - 0.5, t - 0.5], -1)
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    flow = np.concatenate([0.5 + 0.5 * d, np.zeros((k, k, 1))], -1).astype(np.float32)
+    buf = oiio.ImageBuf(oiio.ImageSpec(k, k, 3, oiio.FLOAT))
+    buf.set_pixels(oiio.ROI(), flow)
+    buf.write(str(tmp_path / "flow.exr"))
+    cam = Camera(np.array([0.5, 0.5, 1.6]), np.array([0.5, 0.5, 0.0]), np.array([0.0, 1.0, 0.0]), 40.0, 0.1, 10)
+    drawn = {}
+    for name, extra in (("along_x", {"comb": (1.0, 0.0, 0.0)}), ("outwards", {"comb_map": str(tmp_path / "flow.exr")})):
+        rep = convert(tmp_path / "plane.obj", tmp_path / name, ConvertOptions(overrides=TINY, up_axis="Z", **extra))
+        r = Renderer(rep.asset, ctx=ctx)
+        img = r.comb_overlay(cam, (160, 160))
+        r.release()
+        assert np.isfinite(img).all()
+        drawn[name] = (np.abs(img - [1.0, 0.8, 0.1]).max(-1) < 1e-6, np.abs(img - [1.0, 0.25, 0.85]).max(-1) < 1e-6)
+    lines, rings = drawn["along_x"]
+    assert lines.sum() > 200 and not rings.any()
+    # lines along x: a line pixel's neighbour along x is a line pixel far more often than along y
+    assert (lines[:, 1:] & lines[:, :-1]).sum() > 3 * (lines[1:] & lines[:-1]).sum()
+    rows, cols = np.nonzero(drawn["outwards"][1])
+    assert len(rows) > 20 and np.hypot(rows.mean() - 80, cols.mean() - 80) < 12, (len(rows), rows.mean(), cols.mean())
+
+
 @pytest.mark.parametrize("flag,content,cause", [
     ("--comb-map", "tiny", "2x2"), ("--comb-map", "nan", "nan"), ("--comb-map", "text", "image"),
     ("--length-map", "nan", "nan"), ("--comb-map", "grey", "channel"),

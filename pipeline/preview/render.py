@@ -81,11 +81,13 @@ class Renderer(SceneView):
         return any(np.abs(p.comb).max(initial=0.0) > 0 for p in self.index.prims.values())
 
     def comb_overlay(self, camera: Camera, size, rgb: np.ndarray | None = None, max_lines: int = 4000,
-                     colour=(1.0, 0.8, 0.1)) -> np.ndarray:
+                     colour=(1.0, 0.8, 0.1), singular_colour=(1.0, 0.25, 0.85)) -> np.ndarray:
         """The comb field drawn over a display image (H, W, 3) as short lines, one per point
-        (evenly thinned to max_lines), each from the skin along its comb, hidden where the skin
-        is in front (the bald skin's depth); rgb None: over that bald skin itself. Returns a new
-        image."""
+        (evenly thinned to max_lines), each from the skin along its comb, and a small ring on each
+        of the field's singular points (groom.singular_faces: where the groom whorls or parts),
+        hidden where the skin is in front (the bald skin's depth); rgb None: over that bald skin
+        itself. Returns a new image."""
+        from ..groom import singular_faces
         from .gl import RenderOptions
         self.draw(camera, size, RenderOptions(fur=False))
         w, h = size
@@ -97,7 +99,19 @@ class Renderer(SceneView):
         lo, hi = self.bounds(with_fur=False)
         reach = 0.04 * float(np.linalg.norm(hi - lo))
         out = np.array(rgb, np.float32, copy=True)
+
+        def pixels(world: np.ndarray):
+            """(row, col, seen) of world points (k, 3): in the frame and not behind the skin."""
+            clip = np.concatenate([world - camera.eye, np.ones((len(world), 1))], 1) @ vp.T
+            ok = clip[:, 3] > 1e-9
+            ndc = clip[:, :3] / np.where(ok, clip[:, 3], 1.0)[:, None]
+            col = np.clip(((ndc[:, 0] + 1) * 0.5 * w).astype(np.int64), 0, w - 1)
+            row = np.clip(((1 - ndc[:, 1]) * 0.5 * h).astype(np.int64), 0, h - 1)
+            inside = ok & (np.abs(ndc[:, 0]) <= 1) & (np.abs(ndc[:, 1]) <= 1)
+            return row, col, inside & (ndc[:, 2] * 0.5 + 0.5 <= depth[row, col] + 2e-4)
+
         t = np.linspace(0.0, 1.0, 12)
+        ring = 4.0 * np.stack([np.cos(np.linspace(0, 2 * np.pi, 32)), np.sin(np.linspace(0, 2 * np.pi, 32))], 1)
         for p in self.index.prims.values():
             lean = np.linalg.norm(p.comb, axis=1)
             sel = np.flatnonzero(lean > 0)[:: max(1, int(np.ceil((lean > 0).sum() / max_lines)))]
@@ -109,24 +123,29 @@ class Renderer(SceneView):
             d = p.comb[sel] @ m3.T
             d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
             a = a + n * reach * 0.05
-            pts = (a[:, None, :] + d[:, None, :] * (reach * t)[None, :, None]).reshape(-1, 3) - camera.eye
-            clip = np.concatenate([pts, np.ones((len(pts), 1))], 1) @ vp.T
-            ok = clip[:, 3] > 1e-9
-            ndc = clip[:, :3] / np.where(ok, clip[:, 3], 1.0)[:, None]
-            col = np.clip(((ndc[:, 0] + 1) * 0.5 * w).astype(np.int64), 0, w - 1)
-            row = np.clip(((1 - ndc[:, 1]) * 0.5 * h).astype(np.int64), 0, h - 1)
-            z = ndc[:, 2] * 0.5 + 0.5
-            inside = ok & (np.abs(ndc[:, 0]) <= 1) & (np.abs(ndc[:, 1]) <= 1)
-            seen = inside & (z <= depth[row, col] + 2e-4)
+            row, col, seen = pixels((a[:, None, :] + d[:, None, :] * (reach * t)[None, :, None]).reshape(-1, 3))
             out[row[seen], col[seen]] = colour
+            faces = p.topo["faces"]
+            sing = singular_faces(faces, p.normals, p.comb)
+            if len(sing):
+                c = p.points[faces[sing]].mean(axis=1) + p.normals[faces[sing]].mean(axis=1) * reach * 0.05
+                row, col, seen = pixels(c @ m3.T + tr)
+                rr = np.clip(np.rint(row[seen, None] + ring[None, :, 1]).astype(np.int64), 0, h - 1)
+                cc = np.clip(np.rint(col[seen, None] + ring[None, :, 0]).astype(np.int64), 0, w - 1)
+                out[rr.reshape(-1), cc.reshape(-1)] = singular_colour
         return out
 
     def gl_error(self) -> str:
         return self.ctx.error
 
     def release(self):
+        if self._fbo and self.ctx.fbo in self._fbo.values():
+            # moderngl rebinds the context's last framebuffer after making the next one: a
+            # released one there is a GL_INVALID_OPERATION for the next renderer on this context
+            (self.ctx.screen or self.ctx.detect_framebuffer(0)).use()
         for f in self._fbo.values():
             f.release()
+        self._fbo = {}
         self.delegate.release()
 
 
