@@ -129,9 +129,9 @@ def test_comb_index_finds_sources_saddles_and_vortices():
 
 @pytest.mark.parametrize("shape", ["sphere", "torus", "Fox.glb", "bunny.obj"])
 def test_comb_index_sums_to_the_euler_characteristic(shape):
-    """Poincare-Hopf on closed surfaces, with the connection's holonomy: guided fields' indices sum
-    to 2 on spheres (Fox: 14 mirrored islands, no effect on a comb) and to 0 on a torus. The face
-    projection used before gave no sign and missed some on Fox's curved parts."""
+    """Poincare-Hopf on closed surfaces: guided fields' indices sum to 2 on spheres (Fox: 14
+    mirrored islands, no effect on a comb) and to 0 on a torus. The face projection used before
+    gave no sign and missed some on Fox's curved parts."""
     from furpipe.shapes import torus
     if shape == "sphere":
         p, f = uv_sphere()[:2]
