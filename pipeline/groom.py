@@ -195,7 +195,7 @@ def connection_laplacian(points: np.ndarray, faces: np.ndarray, normals: np.ndar
     w = np.where(np.isfinite(w), w, 0.0)
     # No edge couples less than 0.3 of the median one. Cotan weights vanish on the diagonals of
     # a triangulated quad mesh (spot) and go negative across obtuse pairs, so a field could turn
-    # freely across edges the smoothness bound counts like any other (walls of 40-50 degrees).
+    # freely across edges the smoothness bound counts like any other (a wall of 30-51 degrees).
     # A floor at the median smooths more but moves spot's singular points where shells draw the
     # guided comb worse (+11.5% against the strands, bound +10%; the grooming issue's note).
     w = np.maximum(w, 0.3 * max(float(np.median(w)) if len(w) else 0.0, TOL.tiny))
@@ -244,7 +244,8 @@ def _guide_taper(con: Connection, M, z: np.ndarray, q: np.ndarray, idx: np.ndarr
     rhs[idx, np.arange(len(idx))] = con.area[idx]
     kern = splu((M + time * con.h2 * con.Ls).tocsc()).solve(rhs)          # (n, g) heat kernels
     c = np.linalg.lstsq(kern[idx], delta, rcond=None)[0]     # exact at every guide (two on one point: their mean)
-    return np.where(np.isfinite(kern @ c), kern @ c, 0.0)
+    turn = kern @ c
+    return np.where(np.isfinite(turn), turn, 0.0)
 
 
 def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, guides: list[Guide],
