@@ -156,6 +156,19 @@ def _stage_progress():
     return prog, tick, done
 
 
+def _comb_line(name: str, c: dict) -> str:
+    """One line of a mesh's comb report (groom.comb_summary): where a TD should look."""
+    from collections import Counter
+
+    from .params import TOL
+    kinds = Counter(p["index"] for p in c["singular"])
+    of = "" if len(c["singular"]) == c["singular_points"] else f" of the first {len(c['singular'])}"
+    split = f" (index{of}: " + ", ".join(f"{k:+d} x{n}" for k, n in sorted(kinds.items())) + ")" if kinds else ""
+    return (f"comb ({c['source']}) on {escape(name)}: {c['singular_points']} singular point(s){split}; "
+            f"{c['sharp_turns']} of {c['edges']} edges turn more than {TOL.comb_turn_deg:g} degrees away from them; "
+            f"lean up to {c['max_lean']:.2f} rad")
+
+
 def _convert_summary(rep) -> None:
     t = Table(title=f"asset {rep.asset}", title_justify="left")
     for c in ("mesh", "points", "faces", "fins", "albedo st", "fur coordinates", "density p95/p5: st -> fur"):
@@ -168,6 +181,9 @@ def _convert_summary(rep) -> None:
         t.add_row(escape(m["name"]), str(m["points"]), str(m["faces"]), str(m["fins"]), m["uv"]["source"],
                   coords, f"{before} -> {fur['spread']:.3g}")
     out.print(t)
+    for m in rep.meshes:
+        if m["comb"] is not None:
+            out.print(_comb_line(m["name"], m["comb"]), highlight=False)
     tt = Table(title="stages", title_justify="left")
     tt.add_column("stage")
     tt.add_column("seconds", justify="right")

@@ -116,14 +116,13 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
         if samples is not None and samples[1].shape[1:] != g.mesh.points.shape:
             samples = None
         stiff = _stiffness(g.mesh, opts.stiffness_map) if opts.stiffness_map else None
-        comb, length_scale, singular = timed("groom", groom_mesh, g, opts, maps)
+        comb, length_scale, comb_info = timed("groom", groom_mesh, g, opts, maps)
         items.append(AssetMesh(g, a, nm, samples, stiff, comb, length_scale))
         mesh_info.append({"name": nm, "source": m.source, "points": g.mesh.n_points, "faces": g.mesh.n_faces,
                           "fins": g.fins.count, "tiling": g.tiling, "fin_tiling": g.fin_tiling,
                           "uv": g.uv_report.as_dict(), "cleaning": g.clean_report.as_dict(),
                           "albedo": a.source, "notes": list(m.notes), "density": g.fur_report,
-                          "comb": None if comb is None else {"singular_points": len(singular),
-                                                             "max_lean": float(np.linalg.norm(comb, axis=1).max())},
+                          "comb": comb_info,
                           "length_scale": None if length_scale is None else
                           {"min": float(length_scale.min()), "max": float(length_scale.max())}})
     up = (opts.up_axis or meshes[0].up_axis).upper()
@@ -168,7 +167,8 @@ def _read_groom_maps(opts: ConvertOptions) -> dict:
 
 
 def groom_mesh(g, opts: ConvertOptions, maps: dict):
-    """(comb (n, 3) or None, lengthScale (n,) or None, singular faces (k,)) of one mesh."""
+    """(comb (n, 3) or None, lengthScale (n,) or None, the comb's report (groom.comb_summary and
+    its source) or None) of one mesh."""
     from . import groom
     from .maps import require_st
     m, n = g.mesh, g.normals
@@ -185,8 +185,11 @@ def groom_mesh(g, opts: ConvertOptions, maps: dict):
     if "length" in maps:
         require_st(m, opts.length_map, "length map")
         length = groom.length_from_map(m, maps["length"])
-    singular = groom.singular_faces(m.faces, n, comb) if comb is not None else np.zeros(0, np.int64)
-    return comb, length, singular
+    info = None
+    if comb is not None:
+        source = "direction" if opts.comb is not None else "map" if "comb" in maps else "guides"
+        info = {"source": source, **groom.comb_summary(m.points, m.faces, n, comb)}
+    return comb, length, info
 
 
 def _stiffness(mesh, path) -> np.ndarray:

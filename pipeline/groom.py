@@ -308,6 +308,14 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
     return GuidedComb(_scaled(_tangential(world, normals), np.clip(np.nan_to_num(s), 0.0, MAX_BEND)), weak)
 
 
+def _frame_coords(normals: np.ndarray, comb: np.ndarray):
+    """(T, B, z): the points' tangent frames (topology.normal_frames) and the comb's complex
+    coordinates in them, (n,) complex."""
+    from .topology import normal_frames
+    T, B = normal_frames(normals)
+    return T, B, np.einsum("ij,ij->i", comb, T) + 1j * np.einsum("ij,ij->i", comb, B)
+
+
 def comb_index(faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> np.ndarray:
     """(m,) int64: the comb field's index in each face, +1 where it leaves or meets a point or
     circles it, -1 at a saddle, 0 elsewhere; on a closed surface they sum to its Euler
@@ -317,9 +325,7 @@ def comb_index(faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> np.n
     instead, as before, missed some where the surface bends fast and reported others where there
     are none (16 guided fields on five meshes: 14 missed in 8 of them, 5 false in 4; most on Fox
     and hand_lowres)."""
-    from .topology import normal_frames
-    T, B = normal_frames(normals)
-    z = np.einsum("ij,ij->i", comb, T) + 1j * np.einsum("ij,ij->i", comb, B)
+    T, B, z = _frame_coords(normals, comb)
     turn = np.zeros(len(faces))
     hol = np.ones(len(faces), complex)
     for k in range(3):           # the three edges of every face, vectorized over faces
@@ -336,6 +342,37 @@ def singular_faces(faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> 
     zero = np.linalg.norm(comb[faces], axis=2) <= 1e-9
     vanishes = zero.any(axis=1) & ~zero.all(axis=1)
     return np.flatnonzero((comb_index(faces, normals, comb) != 0) | vanishes)
+
+
+def edge_turns(faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(edges (e, 2) int64, degrees (e,)): how far the comb turns across each edge after the
+    least rotation of the normals (the connection comb_index and the field solves use); 0 where
+    either end has no lean."""
+    from .topology import unique_edges
+    T, B, z = _frame_coords(normals, comb)
+    e, _ = unique_edges(faces, len(comb))
+    r = frame_rotations(normals, T, B, e[:, 0], e[:, 1])
+    return e, np.degrees(np.abs(np.angle(r * z[e[:, 1]] * np.conj(z[e[:, 0]]))))
+
+
+def comb_summary(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> dict:
+    """What convert reports of a comb: its singular points (where each is: the centroid of its
+    face, and its index: +1 a whorl, -1 a parting's saddle, 0 where the comb fades to nothing
+    across the face), the edges that turn more than TOL.comb_turn_deg away from them (neither end
+    a singular face's corner), and the largest lean. The first 100 singular points are listed
+    (a noisy flow map can have thousands; the count is whole)."""
+    sing = singular_faces(faces, normals, comb)
+    listed = sing[:100]
+    index = comb_index(faces[listed], normals, comb)
+    e, deg = edge_turns(faces, normals, comb)
+    at = np.zeros(len(points), bool)
+    at[faces[sing].reshape(-1)] = True
+    sharp = (deg > TOL.comb_turn_deg) & ~at[e[:, 0]] & ~at[e[:, 1]]
+    centre = points[faces[listed]].mean(axis=1)
+    return {"singular_points": int(len(sing)),
+            "singular": [{"at": [round(float(c), 6) for c in x], "index": int(k)} for x, k in zip(centre, index)],
+            "sharp_turns": int(sharp.sum()), "edges": int(len(e)),
+            "max_lean": float(np.linalg.norm(comb, axis=1).max()) if len(comb) else 0.0}
 
 
 def length_from_map(mesh, img: np.ndarray) -> np.ndarray:

@@ -3,6 +3,7 @@ bend follows the comb (transform feedback against the CPU mirror); bad maps are 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -12,11 +13,12 @@ import pytest
 from conftest import grid, requires_gl, shared, uv_sphere
 
 from furpipe.convert import ConvertOptions, convert
-from furpipe.groom import (Guide, comb_from_direction, comb_from_guides, comb_index, read_guides, singular_faces,
-                           transport)
+from furpipe.groom import (Guide, comb_from_direction, comb_from_guides, comb_index, comb_summary, read_guides,
+                           singular_faces, transport)
 from furpipe.motion import MotionParams, fur_offset
 from furpipe.normals import vertex_normals
 from furpipe.shapes import blob, write_obj
+from furpipe.topology import unique_edges
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = {"hairs": 400, "resolution": 32, "shells": 4, "fin_width": 32, "fin_height": 8}
@@ -157,7 +159,6 @@ def turns_by_ring(points, faces, normals, gc):
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import shortest_path
 
-    from furpipe.topology import unique_edges
     comb = gc.comb
     e, _ = unique_edges(faces, len(points))
     a = transported_angle(comb[e[:, 0]], comb[e[:, 1]], normals[e[:, 0]], normals[e[:, 1]])
@@ -191,6 +192,11 @@ def test_three_guides_on_spot_give_a_smooth_field():
     away = ring >= 1
     assert np.median(a[away]) < 5.0 and (a[away] > 30).sum() < 0.01 * len(a), (np.median(a[away]), (a[away] > 30).sum())
     assert (a[ring >= 3] > 30).sum() < 0.001 * len(a) and (a[ring >= 4] > 30).sum() <= 1
+    rep = comb_summary(m.points, m.faces, n, comb)     # what convert reports: the same edges, measured its own way
+    e, _ = unique_edges(m.faces, len(n))
+    assert rep["sharp_turns"] == (a[(ring >= 1) & ~gc.weak[e].any(axis=1)] > 30).sum()
+    assert rep["singular_points"] == len(singular_faces(m.faces, n, comb)) == len(rep["singular"])
+    assert sum(p["index"] for p in rep["singular"]) == 2
     for g in guides:                                  # each guide's own point leans the guide's way
         i = int(np.argmin(np.linalg.norm(m.points - g.point, axis=1)))
         d = g.direction - n[i] * (n[i] @ g.direction)
@@ -224,7 +230,6 @@ def test_a_guide_that_fights_the_field_turns_its_neighbourhood_smoothly():
     """Two guides along x and one between them 60 degrees off: the field holds every guide at its
     point and turns towards the middle one over a neighbourhood, not at its point alone (the
     edges round it turn by 32.9 degrees without the taper, 19.4 with it)."""
-    from furpipe.topology import unique_edges
     p, f, _ = grid(24)
     n = np.tile([0.0, 0.0, 1.0], (len(p), 1))
     guides = [Guide(np.array([x, 0.5, 0.0]), np.array(d, float), None)
@@ -391,6 +396,29 @@ def test_bad_groom_inputs_are_one_line_and_write_nothing(tmp_path, flag, content
     assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
     assert cause.lower() in lines[0].lower(), lines[0]
     assert not out.exists() or list(out.iterdir()) == []
+
+
+def test_convert_reports_where_the_guided_comb_whorls(tmp_path):
+    """The summary names the comb's singular points and its turns away from them; the JSON report
+    lists each one on the surface with its index, summing to the sphere's 2."""
+    from scipy.spatial import cKDTree
+    write_obj(blob(1), tmp_path / "b.obj")
+    (tmp_path / "g.json").write_text(json.dumps([{"point": [1, 0, 0], "direction": [0, 0, 1]},
+                                                 {"point": [-1, 0, 0], "direction": [0, 1, 0]},
+                                                 {"point": [0, 0, 1], "direction": [1, 1, 0]}]))
+    r = subprocess.run([sys.executable, "-m", "furpipe", "convert", str(tmp_path / "b.obj"), "-o", str(tmp_path / "out"),
+                        "--comb-guides", str(tmp_path / "g.json"), "--set", "hairs=300", "--json", str(tmp_path / "r.json")],
+                       capture_output=True, text=True, env={**os.environ, "COLUMNS": "400"})
+    assert r.returncode == 0, r.stderr
+    c = json.loads((tmp_path / "r.json").read_text())["meshes"][0]["comb"]
+    assert c["source"] == "guides" and c["singular_points"] == len(c["singular"]) >= 2
+    assert sum(p["index"] for p in c["singular"]) == 2 and {p["index"] for p in c["singular"]} <= {-1, 1}
+    b = blob(1)
+    d, _ = cKDTree(b.points).query([p["at"] for p in c["singular"]])
+    edge = np.median(np.linalg.norm(b.points[b.faces[:, 0]] - b.points[b.faces[:, 1]], axis=1))
+    assert d.max() < edge                                  # a face's centre: on the surface
+    line = [ln for ln in r.stdout.splitlines() if ln.startswith("comb (guides)")]
+    assert line and f"{c['singular_points']} singular point(s)" in line[0] and f"{c['sharp_turns']} of" in line[0], r.stdout
 
 
 def test_flow_map_comb_follows_st():
