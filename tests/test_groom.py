@@ -402,7 +402,8 @@ def test_convert_reports_where_the_guided_comb_whorls(tmp_path):
     """The summary names the comb's singular points and its turns away from them; the JSON report
     lists each one on the surface with its index, summing to the sphere's 2."""
     from scipy.spatial import cKDTree
-    write_obj(blob(1), tmp_path / "b.obj")
+    b = blob(1)
+    write_obj(b, tmp_path / "b.obj")
     (tmp_path / "g.json").write_text(json.dumps([{"point": [1, 0, 0], "direction": [0, 0, 1]},
                                                  {"point": [-1, 0, 0], "direction": [0, 1, 0]},
                                                  {"point": [0, 0, 1], "direction": [1, 1, 0]}]))
@@ -413,7 +414,6 @@ def test_convert_reports_where_the_guided_comb_whorls(tmp_path):
     c = json.loads((tmp_path / "r.json").read_text())["meshes"][0]["comb"]
     assert c["source"] == "guides" and c["singular_points"] == len(c["singular"]) >= 2
     assert sum(p["index"] for p in c["singular"]) == 2 and {p["index"] for p in c["singular"]} <= {-1, 1}
-    b = blob(1)
     d, _ = cKDTree(b.points).query([p["at"] for p in c["singular"]])
     edge = np.median(np.linalg.norm(b.points[b.faces[:, 0]] - b.points[b.faces[:, 1]], axis=1))
     assert d.max() < edge                                  # a face's centre: on the surface
