@@ -165,7 +165,7 @@ def _comb_line(name: str, c: dict) -> str:
     of = "" if len(c["singular"]) == c["singular_points"] else f" of the first {len(c['singular'])}"
     split = f" (index{of}: " + ", ".join(f"{k:+d} x{n}" for k, n in sorted(kinds.items())) + ")" if kinds else ""
     return (f"comb ({c['source']}) on {escape(name)}: {c['singular_points']} singular point(s){split}; "
-            f"{c['sharp_turns']} of {c['edges']} edges turn more than {TOL.comb_turn_deg:g} degrees away from them; "
+            f"{c['sharp_turns']} of {c['edges']} edges beyond their first loops turn more than {TOL.comb_turn_deg:g} degrees; "
             f"lean up to {c['max_lean']:.2f} rad")
 
 

@@ -7,8 +7,9 @@ shaders bend shells and fins along it; furpipe.motion mirrors them). Three sourc
 - a tangent-space flow map over the albedo's st, RG as game engines' flow maps (`comb_from_map`);
 - a few guide strokes spread to a smooth field (a long diffusion of the guides with the
   connection Laplacian, as in the vector heat method of Sharp, Soliman and Crane 2019, then a
-  heat flow of the unit field, each guide's pull tapered over its neighbourhood), with its
-  singular points counted (`comb_from_guides`, `comb_index`).
+  heat flow of the unit field, its turn spread evenly by a smooth rotation, each guide's pull
+  tapered over its neighbourhood), with its singular points counted and placed
+  (`comb_from_guides`, `comb_index`, `comb_summary`).
 Lean then never depends on how the fur's coordinates are oriented.
 """
 from __future__ import annotations
@@ -161,6 +162,14 @@ def frame_rotations(normals: np.ndarray, T: np.ndarray, B: np.ndarray, i: np.nda
     return np.divide(r, np.abs(r), out=np.ones_like(r), where=np.abs(r) > TOL.tiny)
 
 
+def _turns(normals: np.ndarray, T: np.ndarray, B: np.ndarray, z: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """(k,) radians in [-pi, pi]: how far the field of complex coordinates z (n,) in the frames
+    (T, B) turns from e[:, 0] to e[:, 1] (e: (k, 2)), after the least rotation of the normals;
+    0 where either end has no lean."""
+    r = frame_rotations(normals, T, B, e[:, 0], e[:, 1])
+    return np.angle(r * z[e[:, 1]] * np.conj(z[e[:, 0]]))
+
+
 @dataclass(frozen=True)
 class Connection:
     """What the field solves need of a surface (connection_laplacian)."""
@@ -248,22 +257,80 @@ def _guide_taper(con: Connection, M, z: np.ndarray, q: np.ndarray, idx: np.ndarr
     return np.where(np.isfinite(turn), turn, 0.0)
 
 
+def _spread_turn(con: Connection, faces: np.ndarray, normals: np.ndarray, z: np.ndarray, q: np.ndarray,
+                 idx: np.ndarray, rounds: int = 4, target_deg: float = 25.0) -> np.ndarray:
+    """(n,) complex: the field z turned by the smooth angle psi that evens out how far it turns
+    across edges: the least squares sum over edges of w (t + psi_j - psi_i)^2 (t: the turn from i
+    to j), psi held at the guides (idx) to their directions q. A turn by a smooth angle moves no
+    singular point and changes no index, so this is the field with the flow's singular points
+    that turns least, in least squares. w is 1 at first: the smoothness bound counts every edge alike (the cotan weights
+    vanish on spot's quad diagonals). Then, for `rounds`, each edge beyond the singular faces'
+    first loop (beyond_first_loop) that still turns more than target_deg weighs (turn / target)^2
+    more, handing its turn on to its neighbours; the first loop, where the turn is forced, keeps
+    its weight.
+
+    Over comb_from_guides' 26 guide sets, edges over 30 degrees beyond the singular faces' first
+    loop: 269 without this pass, 74 with the uniform weights alone, 27 after the rounds (20 of
+    them where two of spot's random guides 5 edges apart differ by 143 degrees: at least 29 per
+    edge between them)."""
+    from scipy.sparse import coo_matrix, identity
+    from scipy.sparse.linalg import LinearOperator, cg, splu
+
+    from .topology import unique_edges
+    n = len(z)
+    e, _ = unique_edges(faces, n)
+    i, j = e[:, 0], e[:, 1]
+    t = _turns(normals, con.T, con.B, z, e)
+    sing = singular_faces(faces, normals, con.T * z.real[:, None] + con.B * z.imag[:, None])
+    beyond = beyond_first_loop(faces, n, sing, e)
+    held = np.zeros(n, bool)
+    held[idx] = True
+    free, h = np.flatnonzero(~held), np.flatnonzero(held)
+    psi = np.zeros(n)
+    psi[h] = np.angle(q[h] * np.conj(z[h]))
+    rows, cols = np.concatenate([i, j, i, j]), np.concatenate([i, j, j, i])
+    w = np.ones(len(e))
+    lu = None
+    for k in range(rounds + 1):
+        # the normal equations: Ls psi = sum over edges of w t (+ at i, - at j); a slight pull
+        # to 0 settles points of no face and parts no guide reaches
+        Ls = (coo_matrix((np.concatenate([w, w, -w, -w]), (rows, cols)), shape=(n, n)).tocsr()
+              + 1e-9 * identity(n, format="csr"))
+        b = np.bincount(i, weights=w * t, minlength=n) - np.bincount(j, weights=w * t, minlength=n)
+        A, rhs = Ls[free][:, free].tocsc(), b[free] - Ls[free][:, h] @ psi[h]
+        if lu is None:           # the uniform weights' factors; a round reweighs a few edges, so
+            lu = splu(A)         # conjugate gradients preconditioned by them take a few steps
+            psi[free] = lu.solve(rhs)
+        else:
+            psi[free] = cg(A, rhs, x0=psi[free], M=LinearOperator(A.shape, lu.solve), rtol=1e-10, maxiter=200)[0]
+        psi = np.where(np.isfinite(psi), psi, 0.0)
+        deg = np.degrees(np.abs(t + psi[j] - psi[i]))
+        over = beyond & (deg > target_deg)
+        if k == rounds or not over.any():
+            break
+        w = np.where(over, w * (deg / target_deg) ** 2, w)
+    return z * np.exp(1j * psi)
+
+
 def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, guides: list[Guide],
                      strength: float, smoothing: float = 0.5, iterations: int = 60) -> GuidedComb:
     """The guides spread to a smooth tangent field. First the smoothest field that leans the
     guides' way: the guide vectors diffused for a long time (100 squared mean edge lengths) with
     the connection Laplacian (globally smooth, no walls, but fading between guides); then a heat
     flow of the unit field (normalize, diffuse briefly, the guides held) that lifts the fading
-    parts back to full lean, turning only near the field's zeros: its singular points. The lean
-    is each guide's strength at its point, blended harmonically between them.
+    parts back to full lean, turning only near the field's zeros: its singular points. The flow
+    leaves their turn bunched where it settled; a turn by a smooth angle spreads it evenly over
+    the surface without moving them (_spread_turn), and each guide's pull fades smoothly over its
+    neighbourhood (_guide_taper). The lean is each guide's strength at its point, blended
+    harmonically between them.
 
     Measured over 26 sets of three guides on five meshes (spot's test set and five seeded sets
-    each on spot, bunny, hand_lowres, Fox and fandisk; the grooming issue's note), edges turning
-    more than 30 degrees away from the singular faces (comb_index) fell from 1281 to 1073 and
-    those beyond the faces' two rings from 193 to 93 against the flow before (cotan weights
-    clamped at 1e-3 of the median, 30 steps of 1, each guide held at its point alone): smaller
-    steps follow the flow more closely, the weight floor (connection_laplacian) closes walls
-    along the quad diagonals, and each guide's pull fades smoothly (_guide_taper).
+    each on spot, bunny, hand_lowres, Fox and fandisk; the grooming issue's notes), edges
+    turning more than 30 degrees beyond the singular points' first loops (beyond_first_loop):
+    269 after the flow and taper alone, 27 with the spread (0 on spot's test set; 20 of them
+    where two random guides on spot, 5 edges apart, differ by 143 degrees). The comb bench
+    draws the spread field as well as the one before: against the uncombed error, +9.0% and
+    +9.3% on two sets of four fur tiles (+9.0% and +9.5% before; bound +10%).
 
     smoothing : diffusion time per step of the flow, in squared mean edge lengths; iterations :
     its steps (the flow's whole time, smoothing x iterations, stays 30).
@@ -296,6 +363,7 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
         u[idx] = q[idx]
         z = lu.solve(area * u)
     z = np.where(np.isfinite(z), z, 0)
+    z = _spread_turn(con, faces, normals, z, q, np.asarray(idx))
     z = z * np.exp(1j * _guide_taper(con, M, z, q, np.asarray(idx)))
     z[idx] = q[idx] / np.maximum(np.abs(q[idx]), TOL.tiny) * np.maximum(np.abs(z[idx]), TOL.tiny)   # the guides hold
     world = bx * z.real[:, None] + by * z.imag[:, None]
@@ -351,23 +419,33 @@ def edge_turns(faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> tupl
     from .topology import unique_edges
     T, B, z = _frame_coords(normals, comb)
     e, _ = unique_edges(faces, len(comb))
-    r = frame_rotations(normals, T, B, e[:, 0], e[:, 1])
-    return e, np.degrees(np.abs(np.angle(r * z[e[:, 1]] * np.conj(z[e[:, 0]]))))
+    return e, np.degrees(np.abs(_turns(normals, T, B, z, e)))
+
+
+def beyond_first_loop(faces: np.ndarray, n_points: int, sing: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """(k,) bool: the edges e (k, 2) whose ends are both two or more edges from every corner of
+    the singular faces sing: beyond each singular point's first loop (the ring through its
+    corners' neighbours). Inside it the turn is forced: round a point of index k the first loop
+    turns by 360 k degrees less the curvature it holds, over only 8-12 edges, so some edge there
+    turns by more than TOL.comb_turn_deg on any mesh (spot's test field: 24 to 40 degrees per
+    edge on average round each of its ten, at most 35 to 54). Beyond it a smooth comb need not."""
+    from .topology import edge_hops
+    corner = np.zeros(n_points, bool)
+    corner[faces[sing].reshape(-1)] = True
+    return edge_hops(e, n_points, corner, 2) >= 2
 
 
 def comb_summary(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> dict:
     """What convert reports of a comb: its singular points (where each is: the centroid of its
     face, and its index: +1 a whorl, -1 a parting's saddle, 0 where the comb fades to nothing
-    across the face), the edges that turn more than TOL.comb_turn_deg away from them (neither end
-    a singular face's corner), and the largest lean. The first 100 singular points are listed
-    (a noisy flow map can have thousands; the count is whole)."""
+    across the face), the edges beyond their first loops (beyond_first_loop) that turn more than
+    TOL.comb_turn_deg, and the largest lean. The first 100 singular points are listed (a noisy
+    flow map can have thousands; the count is whole)."""
     sing = singular_faces(faces, normals, comb)
     listed = sing[:100]
     index = comb_index(faces[listed], normals, comb)
     e, deg = edge_turns(faces, normals, comb)
-    at = np.zeros(len(points), bool)
-    at[faces[sing].reshape(-1)] = True
-    sharp = (deg > TOL.comb_turn_deg) & ~at[e[:, 0]] & ~at[e[:, 1]]
+    sharp = (deg > TOL.comb_turn_deg) & beyond_first_loop(faces, len(points), sing, e)
     centre = points[faces[listed]].mean(axis=1)
     return {"singular_points": int(len(sing)),
             "singular": [{"at": [round(float(c), 6) for c in x], "index": int(k)} for x, k in zip(centre, index)],

@@ -97,6 +97,21 @@ def unique_edges(faces: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarr
     return edges, inverse
 
 
+def edge_hops(edges: np.ndarray, n_points: int, seeds: np.ndarray, depth: int) -> np.ndarray:
+    """(e,) int64: for each edge (e, 2), the fewest edges from either end to a seed point
+    (seeds: (n_points,) bool), counted up to depth; depth + 1 for edges farther (or cut off)."""
+    from scipy.sparse import coo_matrix
+    a = np.concatenate([edges[:, 0], edges[:, 1]])
+    b = np.concatenate([edges[:, 1], edges[:, 0]])
+    adj = coo_matrix((np.ones(len(a)), (a, b)), shape=(n_points, n_points)).tocsr()
+    hops = np.where(seeds, 0, depth + 1)
+    reached = seeds.astype(np.float64)
+    for d in range(1, depth + 1):           # a loop over rings, each a sparse product
+        reached = np.minimum(reached + adj @ reached, 1.0)
+        hops[(reached > 0) & (hops > d)] = d
+    return np.minimum(hops[edges[:, 0]], hops[edges[:, 1]]) if len(edges) else np.zeros(0, np.int64)
+
+
 def face_components(faces: np.ndarray, n_points: int) -> tuple[int, np.ndarray]:
     """Connected components through shared points: (count, (m,) int64 label per face)."""
     from scipy.sparse import coo_matrix

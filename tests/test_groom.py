@@ -13,8 +13,8 @@ import pytest
 from conftest import grid, requires_gl, shared, uv_sphere
 
 from furpipe.convert import ConvertOptions, convert
-from furpipe.groom import (Guide, comb_from_direction, comb_from_guides, comb_index, comb_summary, read_guides,
-                           singular_faces, transport)
+from furpipe.groom import (Guide, GuidedComb, comb_from_direction, comb_from_guides, comb_index, comb_summary,
+                           read_guides, singular_faces, transport)
 from furpipe.motion import MotionParams, fur_offset
 from furpipe.normals import vertex_normals
 from furpipe.shapes import blob, write_obj
@@ -169,15 +169,13 @@ def turns_by_ring(points, faces, normals, gc):
     return a, np.minimum(hops[e[:, 0]], hops[e[:, 1]])
 
 
-def test_three_guides_on_spot_give_a_smooth_field():
+def test_three_guides_on_spot_give_a_smooth_field(monkeypatch):
     """Measured: on spot (2.9k points, 10 degrees of normal change per edge at the median) the
-    field turns by 3.0 degrees per edge at the median; 80 of 8784 edges (0.9%) away from the
-    singular faces' corners turn by more than 30 degrees (107 before the weight floor, the finer
-    flow and the guides' taper), 4 beyond their two rings (44 before; 31-40 degrees), 1 beyond
-    three rings: a horn edge across which the normal turns by 34 degrees. The bound is 30
-    degrees on every edge but at the singular points: not met on this coarse mesh (the grooming
-    issue's note shows that the first loop round most of spot's singular faces must break it).
-    Spot subdivided once (Loop, 23k faces): none beyond two rings."""
+    field turns by 3.3 degrees per edge at the median. No edge beyond the singular points' first
+    loops turns by more than 30 degrees (22 before the turn was spread). Inside
+    them 60 of 8784 edges (0.7%) do, on the first loop of every one of the ten: round a whorl
+    those 8-12 edges turn by 360 degrees less the curvature they enclose (groom.beyond_first_loop).
+    Spot subdivided once (Loop, 23k faces): none either."""
     import pymeshlab
     m = cleaned("spot_triangulated.obj")
     n = vertex_normals(m.points, m.faces)
@@ -186,17 +184,33 @@ def test_three_guides_on_spot_give_a_smooth_field():
     gc = comb_from_guides(m.points, m.faces, n, guides, 0.7)
     comb = gc.comb
     assert np.isfinite(comb).all() and np.abs(np.einsum("ij,ij->i", comb, n)).max() < 1e-6
-    assert 2 <= len(singular_faces(m.faces, n, comb)) <= 20
+    sing = singular_faces(m.faces, n, comb)
+    assert 2 <= len(sing) <= 20
     assert comb_index(m.faces, n, comb).sum() == 2           # a sphere's Euler characteristic
     a, ring = turns_by_ring(m.points, m.faces, n, gc)
     away = ring >= 1
     assert np.median(a[away]) < 5.0 and (a[away] > 30).sum() < 0.01 * len(a), (np.median(a[away]), (a[away] > 30).sum())
-    assert (a[ring >= 3] > 30).sum() < 0.001 * len(a) and (a[ring >= 4] > 30).sum() <= 1
-    rep = comb_summary(m.points, m.faces, n, comb)     # what convert reports: the same edges, measured its own way
+    assert not (a[ring >= 2] > 30).any(), np.sort(a[ring >= 2])[-5:]     # the issue's bound, beyond the first loops
     e, _ = unique_edges(m.faces, len(n))
-    assert rep["sharp_turns"] == (a[(ring >= 1) & ~gc.weak[e].any(axis=1)] > 30).sum()
-    assert rep["singular_points"] == len(singular_faces(m.faces, n, comb)) == len(rep["singular"])
+    for f in sing:                                    # each first loop must break it: the exception is needed
+        star = np.unique(m.faces[np.isin(m.faces, m.faces[f]).any(axis=1)])    # the corners and their neighbours
+        loop = np.isin(e, star).all(axis=1) & ~np.isin(e, m.faces[f]).any(axis=1)
+        assert (a[loop] > 30).any(), f
+    rep = comb_summary(m.points, m.faces, n, comb)     # what convert reports: the same edges, measured its own way
+    assert rep["sharp_turns"] == 0 and not gc.weak.any()
+    assert rep["singular_points"] == len(sing) == len(rep["singular"])
     assert sum(p["index"] for p in rep["singular"]) == 2
+    c = comb_from_direction(n, [0.0, -1.0, -0.6], 0.6)  # a comb the report does find sharp turns in
+    a, ring = turns_by_ring(m.points, m.faces, n, GuidedComb(c, np.zeros(len(n), bool)))
+    assert comb_summary(m.points, m.faces, n, c)["sharp_turns"] == (a[ring >= 2] > 30).sum() > 0
+    import furpipe.groom as groom                      # the spread is what holds the bound, and moves no singular point
+    monkeypatch.setattr(groom, "_spread_turn", lambda con, faces, normals, z, q, idx: z)
+    bunched = comb_from_guides(m.points, m.faces, n, guides, 0.7)
+    a, ring = turns_by_ring(m.points, m.faces, n, bunched)
+    assert (a[ring >= 2] > 30).sum() > 10
+    np.testing.assert_array_equal(singular_faces(m.faces, n, bunched.comb), sing)
+    np.testing.assert_array_equal(comb_index(m.faces[sing], n, bunched.comb), comb_index(m.faces[sing], n, comb))
+    monkeypatch.undo()
     for g in guides:                                  # each guide's own point leans the guide's way
         i = int(np.argmin(np.linalg.norm(m.points - g.point, axis=1)))
         d = g.direction - n[i] * (n[i] @ g.direction)
@@ -210,7 +224,7 @@ def test_three_guides_on_spot_give_a_smooth_field():
     n = vertex_normals(p, f)
     gc = comb_from_guides(p, f, n, guides, 0.7)
     a, ring = turns_by_ring(p, f, n, gc)
-    assert not (a[ring >= 3] > 30).any() and comb_index(f, n, gc.comb).sum() == 2
+    assert not (a[ring >= 2] > 30).any() and comb_index(f, n, gc.comb).sum() == 2
 
 
 def moebius(nu: int = 48, nv: int = 6):
@@ -229,7 +243,8 @@ def moebius(nu: int = 48, nv: int = 6):
 def test_a_guide_that_fights_the_field_turns_its_neighbourhood_smoothly():
     """Two guides along x and one between them 60 degrees off: the field holds every guide at its
     point and turns towards the middle one over a neighbourhood, not at its point alone (the
-    edges round it turn by 32.9 degrees without the taper, 19.4 with it)."""
+    edges round it turn by 32.9 degrees at most without the taper, 19.4 with it, 10.6 with the
+    turn spread as well)."""
     p, f, _ = grid(24)
     n = np.tile([0.0, 0.0, 1.0], (len(p), 1))
     guides = [Guide(np.array([x, 0.5, 0.0]), np.array(d, float), None)
@@ -237,7 +252,7 @@ def test_a_guide_that_fights_the_field_turns_its_neighbourhood_smoothly():
     comb = comb_from_guides(p, f, n, guides, 0.5).comb
     e, _ = unique_edges(f, len(p))
     a = angle_deg(comb[e[:, 0]], comb[e[:, 1]])
-    assert a.max() < 25.0, a.max()
+    assert a.max() < 15.0, a.max()
     assert not comb_index(f, n, comb).any()                   # no singular point: the field only bends
     for g in guides:
         k = int(np.argmin(np.linalg.norm(p - g.point, axis=1)))
@@ -399,7 +414,7 @@ def test_bad_groom_inputs_are_one_line_and_write_nothing(tmp_path, flag, content
 
 
 def test_convert_reports_where_the_guided_comb_whorls(tmp_path):
-    """The summary names the comb's singular points and its turns away from them; the JSON report
+    """The summary names the comb's singular points and its sharp turns beyond them; the JSON report
     lists each one on the surface with its index, summing to the sphere's 2."""
     from scipy.spatial import cKDTree
     b = blob(1)
