@@ -99,7 +99,8 @@ def unique_edges(faces: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarr
 
 def edge_hops(edges: np.ndarray, n_points: int, seeds: np.ndarray, depth: int) -> np.ndarray:
     """(e,) int64: for each edge (e, 2), the fewest edges from either end to a seed point
-    (seeds: (n_points,) bool), counted up to depth; depth + 1 for edges farther (or cut off)."""
+    (seeds: (n_points,) bool), counted up to depth; depth + 1 for edges farther, or where no seed
+    is reached."""
     from scipy.sparse import coo_matrix
     a = np.concatenate([edges[:, 0], edges[:, 1]])
     b = np.concatenate([edges[:, 1], edges[:, 0]])
