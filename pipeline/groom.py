@@ -182,6 +182,16 @@ class Connection:
     h2: float          # mean squared edge length (diffusion times are in these units)
 
 
+def _edge_laplacian(i: np.ndarray, j: np.ndarray, w: np.ndarray, n: int, r=None):
+    """(n, n) csc: sum over the edges (i, j) of w |u_i - r u_j|^2 as a matrix (r: (k,) complex of
+    modulus 1, a connection; none: the scalar Laplacian)."""
+    from scipy.sparse import coo_matrix
+    d = np.bincount(i, weights=w, minlength=n) + np.bincount(j, weights=w, minlength=n)
+    rows, cols = np.concatenate([np.arange(n), i, j]), np.concatenate([np.arange(n), j, i])
+    off = (-w, -w) if r is None else (-w * r, -w * np.conj(r))
+    return coo_matrix((np.concatenate([d, *off]), (rows, cols)), shape=(n, n)).tocsc()
+
+
 def connection_laplacian(points: np.ndarray, faces: np.ndarray, normals: np.ndarray) -> Connection:
     """The surface's connection Laplacian on its own edges, for fields of complex coordinates
     in topology.normal_frames(normals): sum over edges of w |u_i - r_ij u_j|^2, r_ij carrying j's frame
@@ -191,7 +201,6 @@ def connection_laplacian(points: np.ndarray, faces: np.ndarray, normals: np.ndar
     Any triangle soup works: no manifold or orientation is needed (geometry-central's vector heat
     solver refuses non-orientable meshes such as bun_zipper_res2)."""
     import potpourri3d as pp3d
-    from scipy.sparse import coo_matrix
 
     from .topology import face_areas_doubled, normal_frames, unique_edges
     n = len(points)
@@ -208,10 +217,7 @@ def connection_laplacian(points: np.ndarray, faces: np.ndarray, normals: np.ndar
     # A floor at the median smooths more but moves spot's singular points where shells draw the
     # guided comb worse (+11.5% against the strands, bound +10%; the grooming issue's note).
     w = np.maximum(w, 0.3 * max(float(np.median(w)) if len(w) else 0.0, TOL.tiny))
-    d = np.bincount(i, weights=w, minlength=n) + np.bincount(j, weights=w, minlength=n)
-    rows, cols = np.concatenate([np.arange(n), i, j]), np.concatenate([np.arange(n), j, i])
-    L = coo_matrix((np.concatenate([d, -w * r, -w * np.conj(r)]), (rows, cols)), shape=(n, n)).tocsc()
-    Ls = coo_matrix((np.concatenate([d, -w, -w]), (rows, cols)), shape=(n, n)).tocsc()
+    L, Ls = _edge_laplacian(i, j, w, n, r), _edge_laplacian(i, j, w, n)
     area = np.bincount(faces.reshape(-1), weights=np.repeat(face_areas_doubled(points, faces) / 6.0, 3), minlength=n)
     h2 = float(np.mean(np.sum((points[i] - points[j]) ** 2, axis=1))) if len(e) else 1.0
     return Connection(L, Ls, area, T, B, h2 if h2 > 0 and np.isfinite(h2) else 1.0)
@@ -273,7 +279,7 @@ def _spread_turn(con: Connection, faces: np.ndarray, normals: np.ndarray, z: np.
     loop: 269 without this pass, 74 with the uniform weights alone, 27 after the rounds (20 of
     them where two of spot's random guides 5 edges apart differ by 143 degrees: at least 29 per
     edge between them)."""
-    from scipy.sparse import coo_matrix, identity
+    from scipy.sparse import identity
     from scipy.sparse.linalg import LinearOperator, cg, splu
 
     from .topology import unique_edges
@@ -288,14 +294,12 @@ def _spread_turn(con: Connection, faces: np.ndarray, normals: np.ndarray, z: np.
     free, h = np.flatnonzero(~held), np.flatnonzero(held)
     psi = np.zeros(n)
     psi[h] = np.angle(q[h] * np.conj(z[h]))
-    rows, cols = np.concatenate([i, j, i, j]), np.concatenate([i, j, j, i])
     w = np.ones(len(e))
     lu = None
     for k in range(rounds + 1):
         # the normal equations: Ls psi = sum over edges of w t (+ at i, - at j); a slight pull
         # to 0 settles points of no face and parts no guide reaches
-        Ls = (coo_matrix((np.concatenate([w, w, -w, -w]), (rows, cols)), shape=(n, n)).tocsr()
-              + 1e-9 * identity(n, format="csr"))
+        Ls = (_edge_laplacian(i, j, w, n) + 1e-9 * identity(n)).tocsr()
         b = np.bincount(i, weights=w * t, minlength=n) - np.bincount(j, weights=w * t, minlength=n)
         A, rhs = Ls[free][:, free].tocsc(), b[free] - Ls[free][:, h] @ psi[h]
         if lu is None:           # the uniform weights' factors; a round reweighs a few edges, so
