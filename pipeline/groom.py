@@ -317,7 +317,8 @@ def _spread_turn(con: Connection, faces: np.ndarray, normals: np.ndarray, z: np.
 
 
 def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, guides: list[Guide],
-                     strength: float, smoothing: float = 0.5, iterations: int = 60) -> GuidedComb:
+                     strength: float, smoothing: float = 0.5, iterations: int = 60,
+                     spread_rounds: int | None = 4) -> GuidedComb:
     """The guides spread to a smooth tangent field. First the smoothest field that leans the
     guides' way: the guide vectors diffused for a long time (100 squared mean edge lengths) with
     the connection Laplacian (globally smooth, no walls, but fading between guides); then a heat
@@ -337,7 +338,9 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
     +9.3% on two sets of four fur tiles (+9.0% and +9.5% before; bound +10%).
 
     smoothing : diffusion time per step of the flow, in squared mean edge lengths; iterations :
-    its steps (the flow's whole time, smoothing x iterations, stays 30).
+    its steps (the flow's whole time, smoothing x iterations, stays 30); spread_rounds : the
+    spread's reweighting rounds (None: no spread; furpipe.bench.groom --field trades them
+    against time).
     """
     from scipy.sparse import diags, identity
     from scipy.sparse.linalg import splu
@@ -367,7 +370,8 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
         u[idx] = q[idx]
         z = lu.solve(area * u)
     z = np.where(np.isfinite(z), z, 0)
-    z = _spread_turn(con, faces, normals, z, q, np.asarray(idx))
+    if spread_rounds is not None:
+        z = _spread_turn(con, faces, normals, z, q, np.asarray(idx), spread_rounds)
     z = z * np.exp(1j * _guide_taper(con, M, z, q, np.asarray(idx)))
     z[idx] = q[idx] / np.maximum(np.abs(q[idx]), TOL.tiny) * np.maximum(np.abs(z[idx]), TOL.tiny)   # the guides hold
     world = bx * z.real[:, None] + by * z.imag[:, None]

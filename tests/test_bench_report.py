@@ -100,3 +100,13 @@ def test_groom_table_compares_means_and_gives_the_per_seed_range():
     line = table(rows)[-1]
     assert "| combed | 11 | 0.1725 |" in line
     assert "+15.0% (+5.0 .. +20.0)" in line and "+0.0% (+0.0 .. +0.0)" in line   # (0.1725 / 0.15) - 1; per seed 5% and 20%
+
+
+def test_groom_field_table_labels_each_variant_and_sums_its_rings():
+    from furpipe.bench.groom import field_table
+    rows = [{"rounds": None, "sets": 26, "singular": 171, "rings": np.array([1073, 269, 93]), "seconds": 6.1},
+            {"rounds": 4, "sets": 26, "singular": 171, "rings": np.array([780, 27, 21]), "seconds": 8.7}]
+    out = field_table(rows)
+    assert out[0].startswith("Guide sets: 26;")
+    assert out[-2] == "| flow and taper, no spread | 171 | 1073 | 269 | 93 | 6.1 |"
+    assert out[-1] == "| spread, 4 reweighting rounds (the default) | 171 | 780 | 27 | 21 | 8.7 |"

@@ -169,7 +169,7 @@ def turns_by_ring(points, faces, normals, gc):
     return a, np.minimum(hops[e[:, 0]], hops[e[:, 1]])
 
 
-def test_three_guides_on_spot_give_a_smooth_field(monkeypatch):
+def test_three_guides_on_spot_give_a_smooth_field():
     """Measured: on spot (2.9k points, 10 degrees of normal change per edge at the median) the
     field turns by 3.3 degrees per edge at the median. No edge beyond the singular points' first
     loops turns by more than 30 degrees (22 before the turn was spread). Inside
@@ -203,14 +203,12 @@ def test_three_guides_on_spot_give_a_smooth_field(monkeypatch):
     c = comb_from_direction(n, [0.0, -1.0, -0.6], 0.6)  # a comb the report does find sharp turns in
     a, ring = turns_by_ring(m.points, m.faces, n, GuidedComb(c, np.zeros(len(n), bool)))
     assert comb_summary(m.points, m.faces, n, c)["sharp_turns"] == (a[ring >= 2] > 30).sum() > 0
-    import furpipe.groom as groom                      # the spread is what holds the bound, and moves no singular point
-    monkeypatch.setattr(groom, "_spread_turn", lambda con, faces, normals, z, q, idx: z)
-    bunched = comb_from_guides(m.points, m.faces, n, guides, 0.7)
+    # without the spread: the bound broken, the same singular points and indices
+    bunched = comb_from_guides(m.points, m.faces, n, guides, 0.7, spread_rounds=None)
     a, ring = turns_by_ring(m.points, m.faces, n, bunched)
     assert (a[ring >= 2] > 30).sum() > 10
     np.testing.assert_array_equal(singular_faces(m.faces, n, bunched.comb), sing)
     np.testing.assert_array_equal(comb_index(m.faces[sing], n, bunched.comb), comb_index(m.faces[sing], n, comb))
-    monkeypatch.undo()
     for g in guides:                                  # each guide's own point leans the guide's way
         i = int(np.argmin(np.linalg.norm(m.points - g.point, axis=1)))
         d = g.direction - n[i] * (n[i] @ g.direction)
