@@ -269,16 +269,17 @@ def _spread_turn(con: Connection, faces: np.ndarray, normals: np.ndarray, z: np.
     across edges: the least squares sum over edges of w (t + psi_j - psi_i)^2 (t: the turn from i
     to j), psi held at the guides (idx) to their directions q. A turn by a smooth angle moves no
     singular point and changes no index, so this is the field with the flow's singular points
-    that turns least, in least squares. w is 1 at first: the smoothness bound counts every edge alike (the cotan weights
-    vanish on spot's quad diagonals). Then, for `rounds`, each edge beyond the singular faces'
-    first loop (beyond_first_loop) that still turns more than target_deg weighs (turn / target)^2
-    more, handing its turn on to its neighbours; the first loop, where the turn is forced, keeps
-    its weight.
+    that turns least, in least squares. w is 1 at first: the smoothness bound counts every edge
+    alike (the cotan weights vanish on spot's quad diagonals). Then, for `rounds`, each edge
+    beyond the singular faces' first loop (beyond_first_loop) that still turns more than
+    target_deg weighs (turn / target)^2 more, handing its turn on to its neighbours; the first
+    loop, where the turn is forced, keeps its weight.
 
     Over comb_from_guides' 26 guide sets, edges over 30 degrees beyond the singular faces' first
-    loop: 269 without this pass, 74 with the uniform weights alone, 27 after the rounds (20 of
+    loop: 269 without this pass, 74 with the uniform weights alone, 27 after 4 rounds (20 of
     them where two of spot's random guides 5 edges apart differ by 143 degrees: at least 29 per
-    edge between them)."""
+    edge between them); furpipe.bench.groom --field gives them with the time for each count of
+    rounds."""
     from scipy.sparse import identity
     from scipy.sparse.linalg import LinearOperator, cg, splu
 
