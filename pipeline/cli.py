@@ -164,9 +164,13 @@ def _comb_line(name: str, c: dict) -> str:
     kinds = Counter(p["index"] for p in c["singular"])
     of = "" if len(c["singular"]) == c["singular_points"] else f" of the first {len(c['singular'])}"
     split = f" (index{of}: " + ", ".join(f"{k:+d} x{n}" for k, n in sorted(kinds.items())) + ")" if kinds else ""
+    bare = ""
+    if c["bare_parts"]:
+        why = " (no guide reaches them)" if c["source"] == "guides" else ""
+        bare = f"; {c['bare_parts']} of its {c['parts']} parts lean nowhere{why}"
     return (f"comb ({c['source']}) on {escape(name)}: {c['singular_points']} singular point(s){split}; "
             f"{c['sharp_turns']} of {c['edges']} edges beyond their first loops turn more than {TOL.comb_turn_deg:g} degrees; "
-            f"lean up to {c['max_lean']:.2f} rad")
+            f"lean up to {c['max_lean']:.2f} rad{bare}")
 
 
 def _convert_summary(rep) -> None:

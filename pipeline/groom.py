@@ -448,18 +448,24 @@ def comb_summary(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, com
     """What convert reports of a comb: its singular points (where each is: the centroid of its
     face, and its index: +1 a whorl, -1 a parting's saddle, 0 where the comb fades to nothing
     across the face), the edges beyond their first loops (beyond_first_loop) that turn more than
-    TOL.comb_turn_deg, and the largest lean. The first 100 singular points are listed (a noisy
-    flow map can have thousands; the count is whole)."""
+    TOL.comb_turn_deg, the largest lean, and the mesh's connected parts with the count of those
+    that lean nowhere (no guide reaches a part the guides are not on; a flat map can leave one
+    bare). The first 100 singular points are listed (a noisy flow map can have thousands; the
+    count is whole)."""
+    from .topology import face_components
     sing = singular_faces(faces, normals, comb)
     listed = sing[:100]
     index = comb_index(faces[listed], normals, comb)
     e, deg = edge_turns(faces, normals, comb)
     sharp = (deg > TOL.comb_turn_deg) & beyond_first_loop(faces, len(points), sing, e)
     centre = points[faces[listed]].mean(axis=1)
+    parts, part = face_components(faces, len(points))
+    leans = (np.linalg.norm(comb[faces], axis=2) > 0).any(axis=1)        # per face: some corner leans
     return {"singular_points": int(len(sing)),
             "singular": [{"at": [round(float(c), 6) for c in x], "index": int(k)} for x, k in zip(centre, index)],
             "sharp_turns": int(sharp.sum()), "edges": int(len(e)),
-            "max_lean": float(np.linalg.norm(comb, axis=1).max()) if len(comb) else 0.0}
+            "max_lean": float(np.linalg.norm(comb, axis=1).max()) if len(comb) else 0.0,
+            "parts": parts, "bare_parts": parts - len(np.unique(part[leans]))}
 
 
 def length_from_map(mesh, img: np.ndarray) -> np.ndarray:

@@ -413,10 +413,14 @@ def test_bad_groom_inputs_are_one_line_and_write_nothing(tmp_path, flag, content
 
 def test_convert_reports_where_the_guided_comb_whorls(tmp_path):
     """The summary names the comb's singular points and its sharp turns beyond them; the JSON report
-    lists each one on the surface with its index, summing to the sphere's 2."""
+    lists each one on the surface with its index, summing to the sphere's 2. A second part that no
+    guide reaches leans nowhere, and the summary says so."""
+    from dataclasses import replace
+
     from scipy.spatial import cKDTree
     b = blob(1)
-    write_obj(b, tmp_path / "b.obj")
+    write_obj(replace(b, points=np.concatenate([b.points, b.points + [6.0, 0.0, 0.0]]),
+                      faces=np.concatenate([b.faces, b.faces + b.n_points])), tmp_path / "b.obj")
     (tmp_path / "g.json").write_text(json.dumps([{"point": [1, 0, 0], "direction": [0, 0, 1]},
                                                  {"point": [-1, 0, 0], "direction": [0, 1, 0]},
                                                  {"point": [0, 0, 1], "direction": [1, 1, 0]}]))
@@ -432,6 +436,14 @@ def test_convert_reports_where_the_guided_comb_whorls(tmp_path):
     assert d.max() < edge                                  # a face's centre: on the surface
     line = [ln for ln in r.stdout.splitlines() if ln.startswith("comb (guides)")]
     assert line and f"{c['singular_points']} singular point(s)" in line[0] and f"{c['sharp_turns']} of" in line[0], r.stdout
+    assert c["parts"] == 2 and c["bare_parts"] == 1
+    assert "1 of its 2 parts lean nowhere (no guide reaches them)" in line[0], line[0]
+    p = b.points                                           # a guide on each part: none bare
+    two = np.concatenate([p, p + [6.0, 0.0, 0.0]]), np.concatenate([b.faces, b.faces + b.n_points])
+    n = vertex_normals(*two)
+    comb = comb_from_guides(*two, n, [Guide(p[0], np.array([0.0, 0.0, 1.0]), None),
+                                      Guide(p[0] + [6.0, 0.0, 0.0], np.array([0.0, 1.0, 0.0]), None)], 0.5).comb
+    assert comb_summary(*two, n, comb)["bare_parts"] == 0
 
 
 def test_flow_map_comb_follows_st():
