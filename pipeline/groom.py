@@ -302,7 +302,8 @@ def _spread_turn(con: Connection, faces: np.ndarray, normals: np.ndarray, z: np.
         # to 0 settles points of no face and parts no guide reaches
         Ls = (_edge_laplacian(i, j, w, n) + 1e-9 * identity(n)).tocsr()
         b = np.bincount(i, weights=w * t, minlength=n) - np.bincount(j, weights=w * t, minlength=n)
-        A, rhs = Ls[free][:, free].tocsc(), b[free] - Ls[free][:, h] @ psi[h]
+        Lf = Ls[free]
+        A, rhs = Lf[:, free].tocsc(), b[free] - Lf[:, h] @ psi[h]
         if lu is None:           # the uniform weights' factors; a round reweighs a few edges, so
             lu = splu(A)         # conjugate gradients preconditioned by them take a few steps
             psi[free] = lu.solve(rhs)
@@ -438,10 +439,16 @@ def beyond_first_loop(faces: np.ndarray, n_points: int, sing: np.ndarray, e: np.
     turns by 360 k degrees less the curvature it holds, over only 8-12 edges, so some edge there
     turns by more than TOL.comb_turn_deg on any mesh (spot's test field: 24 to 40 degrees per
     edge on average round each of its ten, at most 35 to 54). Beyond it a smooth comb need not."""
+    return singular_rings(faces, n_points, sing, e, 2) >= 2
+
+
+def singular_rings(faces: np.ndarray, n_points: int, sing: np.ndarray, e: np.ndarray, depth: int) -> np.ndarray:
+    """(k,) int64: the rings each edge of e (k, 2) lies out from the corners of the singular
+    faces sing (0: it touches one), counted up to depth (depth + 1 beyond; topology.edge_hops)."""
     from .topology import edge_hops
     corner = np.zeros(n_points, bool)
     corner[faces[sing].reshape(-1)] = True
-    return edge_hops(e, n_points, corner, 2) >= 2
+    return edge_hops(e, n_points, corner, depth)
 
 
 def comb_summary(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> dict:

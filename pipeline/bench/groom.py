@@ -103,11 +103,10 @@ def measure_field(folder: Path = SHARED, rounds=FIELD_ROUNDS) -> list[dict]:
     import time
 
     from ..clean import clean
-    from ..groom import comb_from_guides, edge_turns, read_guides, singular_faces
+    from ..groom import comb_from_guides, edge_turns, read_guides, singular_faces, singular_rings
     from ..ingest import load
     from ..normals import vertex_normals
     from ..params import TOL
-    from ..topology import edge_hops
     rows = {r: {"rounds": r, "sets": 0, "singular": 0, "rings": np.zeros(3, np.int64), "seconds": 0.0} for r in rounds}
     for name in FIELD_MESHES:
         if not (folder / name).is_file():
@@ -121,10 +120,8 @@ def measure_field(folder: Path = SHARED, rounds=FIELD_ROUNDS) -> list[dict]:
                 comb = comb_from_guides(m.points, m.faces, n, guides, 0.6, spread_rounds=r).comb
                 rows[r]["seconds"] += time.perf_counter() - t
                 sing = singular_faces(m.faces, n, comb)
-                corner = np.zeros(m.n_points, bool)
-                corner[m.faces[sing].reshape(-1)] = True
                 e, deg = edge_turns(m.faces, n, comb)
-                hops = edge_hops(e, m.n_points, corner, 3)
+                hops = singular_rings(m.faces, m.n_points, sing, e, 3)
                 rows[r]["rings"] += [int(((deg > TOL.comb_turn_deg) & (hops >= k)).sum()) for k in (1, 2, 3)]
                 rows[r]["singular"] += len(sing)
                 rows[r]["sets"] += 1
