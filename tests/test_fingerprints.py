@@ -1,0 +1,131 @@
+"""Refactors change no output: asset bytes, validator findings and rendered pixels, exactly.
+
+tests/data/fingerprints.json was recorded on main at 39417c1, before the package was regrouped
+into stage folders (issue 29), with `FURPIPE_RECORD_FINGERPRINTS=1 python -m pytest
+tests/test_fingerprints.py`. Bytes depend on the writers' versions (usd-core, OIIO, numpy) and
+pixels on the GL renderer, so each check skips, saying why, where they differ from the recording.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import requires_gl
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "tests" / "data" / "fingerprints.json"
+RECORD = bool(os.environ.get("FURPIPE_RECORD_FINGERPRINTS"))
+SMALL = {"hairs": 4000, "resolution": 64, "shells": 8, "fin_width": 64, "fin_height": 16}
+
+pytestmark = pytest.mark.slow
+
+
+def _versions() -> dict:
+    import OpenImageIO as oiio
+    import PyOpenColorIO as ocio
+    from pxr import Usd
+    return {"usd": ".".join(map(str, Usd.GetVersion())), "oiio": oiio.__version__,
+            "ocio": ocio.__version__, "numpy": np.__version__}
+
+
+def _renderer_name() -> str:
+    from furpipe.preview.render import headless_context
+    c = headless_context()
+    try:
+        return c.info["GL_RENDERER"]
+    finally:
+        c.release()
+
+
+def _file_hash(p: Path) -> str:
+    """sha256 of the bytes; of a usdz, of its members' names and bytes (the zip's headers carry
+    the time it was written)."""
+    if p.suffix != ".usdz":
+        return hashlib.sha256(p.read_bytes()).hexdigest()
+    import zipfile
+    h = hashlib.sha256()
+    with zipfile.ZipFile(p) as z:
+        for i in z.infolist():
+            h.update(i.filename.encode() + b"\0" + z.read(i) + b"\0")
+    return h.hexdigest()
+
+
+def _tree_hashes(root: Path) -> dict:
+    return {p.relative_to(root).as_posix(): _file_hash(p) for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def _check(section: str, got, env: dict):
+    """Record `got` under `section`, or compare it with the recording made in the same env."""
+    data = json.loads(DATA.read_text()) if DATA.is_file() else {}
+    if RECORD:
+        data[section] = {"env": env, "value": got}
+        DATA.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+        return
+    assert section in data, f"no fingerprint for {section}: record with FURPIPE_RECORD_FINGERPRINTS=1"
+    if data[section]["env"] != env:
+        pytest.skip(f"{section} recorded with {data[section]['env']}, this environment is {env}")
+    want = data[section]["value"]
+    if isinstance(want, dict):
+        changed = sorted(k for k in set(want) | set(got) if want.get(k) != got.get(k))
+        assert not changed, f"{section}: {len(changed)} entries changed, e.g. {changed[:5]}"
+    assert got == want
+
+
+def test_asset_bytes_are_unchanged(tmp_path):
+    """spot at the default preset, and every validator sample as the sample builder makes it."""
+    from furpipe.convert import ConvertOptions, convert
+    from furpipe.samplegen import build
+    convert(ROOT / "samples" / "spot" / "spot_triangulated.obj", tmp_path / "spot", ConvertOptions(name="spot"))
+    build(tmp_path / "samples")
+    got = {"spot/" + k: v for k, v in _tree_hashes(tmp_path / "spot").items()}
+    got.update({"samples/" + k: v for k, v in _tree_hashes(tmp_path / "samples").items()})
+    _check("assets", got, _versions())
+
+
+def test_validator_findings_are_unchanged():
+    from furpipe.validate.run import validate_asset
+    samples = sorted([*(ROOT / "samples" / "bad").iterdir(), *(ROOT / "samples" / "good").iterdir()])
+    got = {}
+    for p in samples:
+        if not (p.is_dir() or p.suffix == ".usdz"):     # EXPECTED.json, a texture an escaping path names
+            continue
+        rep = validate_asset(p)
+        got[p.relative_to(ROOT).as_posix()] = sorted(
+            [f.rule, f.severity, f.site, f.message.replace(str(ROOT), "<ROOT>")] for f in rep.findings)
+    _check("findings", got, _versions())
+
+
+@requires_gl
+def test_rendered_pixels_are_unchanged(tmp_path):
+    """The golden views (tests/ref) at full precision, and spot's default asset at two azimuths,
+    with and without --lod."""
+    from furpipe.convert import ConvertOptions, convert
+    from furpipe.preview.gl import RenderOptions
+    from furpipe.preview.render import Renderer, display_transform, headless_context
+    from furpipe.shapes import torus, write_obj
+    write_obj(torus(32, 16, name="torus"), tmp_path / "torus.obj")
+    for suffix, coords in (("", "auto"), ("_v1", "st")):
+        convert(tmp_path / "torus.obj", tmp_path, ConvertOptions(name="torus" + suffix, preset="long", overrides=SMALL,
+                                                                 fur_color=(0.7, 0.5, 0.3), fur_coords=coords))
+        convert(ROOT / "samples" / "spot" / "spot_triangulated.obj", tmp_path,
+                ConvertOptions(name="spot" + suffix, preset="long", overrides=dict(SMALL, resolution=128),
+                               fur_coords=coords))
+    convert(ROOT / "samples" / "spot" / "spot_triangulated.obj", tmp_path, ConvertOptions(name="spot_default"))
+    views = [("torus_v1", 20.0, {}), ("spot_v1", 150.0, {}), ("torus", 20.0, {}), ("spot", 150.0, {}),
+             ("spot_default", 35.0, {}), ("spot_default", 150.0, {}), ("spot_default", 35.0, {"lod": True})]
+    got = {}
+    ctx = headless_context()
+    try:
+        for name, az, opts in views:
+            r = Renderer(tmp_path / name, ctx=ctx)
+            img = r.render(r.default_camera(azimuth=az, elevation=20.0), (192, 192), RenderOptions(**opts))
+            q = (np.clip(display_transform(img), 0, 1) * 65535 + 0.5).astype(np.uint16)
+            got[f"{name}@{az:g}{'+lod' if opts else ''}"] = hashlib.sha256(q.tobytes()).hexdigest()
+            r.release()
+    finally:
+        ctx.release()
+    _check("pixels", got, dict(_versions(), renderer=_renderer_name()))
