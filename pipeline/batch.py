@@ -21,7 +21,7 @@ from pathlib import Path
 from . import __version__
 from .errors import InputError
 from .ingest import MESH_EXTS, USD_EXTS
-from .options import OPTIONS, PATH_OPTIONS, options_from_mapping, path_list
+from .convert.options import OPTIONS, PATH_OPTIONS, options_from_mapping, path_list
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -234,7 +234,7 @@ def run_task_here(task: Task, out_dir: str, render: bool = False) -> Result:
     worker = ""
     try:
         if task.kind == "convert":
-            from .convert import convert
+            from .convert.run import convert
             from .validate.run import validate_asset
             rep = convert(task.input, out_dir, _named(task))
             found = validate_asset(rep.asset).findings

@@ -72,7 +72,7 @@ def inspect(mesh: Path = typer.Argument(..., help="mesh file or USD layer"),
     """Counts, components, boundaries, non-manifold edges, UV status, fins, what cleaning would change."""
     try:
         from .ingest import load
-        from .inspect_mesh import inspect_mesh
+        from .convert.inspect import inspect_mesh
         infos = [inspect_mesh(m) for m in load(mesh, prims)]
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
@@ -119,7 +119,7 @@ def furtex(output: Optional[Path] = typer.Option(None, "-o", "--output", help="f
             return
         if output is None:
             raise InputError(None, "furtex needs an output folder: -o DIR")
-        from .options import key_values
+        from .convert.options import key_values
         params = preset(preset_name, key_values(sets or []), presets_file)
         with out.status("synthesizing hairs"):
             tex = synthesize(params)
@@ -233,8 +233,8 @@ def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OF
             fur_coords: str = typer.Option("auto", "--fur-coords", help="auto: the fur's own even charts (primvars:fur:st) unless st is already even; st: the fur on the albedo st (v1 assets)"),
             json_out: Optional[Path] = typer.Option(None, "--json", help="write the report as JSON here")):
     """Convert a mesh into a fur-ready USD asset."""
-    from .convert import convert as run_convert
-    from .options import options_from_mapping
+    from .convert.run import convert as run_convert
+    from .convert.options import options_from_mapping
     try:
         opts = options_from_mapping({
             "name": name, "preset": preset_name, "set": sets, "presets": presets_file, "tile_size": tile_size,
@@ -261,11 +261,11 @@ def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OF
 def demo(output: Path = typer.Option(Path("furpipe-demo"), "-o", "--output", help="output folder")):
     """The whole job on the bundled sample (spot, public domain): convert, validate with the render
     checks, a preview picture and the HTML review page; then say what to open."""
-    from .convert import ConvertOptions, bundled_sample
-    from .convert import convert as run_convert
+    from .convert.run import ConvertOptions, bundled_sample
+    from .convert.run import convert as run_convert
     from .fsutil import check_output_dir
     from .preview.render import Renderer, display_transform, write_png
-    from .report import viewer_dir, write_validate_html, write_viewers
+    from .validate.review import viewer_dir, write_validate_html, write_viewers
     from .validate.run import validate_asset
     try:
         check_output_dir(output)
@@ -327,7 +327,7 @@ def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset roo
         if junit:
             junit.write_text(junit_xml(reports, strict))
         if html:
-            from .report import viewer_names, write_validate_html, write_viewers
+            from .validate.review import viewer_names, write_validate_html, write_viewers
             viewers = None
             if web:
                 names = viewer_names([r.asset for r in reports])
@@ -397,7 +397,7 @@ def _check_output(output: Path, sequence: bool) -> None:
 
 def _view_options(r, azimuth: float, elevation: float, distance: float, target: Optional[str], fov: float):
     """The camera of --azimuth/--elevation/--distance/--target/--fov, checked."""
-    from .options import require_positive, three
+    from .convert.options import require_positive, three
     require_positive("--distance", distance)
     if not 1.0 <= fov <= 170.0:
         raise InputError(None, f"--fov must be between 1 and 170 degrees, got {fov}")
@@ -426,7 +426,7 @@ def preview(asset: Path = typer.Argument(..., help="asset root layer, usdz or fo
                                                "for a sequence stepped at time codes per second / --fps"),
             fps: float = typer.Option(12.0, help="frames per second of a --time A:B sequence")):
     """Render an asset headless with its own shell and fin shaders (scene-linear, OCIO sRGB display)."""
-    from .options import require_positive
+    from .convert.options import require_positive
     from .preview.gl import RenderOptions
     from .preview.render import Renderer, display_transform, write_png
     try:
@@ -576,7 +576,7 @@ def _run_batch(kind, source, output, jobs, scheduler, json_out, junit, render=Fa
             results = run_batch(tasks, output, jobs, scheduler, render, progress=tick, timeout=timeout)
         write_reports(results, json_out, junit)
         if html:
-            from .report import write_batch_html, write_viewers
+            from .validate.review import write_batch_html, write_viewers
             viewers = None
             if web:        # the assets this run has (converted now or before, or validated)
                 ok = [r for r in results if r.status != "failed"]

@@ -40,7 +40,7 @@ TOL = Tolerances()
 
 @dataclass(frozen=True)
 class FurCoordParams:
-    """The fur coordinates' charts (furpipe.furcoords); defaults from docs/benchmarks."""
+    """The fur coordinates' charts (furpipe.convert.furcoords); defaults from docs/benchmarks."""
 
     cone_deg: float = 70.0        # a chart's faces stay within this angle of its mean normal ...
     cone_share: float = 0.05      # ... all but this share of its area

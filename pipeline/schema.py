@@ -76,3 +76,10 @@ def regenerate(out_dir: Path, source: Path | None = None) -> list[Path]:
             shutil.copyfile(Path(tmp, name), out_dir / name)
             written.append(out_dir / name)
     return written
+
+
+if __name__ == "__main__":      # python -m furpipe.schema [DIR]: regenerate the generated schema files
+    import sys
+    target = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[1] / "schemas"
+    for p in regenerate(target):
+        print("wrote", p)

@@ -102,7 +102,7 @@ def breathing_torus(path: Path) -> Path:
     """A USD torus whose points breathe over 12 time codes (24 per second); returns the layer."""
     from pxr import Sdf, Usd, UsdGeom, Vt
 
-    from furpipe.shapes import torus
+    from furpipe.fixtures.shapes import torus
     t = torus(24, 12)
     stage = Usd.Stage.CreateNew(str(path))
     UsdGeom.SetStageUpAxis(stage, "Z")

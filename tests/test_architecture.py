@@ -100,9 +100,9 @@ def test_layers_point_one_way():
     assert not [(m, t) for m in preview for t in g[m] if t.startswith("furpipe.validate")]
     below = ("furpipe.asset", "furpipe.furapi", "furpipe.schema")
     assert not [(m, t) for m in below for t in g[m]
-                if t.startswith(("furpipe.convert", "furpipe.validate", "furpipe.preview"))]
+                if t.startswith(("furpipe.convert.run", "furpipe.validate", "furpipe.preview"))]
     validate = [m for m in g if m.startswith("furpipe.validate")]
-    assert not [(m, t) for m in validate for t in g[m] if t in ("furpipe.convert", "furpipe.samplegen")]
+    assert not [(m, t) for m in validate for t in g[m] if t in ("furpipe.convert.run", "furpipe.fixtures.samples")]
 
 
 def test_the_contract_is_spelled_in_one_module():

@@ -103,7 +103,7 @@ def test_killed_worker_is_retried(tmp_path, cluster):
 def test_local_pool_cli_reports_and_idempotency(tmp_path):
     src = tmp_path / "meshes"
     src.mkdir()
-    from furpipe.shapes import torus, write_obj
+    from furpipe.fixtures.shapes import torus, write_obj
     write_obj(torus(16, 8), src / "ring.obj")
     (src / "broken.obj").write_text("v 0 0 0\nf 1 2 3\n")
     out = tmp_path / "out"
@@ -149,7 +149,7 @@ def test_manifest_formats_and_errors(tmp_path):
 
 def test_task_time_limit(tmp_path):
     from furpipe.batch import run_batch
-    from furpipe.shapes import torus, write_obj
+    from furpipe.fixtures.shapes import torus, write_obj
     src = tmp_path / "m"
     src.mkdir()
     write_obj(torus(64, 32), src / "ring.obj")
@@ -162,7 +162,7 @@ def test_batch_confines_textures_to_the_manifest_folder(tmp_path):
     """Inputs may come from other people: an .mtl naming ../secret.png must not read it."""
     import OpenImageIO as oiio
     from furpipe.batch import run_batch
-    from furpipe.shapes import torus, write_obj
+    from furpipe.fixtures.shapes import torus, write_obj
     src = tmp_path / "drop"
     src.mkdir()
     write_obj(torus(16, 8), src / "ring.obj")

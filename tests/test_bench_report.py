@@ -57,7 +57,7 @@ def test_fill_floor_ablations_compile_and_each_changes_only_its_term(tmp_path):
     """The bench's cost-share programs are built from the shipped ones: each pattern matches,
     each compiles, and each changes the frame (colour sourcing and specular are drawn)."""
     from furpipe.bench.fillfloor import ABLATIONS, ablated_sources, floor_sources
-    from furpipe.convert import ConvertOptions, bundled_sample, convert
+    from furpipe.convert.run import ConvertOptions, bundled_sample, convert
     from furpipe.preview.render import Renderer, headless_context
     # spot: a textured albedo, so where a hair takes its colour from shows
     rep = convert(bundled_sample(), tmp_path, ConvertOptions(name="t", overrides={"resolution": 64, "shells": 4}))
@@ -76,7 +76,7 @@ def test_fill_floor_ablations_compile_and_each_changes_only_its_term(tmp_path):
 @requires_gl
 def test_pass_order_bench_draws_the_product_order_as_the_renderer_does(tmp_path):
     from furpipe.bench.passes import ORDERS, draw
-    from furpipe.convert import ConvertOptions, bundled_sample, convert
+    from furpipe.convert.run import ConvertOptions, bundled_sample, convert
     from furpipe.preview.render import Renderer, over_background, read_rgba
     rep = convert(bundled_sample(), tmp_path, ConvertOptions(name="p", overrides={"resolution": 64, "shells": 4}))
     r = Renderer(rep.asset)

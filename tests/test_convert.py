@@ -13,7 +13,7 @@ import pytest
 from conftest import SHARED_MESHES, shared
 
 import furpipe
-from furpipe.convert import ConvertOptions, convert
+from furpipe.convert.run import ConvertOptions, convert
 from furpipe.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -110,8 +110,8 @@ def _even(mesh, name: str) -> bool:
     mean angle distortion at most 3 degrees), measured on the asset as written."""
     from pxr import UsdGeom
 
-    from furpipe.furcoords import coordinate_quality
-    from furpipe.topology import triangulate_polygons
+    from furpipe.convert.furcoords import coordinate_quality
+    from furpipe.mesh.topology import triangulate_polygons
     pv = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(name)
     counts = np.array(mesh.GetAttribute("faceVertexCounts").Get())
     idx = np.array(mesh.GetAttribute("faceVertexIndices").Get())
@@ -196,7 +196,7 @@ def test_same_input_gives_same_bytes(tmp_path):
 
 
 def test_failure_in_usd_stage_leaves_no_partial_asset(tmp_path, monkeypatch):
-    import furpipe.convert as conv
+    import furpipe.convert.run as conv
     src = shared("hand_lowres.obj")
     good = convert(src, tmp_path, FAST)
     before = {f: (good.asset / f).read_bytes() for f in good.files}
@@ -233,7 +233,7 @@ def test_killed_convert_leaves_no_asset_and_next_run_cleans_up(tmp_path):
 def test_far_from_origin_mesh_gets_a_double_translate(tmp_path):
     from pxr import Usd, UsdGeom
 
-    from furpipe.shapes import torus, write_obj
+    from furpipe.fixtures.shapes import torus, write_obj
     t = torus(24, 12)
     far = t.with_(points=t.points + 1e6)
     write_obj(far, tmp_path / "far.obj")
@@ -251,7 +251,7 @@ def test_far_from_origin_mesh_gets_a_double_translate(tmp_path):
 def test_usd_input_selected_prims(tmp_path):
     from pxr import Usd, UsdGeom
 
-    from furpipe.shapes import torus
+    from furpipe.fixtures.shapes import torus
     stage = Usd.Stage.CreateNew(str(tmp_path / "scene.usda"))
     UsdGeom.SetStageUpAxis(stage, "Z")
     root = UsdGeom.Xform.Define(stage, "/World")

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from conftest import grid, requires_gl
 
-from furpipe.convert import ConvertOptions, convert
-from furpipe.shapes import torus, write_obj
+from furpipe.convert.run import ConvertOptions, convert
+from furpipe.fixtures.shapes import torus, write_obj
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = {"hairs": 400, "resolution": 32, "shells": 4, "fin_width": 32, "fin_height": 8}
@@ -175,8 +175,8 @@ def test_blender_style_face_varying_st_without_indices_is_welded(tmp_path):
     rep = convert(tmp_path / "b.usda", tmp_path / "out", ConvertOptions(overrides=TINY))
     uv = rep.meshes[0]["uv"]
     assert uv["charts"] == 1
-    from furpipe.furcoords import seams
+    from furpipe.convert.furcoords import seams
     from furpipe.ingest import load
-    from furpipe.clean import clean
+    from furpipe.convert.clean import clean
     c, _ = clean(load(tmp_path / "b.usda")[0])
     assert len(c.st) == len(p) and seams(c.points, c.faces, c.st_indices)[0] == 0

@@ -77,8 +77,8 @@ def _check(section: str, got, env: dict):
 
 def test_asset_bytes_are_unchanged(tmp_path):
     """spot at the default preset, and every validator sample as the sample builder makes it."""
-    from furpipe.convert import ConvertOptions, convert
-    from furpipe.samplegen import build
+    from furpipe.convert.run import ConvertOptions, convert
+    from furpipe.fixtures.samples import build
     convert(ROOT / "samples" / "spot" / "spot_triangulated.obj", tmp_path / "spot", ConvertOptions(name="spot"))
     build(tmp_path / "samples")
     got = {"spot/" + k: v for k, v in _tree_hashes(tmp_path / "spot").items()}
@@ -103,10 +103,10 @@ def test_validator_findings_are_unchanged():
 def test_rendered_pixels_are_unchanged(tmp_path):
     """The golden views (tests/ref) at full precision, and spot's default asset at two azimuths,
     with and without --lod."""
-    from furpipe.convert import ConvertOptions, convert
+    from furpipe.convert.run import ConvertOptions, convert
     from furpipe.preview.gl import RenderOptions
     from furpipe.preview.render import Renderer, display_transform, headless_context
-    from furpipe.shapes import torus, write_obj
+    from furpipe.fixtures.shapes import torus, write_obj
     write_obj(torus(32, 16, name="torus"), tmp_path / "torus.obj")
     for suffix, coords in (("", "auto"), ("_v1", "st")):
         convert(tmp_path / "torus.obj", tmp_path, ConvertOptions(name="torus" + suffix, preset="long", overrides=SMALL,

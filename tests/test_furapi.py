@@ -72,7 +72,7 @@ def test_fin_arrays_round_trip():
 
 
 def test_edge_keys_are_symmetric_and_match_unique_edges():
-    from furpipe.topology import directed_edges, edge_keys, unique_edges
+    from furpipe.mesh.topology import directed_edges, edge_keys, unique_edges
     rng = np.random.default_rng(3)
     faces = rng.integers(0, 40, (200, 3))
     a, b = directed_edges(faces)
@@ -82,7 +82,7 @@ def test_edge_keys_are_symmetric_and_match_unique_edges():
 
 
 def test_st_gradients_of_a_known_map_and_a_degenerate_one():
-    from furpipe.topology import st_gradients
+    from furpipe.mesh.topology import st_gradients
     pts = np.array([[0.0, 0, 0], [2, 0, 0], [0, 3, 0]])
     faces = np.array([[0, 1, 2], [0, 1, 2]])
     st = np.array([[[0.0, 0], [1, 0], [0, 1]], [[0.0, 0], [1, 0], [2, 0]]])   # second: zero st area

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from conftest import SHARED_MESHES, grid, shared, uv_sphere
 
-from furpipe.furcoords import coordinate_quality, flatten_charts, fur_coordinates, seams
+from furpipe.convert.furcoords import coordinate_quality, flatten_charts, fur_coordinates, seams
 from furpipe.params import FurCoordParams
 
 
@@ -49,15 +49,15 @@ def test_unseen_shapes_get_even_coordinates(make):
     assert fc.quality.flipped <= 0.01 and np.isfinite(fc.st).all()
     assert fc.st_indices.shape == f.shape and fc.st_indices.max() < len(fc.st)
     # one world scale: the coordinates' total area is the surface's
-    from furpipe.furcoords import signed_areas
-    from furpipe.topology import face_areas_doubled
+    from furpipe.convert.furcoords import signed_areas
+    from furpipe.mesh.topology import face_areas_doubled
     np.testing.assert_allclose(np.abs(signed_areas(fc.st, fc.st_indices)).sum(),
                                0.5 * face_areas_doubled(p, f).sum(), rtol=1e-6)
 
 
 @pytest.mark.parametrize("name", [n for n in SHARED_MESHES if n != "skull.obj"] or ["<none>"])
 def test_shared_meshes_get_even_coordinates(name):
-    from furpipe.clean import clean
+    from furpipe.convert.clean import clean
     from furpipe.ingest import load
     for m in load(shared(name)):
         c, _ = clean(m)
@@ -171,14 +171,14 @@ def test_each_hair_keeps_the_albedo_at_its_root_across_two_coordinate_sets():
 
 
 def test_strand_roots_are_uniform_per_unit_area_on_spot():
-    from furpipe.clean import clean
+    from furpipe.convert.clean import clean
     from furpipe.furtex import HairParams
     from furpipe.furtex.hairs import generate
     from furpipe.ingest import load
-    from furpipe.normals import vertex_normals
-    from furpipe.preview.strands import grow
-    from furpipe.topology import face_areas_doubled
-    from furpipe.convert import bundled_sample
+    from furpipe.mesh.normals import vertex_normals
+    from furpipe.bench.strands import grow
+    from furpipe.mesh.topology import face_areas_doubled
+    from furpipe.convert.run import bundled_sample
     m, _ = clean(load(bundled_sample())[0])
     fc = fur_coordinates(m.points, m.faces)
     hairs = generate(HairParams(hairs=200, resolution=32, shells=4))

@@ -11,7 +11,8 @@ import pytest
 
 from furpipe.errors import InputError
 from furpipe.furtex import FIN_CHANNELS, SHELL_CHANNELS, HairParams, preset, synthesize
-from furpipe.furtex.fill import fill_holes, fill_pushpull, mip_chain, mip_direction_error
+from furpipe.bench.fill import fill_pushpull, mip_direction_error
+from furpipe.furtex.fill import fill_holes, mip_chain
 from furpipe.furtex.hairs import generate, wrap_delta
 from furpipe.asset import read_image
 from furpipe.furtex.io import write_fins, write_shells

@@ -5,15 +5,15 @@ import numpy as np
 import pytest
 from conftest import SHARED_MESHES, grid, shared, uv_sphere
 
-from furpipe.clean import clean, orientation_conflicts
+from furpipe.convert.clean import clean, orientation_conflicts
 from furpipe.errors import InputError
-from furpipe.fins import bald_fins, build_fins
-from furpipe.geometry import build_geometry
+from furpipe.convert.fins import bald_fins, build_fins
+from furpipe.convert.stages import build_geometry
 from furpipe.ingest import load
-from furpipe.meshdata import MeshData
-from furpipe.normals import vertex_normals
+from furpipe.mesh.data import MeshData
+from furpipe.mesh.normals import vertex_normals
 from furpipe.params import TOL, GeometryParams
-from furpipe.parameterize import parameterize
+from furpipe.convert.parameterize import parameterize
 
 
 def reference_edges(faces: np.ndarray) -> set:
@@ -188,7 +188,7 @@ def test_points_may_weld_never_misses_a_close_pair():
     """The pre-check that lets clean skip pymeshlab's weld: for random clouds with one pair
     planted within the tolerance (any direction, any cell position) it always says yes; for the
     same clouds without the pair, no (their points are far apart)."""
-    from furpipe.clean import points_may_weld
+    from furpipe.convert.clean import points_may_weld
     rng = np.random.default_rng(5)
     for _ in range(200):
         p = rng.random((300, 3)) * rng.choice([1e-3, 1.0, 1e4])
@@ -222,7 +222,7 @@ def test_edge_shared_by_k_faces(k):
     i = np.flatnonzero((np.sort(fins.edges, axis=1) == [0, 1]).all(axis=1))[0]
     assert fins.faces[i].tolist() == [0, 1]      # the documented rule: first two faces
     c, rep = clean(m)
-    from furpipe.topology import unique_edges
+    from furpipe.mesh.topology import unique_edges
     e, inv = unique_edges(c.faces, c.n_points)
     assert np.bincount(inv).max() <= 2
     assert c.n_faces == k
@@ -232,7 +232,7 @@ def test_vertex_fans_find_the_points_pymeshlab_repairs():
     """clean runs pymeshlab's non-manifold-vertex repair only where vertex_fans finds a point
     with two fans: a bowtie, two closed surfaces touching at a point, a fan broken open in the
     middle; a closed sphere, an open grid and a non-orientable band have one fan per point."""
-    from furpipe.clean import vertex_fans
+    from furpipe.convert.clean import vertex_fans
     bow_p = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]]
     bow_f = [[0, 1, 2], [0, 3, 4]]
     tet = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
@@ -281,7 +281,7 @@ def test_moebius_band_is_reported_not_crashed():
     b = np.where(j == 0, n, j)
     f = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
     m = _mesh(p, f)
-    from furpipe.clean import vertex_fans
+    from furpipe.convert.clean import vertex_fans
     assert vertex_fans(f, len(p)) == len(np.unique(f))          # one fan per point, twist or not
     c_mesh, rep = clean(m)
     assert not rep.orientable

@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 from conftest import grid, requires_gl, shared, uv_sphere
 
-from furpipe.convert import ConvertOptions, convert
-from furpipe.groom import (Guide, GuidedComb, comb_from_direction, comb_from_guides, comb_index, comb_summary,
+from furpipe.convert.run import ConvertOptions, convert
+from furpipe.convert.groom import (Guide, GuidedComb, comb_from_direction, comb_from_guides, comb_index, comb_summary,
                            read_guides, singular_faces, transport)
 from furpipe.motion import MotionParams, fur_offset
-from furpipe.normals import vertex_normals
-from furpipe.shapes import blob, write_obj
-from furpipe.topology import unique_edges
+from furpipe.mesh.normals import vertex_normals
+from furpipe.fixtures.shapes import blob, write_obj
+from furpipe.mesh.topology import unique_edges
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = {"hairs": 400, "resolution": 32, "shells": 4, "fin_width": 32, "fin_height": 8}
@@ -31,7 +31,7 @@ def angle_deg(a, b):
 
 
 def cleaned(name):
-    from furpipe.clean import clean
+    from furpipe.convert.clean import clean
     from furpipe.ingest import load
     m, _ = clean(load(shared(name))[0])
     return m
@@ -134,7 +134,7 @@ def test_comb_index_sums_to_the_euler_characteristic(shape):
     """Poincare-Hopf on closed surfaces: guided fields' indices sum to 2 on spheres (Fox: 14
     mirrored islands, no effect on a comb) and to 0 on a torus. The face projection used before
     gave no sign and missed some on Fox's curved parts."""
-    from furpipe.shapes import torus
+    from furpipe.fixtures.shapes import torus
     if shape == "sphere":
         p, f = uv_sphere()[:2]
     elif shape == "torus":
@@ -261,8 +261,8 @@ def test_guides_spread_over_a_non_orientable_surface():
     """The field needs no manifold orientation (potpourri3d's vector heat solver raised an
     internal error on such meshes, e.g. the shared bun_zipper_res2): a Moebius strip gets a
     finite tangent comb that holds each guide's lean and strength."""
-    from furpipe.clean import clean
-    from furpipe.meshdata import MeshData
+    from furpipe.convert.clean import clean
+    from furpipe.mesh.data import MeshData
     p, f = moebius()
     m, rep = clean(MeshData(p, f, None, None, name="strip", up_axis="Z"))
     assert not rep.orientable
@@ -284,7 +284,7 @@ def test_convert_writes_comb_and_length_scale_and_they_validate(tmp_path):
 
     from furpipe.validate.run import validate_asset
     p, f, st = grid(12)
-    from furpipe.meshdata import MeshData
+    from furpipe.mesh.data import MeshData
     write_obj(MeshData(p, f, st, f, name="plane", up_axis="Z"), tmp_path / "plane.obj")
     img = np.ones((16, 16, 1), np.float32)
     img[:, :8] = 0.0                      # left half of the picture: bald
@@ -309,7 +309,7 @@ def test_convert_writes_comb_and_length_scale_and_they_validate(tmp_path):
 def test_length_scale_zero_draws_no_fur_and_no_fins(tmp_path, ctx):
     import OpenImageIO as oiio
 
-    from furpipe.meshdata import MeshData
+    from furpipe.mesh.data import MeshData
     from furpipe.preview.camera import Camera
     from furpipe.preview.gl import RenderOptions
     from furpipe.preview.render import Renderer
@@ -342,7 +342,7 @@ def test_comb_overlay_draws_the_lean_and_rings_the_singular_points(tmp_path, ctx
     renderer's framebuffer stayed bound and made the next one's GL_INVALID_OPERATION)."""
     import OpenImageIO as oiio
 
-    from furpipe.meshdata import MeshData
+    from furpipe.mesh.data import MeshData
     from furpipe.preview.camera import Camera
     from furpipe.preview.render import Renderer
     p, f, st = grid(24)
@@ -449,8 +449,8 @@ def test_convert_reports_where_the_guided_comb_whorls(tmp_path):
 def test_flow_map_comb_follows_st():
     """A flow map over st: R along increasing s, G along t, 0.5 for none, the vector's length a
     share of the strength; mirrored st flips the lean with it (it is painted over st)."""
-    from furpipe.groom import comb_from_map
-    from furpipe.meshdata import MeshData
+    from furpipe.convert.groom import comb_from_map
+    from furpipe.mesh.data import MeshData
     p, f, st = grid(6)
     n = vertex_normals(p, f)
     flow = np.full((8, 8, 3), 0.5, np.float32)

@@ -44,7 +44,7 @@ def test_fifty_million_face_mesh_is_refused_quickly(tmp_path):
 
 
 def test_obj_face_count_is_streamed(tmp_path):
-    from furpipe.shapes import torus, write_obj
+    from furpipe.fixtures.shapes import torus, write_obj
     write_obj(torus(40, 20), tmp_path / "t.obj")                  # 1600 faces
     r, _, _ = run("inspect", tmp_path / "t.obj", env={"FURPIPE_MAX_FACES": "1000"})
     assert r.returncode == 2 and "1,600" in r.stderr and "limit of 1,000" in r.stderr
@@ -76,7 +76,7 @@ def test_zip_bomb_usdz_is_refused(tmp_path):
 
 
 def test_memory_estimate_refuses_before_work(tmp_path):
-    from furpipe.shapes import torus, write_obj
+    from furpipe.fixtures.shapes import torus, write_obj
     write_obj(torus(16, 8), tmp_path / "t.obj")
     r, _, _ = run("convert", tmp_path / "t.obj", "-o", tmp_path / "out", "--set", "resolution=8192",
                   "--set", "shells=256", env={"FURPIPE_MAX_MEMORY_BYTES": str(4 << 30)})
@@ -84,7 +84,7 @@ def test_memory_estimate_refuses_before_work(tmp_path):
 
 
 def test_output_link_is_not_followed(tmp_path):
-    from furpipe.shapes import torus, write_obj
+    from furpipe.fixtures.shapes import torus, write_obj
     write_obj(torus(16, 8), tmp_path / "t.obj")
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
@@ -98,8 +98,8 @@ def test_output_link_is_not_followed(tmp_path):
 
 
 def test_asset_names_cannot_escape_the_output(tmp_path):
-    from furpipe.convert import ConvertOptions, convert
-    from furpipe.shapes import torus, write_obj
+    from furpipe.convert.run import ConvertOptions, convert
+    from furpipe.fixtures.shapes import torus, write_obj
     write_obj(torus(16, 8), tmp_path / "t.obj")
     rep = convert(tmp_path / "t.obj", tmp_path / "out", ConvertOptions(name="../../evil", overrides={"resolution": 32, "shells": 2}))
     assert rep.asset.parent == tmp_path / "out" and ".." not in rep.asset.name

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from conftest import requires_gl, uv_sphere
 
-from furpipe.convert import ConvertOptions, convert
+from furpipe.convert.run import ConvertOptions, convert
 from furpipe.preview.geometry import silhouette_fins
-from furpipe.shapes import torus, write_obj
+from furpipe.fixtures.shapes import torus, write_obj
 
 SMALL = {"hairs": 600, "resolution": 64, "shells": 32, "fin_width": 64, "fin_height": 16}
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from conftest import breathing_torus, requires_gl, shared
 
-from furpipe.convert import ConvertOptions, convert
+from furpipe.convert.run import ConvertOptions, convert
 from furpipe.motion import MotionParams, fur_offset
-from furpipe.shapes import torus, write_obj
+from furpipe.fixtures.shapes import torus, write_obj
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = {"hairs": 2000, "resolution": 32, "shells": 6, "fin_width": 32, "fin_height": 8}
@@ -174,7 +174,7 @@ def test_gravity_bends_fur_but_never_past_its_length_in_a_render(ctx, tmp_path):
     from furpipe.preview.camera import Camera
     from furpipe.preview.render import Renderer
     from conftest import grid
-    from furpipe.meshdata import MeshData
+    from furpipe.mesh.data import MeshData
     p, f, st = grid(16)
     write_obj(MeshData(p, f, st, f, name="plane", up_axis="Z"), tmp_path / "plane.obj")
     rep = convert(tmp_path / "plane.obj", tmp_path, ConvertOptions(overrides=dict(SMALL, hairs=3000), up_axis="Z",

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from conftest import grid, requires_gl
 
-from furpipe.convert import ConvertOptions, convert
-from furpipe.meshdata import MeshData
-from furpipe.shapes import torus, write_obj
+from furpipe.convert.run import ConvertOptions, convert
+from furpipe.mesh.data import MeshData
+from furpipe.fixtures.shapes import torus, write_obj
 
 ROOT = Path(__file__).resolve().parents[1]
 REF = ROOT / "tests" / "ref"

@@ -7,9 +7,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from furpipe.fins import build_fins
+from furpipe.convert.fins import build_fins
 from furpipe.motion import MotionParams, fur_offset
-from furpipe.normals import vertex_normals
+from furpipe.mesh.normals import vertex_normals
 
 finite = st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False, width=64)
 

@@ -73,7 +73,7 @@ def test_light_dark_and_phone(browser, validate_page):
 def test_batch_page_table_sorts_and_links(browser, tmp_path):
     src = tmp_path / "in"
     src.mkdir()
-    from furpipe.shapes import torus, write_obj
+    from furpipe.fixtures.shapes import torus, write_obj
     for i, n in enumerate((8, 20, 12)):
         write_obj(torus(2 * n, n), src / f"ring{i}.obj")
     (src / "broken.obj").write_text("v 0 0 0\nf 1 2 3\n")

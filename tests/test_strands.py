@@ -6,8 +6,8 @@ from conftest import grid, requires_gl
 
 from furpipe.furtex import HairParams
 from furpipe.furtex.hairs import generate
-from furpipe.normals import vertex_normals
-from furpipe.preview.strands import grow, locate
+from furpipe.mesh.normals import vertex_normals
+from furpipe.bench.strands import grow, locate
 
 
 def test_locate_finds_the_holding_triangle():
@@ -37,10 +37,10 @@ def test_strands_land_on_the_surface_and_end_at_fur_length():
 
 @requires_gl
 def test_strand_reference_renders(ctx, tmp_path):
-    from furpipe.convert import ConvertOptions, convert
+    from furpipe.convert.run import ConvertOptions, convert
     from furpipe.preview.render import Renderer
-    from furpipe.preview.strands import StrandRenderer
-    from furpipe.shapes import torus, write_obj
+    from furpipe.bench.strands import StrandRenderer
+    from furpipe.fixtures.shapes import torus, write_obj
     write_obj(torus(24, 12), tmp_path / "t.obj")
     rep = convert(tmp_path / "t.obj", tmp_path, ConvertOptions(overrides={"hairs": 300, "resolution": 32, "shells": 8},
                                                               tile_size=0.4, fur_color=(0.7, 0.5, 0.3)))

@@ -19,7 +19,7 @@ def main(argv=None) -> None:
     from distributed import LocalCluster
 
     from furpipe.batch import run_batch, summary, tasks_from
-    from furpipe.shapes import torus_with_faces, write_obj
+    from furpipe.fixtures.shapes import torus_with_faces, write_obj
 
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--assets", type=int, default=8)

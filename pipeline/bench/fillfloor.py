@@ -124,7 +124,7 @@ def table(rows) -> list[str]:
 
 
 def default_assets(tmp: Path) -> dict:
-    from ..convert import ConvertOptions, bundled_sample, convert
+    from ..convert.run import ConvertOptions, bundled_sample, convert
     out = {"spot": convert(bundled_sample(), tmp, ConvertOptions(name="spot")).asset}
     bunny = Path(__file__).resolve().parents[2].parent / "shared" / "meshes" / "bunny.obj"
     if bunny.is_file():

@@ -5,7 +5,7 @@ trade of time against seams, the shared meshes' st against their fur coordinates
     python -m furpipe.bench.furcoords [--quick] [--convert] [--shared DIR]
 
 Every timed case runs in a process of its own, so its peak memory (VmHWM) is its own. Organic
-test shapes are `furpipe.shapes.blob` (an icosphere with seeded bumps: no one chart holds it).
+test shapes are `furpipe.fixtures.shapes.blob` (an icosphere with seeded bumps: no one chart holds it).
 """
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "meshes"
 
 
 def _quality(points, faces, st, idx) -> dict:
-    from ..furcoords import coordinate_quality, seams
+    from ..convert.furcoords import coordinate_quality, seams
     q = coordinate_quality(points, faces, st, idx).as_dict()
     n, length = seams(points, faces, idx)
     diag = float(np.linalg.norm(np.ptp(points, axis=0)))
@@ -37,10 +37,10 @@ def _quality(points, faces, st, idx) -> dict:
 
 
 def _mesh(spec: str):
-    from ..shapes import blob
+    from ..fixtures.shapes import blob
     if spec.startswith("blob:"):
         return blob(int(spec.split(":")[1]))
-    from ..clean import clean
+    from ..convert.clean import clean
     from ..ingest import load
     m, _ = clean(load(spec)[0])
     return m
@@ -52,12 +52,12 @@ def case(spec: str, method: str, chart_faces: int | None = None) -> dict:
     m = _mesh(spec)
     t0 = time.perf_counter()
     if method == "fur":
-        from ..furcoords import fur_coordinates
+        from ..convert.furcoords import fur_coordinates
         p = FurCoordParams() if chart_faces is None else FurCoordParams(chart_faces=chart_faces)
         fc = fur_coordinates(m.points, m.faces, p)
         st, idx, charts = fc.st, fc.st_indices, fc.charts
     else:
-        from ..parameterize import st_quality, unwrap_xatlas
+        from ..convert.parameterize import st_quality, unwrap_xatlas
         out = unwrap_xatlas(m)
         st, idx = out.st, out.st_indices
         charts = st_quality(out)[0].charts
@@ -68,7 +68,7 @@ def case(spec: str, method: str, chart_faces: int | None = None) -> dict:
 
 def convert_case(path: str, xatlas: bool) -> dict:
     """A whole convert (tiny fur tile: the geometry is what is measured) in this process."""
-    from ..convert import ConvertOptions, convert
+    from ..convert.run import ConvertOptions, convert
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         rep = convert(path, tmp, ConvertOptions(overrides={"hairs": 500, "resolution": 32, "shells": 4},
@@ -121,8 +121,8 @@ def chart_sweep(level: int = 7, sizes=CHART_SWEEP) -> list[dict]:
 
 def shared_meshes(folder: Path = SHARED) -> list[dict]:
     """The input st's density against the fur coordinates', on every shared mesh."""
-    from ..clean import clean
-    from ..furcoords import coordinate_quality, fur_coordinates
+    from ..convert.clean import clean
+    from ..convert.furcoords import coordinate_quality, fur_coordinates
     from ..ingest import load
     rows = []
     for p in sorted(folder.glob("*")) if folder.is_dir() else []:
@@ -137,8 +137,8 @@ def shared_meshes(folder: Path = SHARED) -> list[dict]:
 
 def converts(folder: Path = SHARED) -> list[dict]:
     """Whole converts at scale, each against the comparison the fur-coordinates issue names."""
-    from ..furcoords import fur_coordinates
-    from ..shapes import blob, torus_with_faces, write_obj
+    from ..convert.furcoords import fur_coordinates
+    from ..fixtures.shapes import blob, torus_with_faces, write_obj
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         skull = folder / "skull.obj"
@@ -148,7 +148,7 @@ def converts(folder: Path = SHARED) -> list[dict]:
             rows.append({"what": "skull (100k, no UVs): convert / xatlas alone on skull", "a": a["s"], "b": x["s"],
                          "peak_mb": a["peak_mb"], "target": "<= 1/3"})
             m = _mesh(str(skull))
-            from ..topology import unique_edges
+            from ..mesh.topology import unique_edges
             e, inv = unique_edges(m.faces, m.n_points)        # midpoint subdivision once: 400k faces
             n = m.n_points
             p = np.concatenate([m.points, 0.5 * (m.points[e[:, 0]] + m.points[e[:, 1]])])

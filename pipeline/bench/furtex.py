@@ -29,7 +29,8 @@ def fill_comparison(res: int, layers: int, runs: int) -> list[dict]:
     curly slanted hairs, res^2 x layers): each a dict of name, radius (None for push-pull),
     s (median seconds) and err (mip_direction_error per level of the filled layers' mips)."""
     from furpipe.furtex import SHELL_CHANNELS, HairParams
-    from furpipe.furtex.fill import DEFAULT_FILL_RADIUS, fill_holes, fill_pushpull, mip_chain, mip_direction_error
+    from furpipe.bench.fill import fill_pushpull, mip_direction_error
+    from furpipe.furtex.fill import DEFAULT_FILL_RADIUS, fill_holes, mip_chain
     from furpipe.furtex.hairs import generate
     from furpipe.furtex.raster import shell_layers
     p = HairParams(hairs=20000, resolution=res, shells=layers, root_radius=0.0015, slant=20.0,

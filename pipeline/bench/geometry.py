@@ -23,7 +23,7 @@ STAGES = ("ingest", "clean", "normals", "parameterize", "fur coordinates", "fins
 
 
 def _case(path: str, repeat: int) -> dict:
-    from furpipe.geometry import build_geometry
+    from furpipe.convert.stages import build_geometry
     from furpipe.ingest import load
 
     runs = []
@@ -58,8 +58,8 @@ def _peak_rss_mb() -> float:
 def _fins_vs_trimesh(n_faces: int, repeat: int, shuffle: bool) -> dict:
     import trimesh
 
-    from furpipe.fins import build_fins
-    from furpipe.shapes import torus_with_faces
+    from furpipe.convert.fins import build_fins
+    from furpipe.fixtures.shapes import torus_with_faces
     m = torus_with_faces(n_faces)
     f, si = m.faces, m.st_indices
     if shuffle:   # no spatial coherence at all: the worst case for every sort and gather
@@ -95,7 +95,7 @@ def main(argv=None) -> None:
     if a.fins:
         print(json.dumps(_fins_vs_trimesh(abs(a.fins), a.repeat, a.fins < 0)))
         return
-    from furpipe.shapes import torus_with_faces, write_obj
+    from furpipe.fixtures.shapes import torus_with_faces, write_obj
     tmp = Path(tempfile.mkdtemp(prefix="furpipe-bench-"))
     cases = []
     sh = Path(a.shared)

@@ -3,7 +3,7 @@
 
     python -m furpipe.bench.groom [--size N] [--hairs N] [--seeds N] [--field]
 
-The strand reference grows the asset's own hairs with the same comb (furpipe.preview.strands),
+The strand reference grows the asset's own hairs with the same comb (furpipe.bench.strands),
 so the error it measures is the shells' and fins' error at drawing bent fur; the issue's bound:
 combed within +10% of the uncombed error. Each case is measured on several fur tiles (the tile's
 seed): one tile's hairs move its ratio by a few points, so the table gives the mean and range.
@@ -33,9 +33,9 @@ CASES = (("uncombed", {}), ("combed: down and back, 0.6 rad", {"comb": (0.0, -1.
 def measure(size: int = 256, hairs: int = 1500, views=(150.0, 60.0, 270.0), supersample: int = 8,
             seeds=(1, 2, 3, 4)) -> list[dict]:
     """One row per case: per-seed errors (means over the views) against the strands."""
-    from ..convert import ConvertOptions, bundled_sample, convert
+    from ..convert.run import ConvertOptions, bundled_sample, convert
     from ..preview.render import Renderer, display_transform, headless_context
-    from ..preview.strands import StrandRenderer
+    from .strands import StrandRenderer
     rows = []
     ctx = headless_context()
     with tempfile.TemporaryDirectory() as tmp:
@@ -85,7 +85,7 @@ def table(rows: list[dict]) -> list[str]:
 
 def guide_sets(points: np.ndarray, faces: np.ndarray, seeds=range(1, 6)) -> list[list]:
     """Per seed, three guides at random used points, heading in random directions."""
-    from ..groom import Guide
+    from ..convert.groom import Guide
     used = np.unique(faces)
     out = []
     for seed in seeds:
@@ -102,10 +102,10 @@ def measure_field(folder: Path = SHARED, rounds=FIELD_ROUNDS) -> list[dict]:
     the bound holds; 3+), and the time comb_from_guides takes."""
     import time
 
-    from ..clean import clean
-    from ..groom import comb_from_guides, edge_turns, read_guides, singular_faces, singular_rings
+    from ..convert.clean import clean
+    from ..convert.groom import comb_from_guides, edge_turns, read_guides, singular_faces, singular_rings
     from ..ingest import load
-    from ..normals import vertex_normals
+    from ..mesh.normals import vertex_normals
     from ..params import TOL
     rows = {r: {"rounds": r, "sets": 0, "singular": 0, "rings": np.zeros(3, np.int64), "seconds": 0.0} for r in rounds}
     for name in FIELD_MESHES:

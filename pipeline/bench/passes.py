@@ -53,7 +53,7 @@ def draw(r, camera, size, fins_first: bool, shell_depth: bool, fins: bool) -> No
 
 def measure(size: int = 320, runs: int = 5) -> list[dict]:
     from ..preview.render import BACKGROUND, Renderer, display_transform, headless_context, over_background, read_rgba
-    from ..preview.strands import StrandRenderer
+    from .strands import StrandRenderer
     from .metrics import dssim, median_time, rmse_linear
     from .report import HAIRS, SUPERSAMPLE, _asset
     ctx = headless_context()

@@ -28,7 +28,7 @@ def _median_frame(r, cam, size, opts, frames, per_frame=None):
 
 
 def main(argv=None) -> None:
-    from furpipe.convert import ConvertOptions, bundled_sample, convert
+    from furpipe.convert.run import ConvertOptions, bundled_sample, convert
     from furpipe.preview.gl import RenderOptions
     from furpipe.preview.render import Renderer
 

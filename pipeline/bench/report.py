@@ -109,7 +109,7 @@ def _table(header: list[str], rows: list[list]) -> list[str]:
 
 
 def _asset(tmp: Path, name: str, res: int, shells: int, hairs: int = HAIRS):
-    from ..convert import ConvertOptions, bundled_sample, convert
+    from ..convert.run import ConvertOptions, bundled_sample, convert
     rep = convert(bundled_sample(), tmp, ConvertOptions(name=name, preset="long", overrides={
         "resolution": res, "shells": shells, "hairs": hairs}))
     return rep.asset
@@ -124,7 +124,7 @@ def strand_runs(plan: Plan) -> int:
 def render_section(ctx, tmp: Path, plan: Plan, out: Path, plt) -> dict:
     from ..preview.gl import RenderOptions
     from ..preview.render import Renderer, display_transform, write_png
-    from ..preview.strands import StrandRenderer
+    from .strands import StrandRenderer
     from .metrics import dssim, rmse_linear
 
     size = plan.size
@@ -306,7 +306,7 @@ def synthesis_section(plan: Plan, out: Path, plt) -> dict:
 
 
 def geometry_section(plan: Plan, out: Path, plt, repeat: int) -> dict:
-    from ..shapes import torus_with_faces, write_obj
+    from ..fixtures.shapes import torus_with_faces, write_obj
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for n in plan.geo_faces:
@@ -351,11 +351,11 @@ def furcoords_section(plan: Plan, out: Path, plt) -> dict:
 def xatlas_section(plan: Plan, out: Path, plt) -> dict:
     import xatlas
 
-    from ..clean import clean
-    from ..convert import bundled_sample
+    from ..convert.clean import clean
+    from ..convert.run import bundled_sample
     from ..ingest import load
-    from ..parameterize import st_quality
-    from ..topology import bbox_diagonal
+    from ..convert.parameterize import st_quality
+    from ..mesh.topology import bbox_diagonal
     m, _ = clean(load(str(bundled_sample()))[0])
     c = (m.points.max(axis=0) + m.points.min(axis=0)) * 0.5
     pos = ((m.points - c) / bbox_diagonal(m.points)).astype(np.float32)
@@ -424,7 +424,7 @@ def write_report(folder: Path, out: Path, quick: bool, plan: Plan, elapsed: floa
         "no GPU: OpenGL is Mesa's llvmpipe, where a shell costs per triangle more than per pixel, so the "
         "ratios here are not a GPU's.", "",
         "## How error is measured", "",
-        f"The reference is `furpipe.preview.strands`: the asset's own hairs (regenerated from the hair parameters its "
+        f"The reference is `furpipe.bench.strands`: the asset's own hairs (regenerated from the hair parameters its "
         f"root layer records) grown on the surface through fur:tiling and st, following each triangle's st gradients "
         f"and the smooth normal up to fur:length, drawn as camera-facing ribbons with the same Heidrich-Seidel lighting, "
         f"albedo at the root and density test, {SUPERSAMPLE}x{SUPERSAMPLE} samples per pixel. Ribbons thinner than "
@@ -505,7 +505,7 @@ def write_report(folder: Path, out: Path, quick: bool, plan: Plan, elapsed: floa
                       _f(x["util"], 2)] for x in xs["rows"]])
     lines += ["", "![xatlas time against distortion](xatlas.png)", "",
               "## Fur coordinates: time and evenness against whole-mesh xatlas", "",
-              "The fur's own coordinates (primvars:fur:st, `furpipe.furcoords`): charts grown over the face graph and "
+              "The fur's own coordinates (primvars:fur:st, `furpipe.convert.furcoords`): charts grown over the face graph and "
               "flattened by LSCM in bounded sparse solves, scaled to stage units, never packed. Density is coordinate "
               "area over surface area; 'off 2x' is the share of the surface whose density is off the area-weighted mean "
               "by more than 2x. `python -m furpipe.bench.furcoords --convert` adds the chart-size sweep and whole "

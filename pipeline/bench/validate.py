@@ -13,8 +13,8 @@ import numpy as np
 
 
 def main(argv=None) -> None:
-    from furpipe.convert import ConvertOptions, convert
-    from furpipe.shapes import torus_with_faces, write_obj
+    from furpipe.convert.run import ConvertOptions, convert
+    from furpipe.fixtures.shapes import torus_with_faces, write_obj
     from furpipe.validate.run import validate_asset
 
     ap = argparse.ArgumentParser(description=__doc__)

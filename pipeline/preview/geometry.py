@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import TOL
-from ..topology import st_gradients
+from ..mesh.topology import st_gradients
 
 
 def gpu_vertices(faces: np.ndarray, *index_sets: np.ndarray):

@@ -10,7 +10,7 @@ import numpy as np
 
 from .. import furapi as fa
 from ..motion import MAX_BEND
-from ..normals import vertex_normals
+from ..mesh.normals import vertex_normals
 from .geometry import fin_quads, gpu_vertices, st_jacobian, tangent_frames
 from .scene import DirtyBits
 

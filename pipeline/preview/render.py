@@ -87,7 +87,7 @@ class Renderer(SceneView):
         of the field's singular points (groom.singular_faces: where the groom whorls or parts),
         hidden where the skin is in front (the bald skin's depth); rgb None: over that bald skin
         itself. Returns a new image."""
-        from ..groom import singular_faces
+        from ..convert.groom import singular_faces
         from .gl import RenderOptions
         self.draw(camera, size, RenderOptions(fur=False))
         w, h = size

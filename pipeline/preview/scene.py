@@ -131,7 +131,7 @@ class UsdSceneDelegate:
         no primvars:fur:st, as v1 assets); has_fur_st."""
         from pxr import UsdGeom
 
-        from ..topology import triangulate_polygons
+        from ..mesh.topology import triangulate_polygons
         mesh = UsdGeom.Mesh(self._prim(path))
         counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get(), np.int64)
         idx = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(), np.int64)

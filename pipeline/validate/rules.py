@@ -63,7 +63,7 @@ def _mesh_arrays(prim):
 
 
 def _triangles(counts, idx):
-    from ..topology import triangulate_polygons
+    from ..mesh.topology import triangulate_polygons
     if counts is None or idx is None or counts.sum() != idx.size:
         return None
     corners, _ = triangulate_polygons(counts, idx)
@@ -237,7 +237,7 @@ def fin_edges_valid(prim):
 @rule("FinFacesConsistent")
 def fin_faces_consistent(prim):
     """finFaces name the faces on each side of each fin's edge (-1 only on boundaries)."""
-    from ..topology import edge_keys, unique_edges
+    from ..mesh.topology import edge_keys, unique_edges
     e, f, _, _ = _fins(prim)
     pts, counts, idx = _mesh_arrays(prim)
     tris = _triangles(counts, idx)
@@ -373,7 +373,7 @@ def fur_density(prim):
     """Hair density is even: the fur's coordinates (fur:st, else st) spread it within bounds."""
     from pxr import UsdGeom
 
-    from ..furcoords import coordinate_quality
+    from ..convert.furcoords import coordinate_quality
     if prim.GetTypeName() != "Mesh":
         return []
     name = fa.FUR_ST if _has_primvar(prim, fa.FUR_ST) else fa.ST
@@ -383,7 +383,7 @@ def fur_density(prim):
     tris = _triangles(counts, idx)
     if pts is None or tris is None or len(tris) == 0 or not np.isfinite(pts).all() or tris.max() >= len(pts):
         return []
-    from ..topology import triangulate_polygons
+    from ..mesh.topology import triangulate_polygons
     pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
     v = _np(pv.Get())
     ind = _np(pv.GetIndices(), np.int64) if pv.IsIndexed() else np.arange(len(v))
@@ -421,7 +421,7 @@ def _per_point(prim, name: str, width: int):
 def comb_valid(prim):
     """primvars:fur:comb, where present: a finite vector per point, in its tangent plane, the lean within the bend limit."""
     from ..motion import MAX_BEND
-    from ..normals import vertex_normals
+    from ..mesh.normals import vertex_normals
     site, c, problem = _per_point(prim, fa.COMB, 3)
     if c is None or problem:
         return [(problem, site)] if problem else []
@@ -460,7 +460,7 @@ def length_scale_valid(prim):
 @rule("ExtrusionNormals", severity="warning")
 def extrusion_normals(prim):
     """Every point used by a face has a non-zero angle-weighted extrusion normal."""
-    from ..normals import vertex_normals
+    from ..mesh.normals import vertex_normals
     pts, counts, idx = _mesh_arrays(prim)
     tris = _triangles(counts, idx)
     if pts is None or tris is None or len(tris) == 0 or not np.isfinite(pts).all() or tris.max() >= len(pts):

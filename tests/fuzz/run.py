@@ -25,17 +25,17 @@ def main() -> None:
     import atheris
     with atheris.instrument_imports():
         # every module the targets reach, so coverage guides the search through furpipe's code
-        import furpipe.clean  # noqa: F401
-        import furpipe.fins  # noqa: F401
+        import furpipe.convert.clean  # noqa: F401
+        import furpipe.convert.fins  # noqa: F401
         import furpipe.furtex.io  # noqa: F401
-        import furpipe.geometry  # noqa: F401
-        import furpipe.gltf  # noqa: F401
+        import furpipe.convert.stages  # noqa: F401
+        import furpipe.ingest.gltf  # noqa: F401
         import furpipe.ingest  # noqa: F401
         import furpipe.limits  # noqa: F401
-        import furpipe.normals  # noqa: F401
-        import furpipe.objreader  # noqa: F401
-        import furpipe.parameterize  # noqa: F401
-        import furpipe.usdread  # noqa: F401
+        import furpipe.mesh.normals  # noqa: F401
+        import furpipe.ingest.obj  # noqa: F401
+        import furpipe.convert.parameterize  # noqa: F401
+        import furpipe.ingest.usd  # noqa: F401
         import furpipe.validate.rules  # noqa: F401
         import furpipe.validate.run  # noqa: F401
         import targets

@@ -24,7 +24,7 @@ def _file(data: bytes, ext: str) -> Path:
 
 def _ingest(ext):
     def target(data: bytes) -> None:
-        from furpipe.geometry import build_geometry
+        from furpipe.convert.stages import build_geometry
         from furpipe.ingest import load
         try:
             for m in load(_file(data, ext)):

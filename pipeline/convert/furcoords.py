@@ -15,8 +15,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .params import TOL, FurCoordParams
-from .topology import directed_edges, edge_keys, face_areas_doubled, normal_frames
+from ..params import TOL, FurCoordParams
+from ..mesh.topology import directed_edges, edge_keys, face_areas_doubled, normal_frames
 
 
 @dataclass(frozen=True)

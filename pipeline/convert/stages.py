@@ -8,14 +8,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .clean import CleanReport, clean
-from .errors import InputError
+from ..errors import InputError
 from .fins import FinData, build_fins
 from .furcoords import FurCoords, coordinate_quality, fur_coordinates
-from .meshdata import MeshData
-from .normals import vertex_normals
-from .params import TOL, FurCoordParams, GeometryParams
+from ..mesh.data import MeshData
+from ..mesh.normals import vertex_normals
+from ..params import TOL, FurCoordParams, GeometryParams
 from .parameterize import UVReport, parameterize, st_tiling
-from .topology import bbox_diagonal
+from ..mesh.topology import bbox_diagonal
 
 
 @dataclass

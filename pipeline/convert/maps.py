@@ -5,12 +5,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 
 def read_map(path: str | Path, what: str) -> np.ndarray:
     """(H, W, C) float32 picture order (row 0 = top): an image OIIO reads, every pixel finite."""
-    from .colour import _read
+    from ..colour import _read
     img, _ = _read(Path(path))
     if not np.isfinite(img).all():
         raise InputError(path, f"the {what} has NaN or Inf pixels")

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .topology import directed_edges, edge_keys
+from ..mesh.topology import directed_edges, edge_keys
 
 
 @dataclass(frozen=True)

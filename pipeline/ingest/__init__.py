@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
-from .meshdata import MeshData
+from ..errors import InputError
+from ..mesh.data import MeshData
 
 MESH_EXTS = {".obj", ".ply", ".stl", ".off", ".gltf", ".glb"}
 USD_EXTS = {".usd", ".usda", ".usdc", ".usdz"}
@@ -42,7 +42,7 @@ def load(path: str | Path, prims: str | None = None) -> list[MeshData]:
     if p.is_symlink() and not p.resolve().is_file():
         raise InputError(p, "is a link to something that is not a file")
     ext = p.suffix.lower()
-    from .limits import check_mesh_file, check_usdz
+    from ..limits import check_mesh_file, check_usdz
     if ext in MESH_EXTS:
         check_mesh_file(p)
     if ext == ".usdz":
@@ -54,14 +54,14 @@ def load(path: str | Path, prims: str | None = None) -> list[MeshData]:
     elif ext in (".ply", ".stl", ".off"):
         meshes = [_from_meshlab(p)]
     elif ext in USD_EXTS:
-        from .usdread import read_usd_meshes
+        from .usd import read_usd_meshes
         meshes = read_usd_meshes(p, prims)
     else:
         raise InputError(p, f"unknown file type '{ext or p.name}' (expected one of "
                             f"{', '.join(sorted(MESH_EXTS | USD_EXTS))})")
     if not meshes:
         raise InputError(p, "contains no triangle mesh")
-    from .limits import Limits
+    from ..limits import Limits
     lim = Limits.from_env()
     for m in meshes:   # USD and formats without a header count are checked here, once read
         if m.n_faces > lim.max_faces or m.n_points > lim.max_points:
@@ -96,7 +96,7 @@ def _pair_texture(p: Path) -> str | None:
 
 
 def _from_obj(p: Path) -> MeshData:
-    from .objreader import read_mtl_albedo, read_obj
+    from .obj import read_mtl_albedo, read_obj
     d = read_obj(p)
     albedo = None
     for lib in d["mtllib"]:

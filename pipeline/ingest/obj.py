@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
-from .topology import triangulate_polygons
+from ..errors import InputError
+from ..mesh.topology import triangulate_polygons
 
 _SP, _NL, _SLASH = 32, 10, ord("/")
 

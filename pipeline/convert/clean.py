@@ -25,9 +25,9 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
 
-from .meshdata import MeshData
-from .params import TOL
-from .topology import bbox_diagonal, face_areas_doubled, face_components, unique_edges, weld_st
+from ..mesh.data import MeshData
+from ..params import TOL
+from ..mesh.topology import bbox_diagonal, face_areas_doubled, face_components, unique_edges, weld_st
 
 __all__ = ["CleanReport", "clean", "degenerate_faces", "orientation_conflicts", "face_components",
            "orient_coherently", "orient_outward", "split_nonmanifold_edges", "vertex_fans"]

@@ -60,7 +60,7 @@ def st_gradients(points: np.ndarray, faces: np.ndarray, st_tri: np.ndarray):
     st_tri : (m, 3, 2) the corners' st. A triangle whose st area is under TOL.uv_zero_area has
     no gradient: both are 0 there (callers take their own fallback), never a division by ~0.
     """
-    from .params import TOL
+    from ..params import TOL
     p = points[faces]
     e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
     d1, d2 = st_tri[:, 1] - st_tri[:, 0], st_tri[:, 2] - st_tri[:, 0]

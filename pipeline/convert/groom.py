@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
-from .motion import MAX_BEND
-from .params import TOL
+from ..errors import InputError
+from ..motion import MAX_BEND
+from ..params import TOL
 
 
 def _tangential(v: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -49,7 +49,7 @@ def comb_from_direction(normals: np.ndarray, direction, strength: float) -> np.n
 def point_st_frames(mesh, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(T, B) (n, 3) each: per point, the world directions of increasing albedo s and t, in its
     tangent plane (area-weighted over its faces; mirrored islands keep their own sense)."""
-    from .topology import st_gradients
+    from ..mesh.topology import st_gradients
     ds, dt = st_gradients(mesh.points, mesh.faces, mesh.st[mesh.st_indices])
     n = mesh.n_points
     T = np.zeros((n, 3))
@@ -112,7 +112,7 @@ def read_guides(path: str | Path) -> list[Guide]:
 def _guides_from_usd(path: Path) -> list[Guide]:
     from pxr import Usd, UsdGeom
 
-    from .asset import open_stage
+    from ..asset import open_stage
     stage = open_stage(path)
     out = []
     for prim in Usd.PrimRange(stage.GetPseudoRoot()):
@@ -202,7 +202,7 @@ def connection_laplacian(points: np.ndarray, faces: np.ndarray, normals: np.ndar
     solver refuses non-orientable meshes such as bun_zipper_res2)."""
     import potpourri3d as pp3d
 
-    from .topology import face_areas_doubled, normal_frames, unique_edges
+    from ..mesh.topology import face_areas_doubled, normal_frames, unique_edges
     n = len(points)
     T, B = normal_frames(normals)
     e, _ = unique_edges(faces, n)
@@ -283,7 +283,7 @@ def _spread_turn(con: Connection, faces: np.ndarray, normals: np.ndarray, z: np.
     from scipy.sparse import identity
     from scipy.sparse.linalg import LinearOperator, cg, splu
 
-    from .topology import unique_edges
+    from ..mesh.topology import unique_edges
     n = len(z)
     e, _ = unique_edges(faces, n)
     i, j = e[:, 0], e[:, 1]
@@ -389,7 +389,7 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
 def _frame_coords(normals: np.ndarray, comb: np.ndarray):
     """(T, B, z): the points' tangent frames (topology.normal_frames) and the comb's complex
     coordinates in them, (n,) complex."""
-    from .topology import normal_frames
+    from ..mesh.topology import normal_frames
     T, B = normal_frames(normals)
     return T, B, np.einsum("ij,ij->i", comb, T) + 1j * np.einsum("ij,ij->i", comb, B)
 
@@ -426,7 +426,7 @@ def edge_turns(faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> tupl
     """(edges (e, 2) int64, degrees (e,)): how far the comb turns across each edge after the
     least rotation of the normals (the connection comb_index and the field solves use); 0 where
     either end has no lean."""
-    from .topology import unique_edges
+    from ..mesh.topology import unique_edges
     T, B, z = _frame_coords(normals, comb)
     e, _ = unique_edges(faces, len(comb))
     return e, np.degrees(np.abs(_turns(normals, T, B, z, e)))
@@ -445,7 +445,7 @@ def beyond_first_loop(faces: np.ndarray, n_points: int, sing: np.ndarray, e: np.
 def singular_rings(faces: np.ndarray, n_points: int, sing: np.ndarray, e: np.ndarray, depth: int) -> np.ndarray:
     """(k,) int64: the rings each edge of e (k, 2) lies out from the corners of the singular
     faces sing (0: it touches one), counted up to depth (depth + 1 beyond; topology.edge_hops)."""
-    from .topology import edge_hops
+    from ..mesh.topology import edge_hops
     corner = np.zeros(n_points, bool)
     corner[faces[sing].reshape(-1)] = True
     return edge_hops(e, n_points, corner, depth)
@@ -459,7 +459,7 @@ def comb_summary(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, com
     that lean nowhere (no guide reaches a part the guides are not on; a flat map can leave one
     bare). The first 100 singular points are listed (a noisy flow map can have thousands; the
     count is whole)."""
-    from .topology import face_components
+    from ..mesh.topology import face_components
     sing = singular_faces(faces, normals, comb)
     listed = sing[:100]
     index = comb_index(faces[listed], normals, comb)

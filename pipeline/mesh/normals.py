@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .params import TOL
+from ..params import TOL
 
 
 def _unit(v: np.ndarray, tiny: float = TOL.tiny) -> tuple[np.ndarray, np.ndarray]:

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
-from .meshdata import MeshData
-from .topology import triangulate_polygons
+from ..errors import InputError
+from ..mesh.data import MeshData
+from ..mesh.topology import triangulate_polygons
 
 
 def _albedo_of(prim) -> str | None:
@@ -76,7 +76,7 @@ def read_usd_meshes(path: Path, prims: str | None = None) -> list[MeshData]:
 
 def _read_usd_meshes(path: Path, prims: str | None = None) -> list[MeshData]:
     from pxr import Tf, Usd, UsdGeom
-    from .errors import safe_message
+    from ..errors import safe_message
     try:
         stage = Usd.Stage.Open(str(path))
     except Tf.ErrorException as e:

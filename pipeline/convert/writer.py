@@ -7,12 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import furapi as fa
-from .colour import Albedo, write_albedo
-from .furtex import FurTextures
-from .furtex.io import write_fins, write_shells
-from .geometry import GeometryResult
-from .topology import bbox_diagonal
+from .. import furapi as fa
+from ..colour import Albedo, write_albedo
+from ..furtex import FurTextures
+from ..furtex.io import write_fins, write_shells
+from .stages import GeometryResult
+from ..mesh.topology import bbox_diagonal
 
 FAR_ORIGIN = 100.0      # recentre a mesh whose centre is farther than this x its diagonal from the origin
 

@@ -1,16 +1,16 @@
 """The albedo's coordinates: keep the input st (the albedo was painted for it), or unwrap with
-xatlas when asked; report their quality. The fur's own coordinates are furpipe.furcoords'."""
+xatlas when asked; report their quality. The fur's own coordinates are furpipe.convert.furcoords'."""
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .errors import InputError
-from .meshdata import MeshData
-from .params import TOL
+from ..errors import InputError
+from ..mesh.data import MeshData
+from ..params import TOL
 from .furcoords import corner_angles
-from .topology import bbox_diagonal, face_areas_doubled
+from ..mesh.topology import bbox_diagonal, face_areas_doubled
 
 
 @dataclass(frozen=True)
@@ -44,7 +44,7 @@ def st_quality(mesh: MeshData, welded: bool = False) -> tuple[UVReport, bool, st
     """Measure the mesh's st. Returns (report with source 'input', valid?, reason).
     welded : the st is welded already (clean does it), so islands are counted as they are."""
     from .clean import face_components
-    from .topology import weld_st
+    from ..mesh.topology import weld_st
     # count islands on welded st: one st per face corner (as some exporters write) is no seam
     st, si = (mesh.st, mesh.st_indices) if welded else weld_st(mesh.points, mesh.faces, mesh.st, mesh.st_indices)[:2]
     m = mesh.n_faces

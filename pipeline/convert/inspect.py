@@ -7,9 +7,9 @@ from scipy.sparse.csgraph import connected_components
 
 from .clean import clean, degenerate_faces, face_components, orientation_conflicts
 from .fins import build_fins
-from .meshdata import MeshData
+from ..mesh.data import MeshData
 from .parameterize import st_quality
-from .topology import bbox_diagonal, unique_edges
+from ..mesh.topology import bbox_diagonal, unique_edges
 
 
 def inspect_mesh(mesh: MeshData) -> dict:
@@ -56,11 +56,11 @@ def inspect_mesh(mesh: MeshData) -> dict:
 
 
 def density_report(mesh: MeshData) -> dict:
-    """How evenly each coordinate set would spread the fur (furpipe.furcoords.CoordQuality):
+    """How evenly each coordinate set would spread the fur (furpipe.convert.furcoords.CoordQuality):
     the mesh's own st, and the fur coordinates convert would make (or 'st' where st is even)."""
     from .furcoords import coordinate_quality, fur_coordinates
-    from .geometry import even_enough
-    from .params import FurCoordParams
+    from .stages import even_enough
+    from ..params import FurCoordParams
     st = coordinate_quality(mesh.points, mesh.faces, mesh.st, mesh.st_indices) if mesh.has_st else None
     if st is not None and even_enough(st, FurCoordParams()):
         return {"st": st.as_dict(), "fur coordinates": {"source": "st", **st.as_dict()}}

@@ -73,9 +73,9 @@ def _texture_previews(asset_root: str) -> list[str]:
     """PNG previews of the asset's fur textures: shell layers + fin texture, albedo, density."""
     import numpy as np
 
-    from .furtex.io import contact_sheet
-    from .preview.render import write_png
-    from .asset import fur_prims, open_asset, read_fur_textures
+    from ..furtex.io import contact_sheet
+    from ..preview.render import write_png
+    from ..asset import fur_prims, open_asset, read_fur_textures
     out = []
     try:
         _, stage = open_asset(asset_root)
@@ -91,7 +91,7 @@ def _texture_previews(asset_root: str) -> list[str]:
         out.append(_img(sheet, "Fur tile: each row a shell layer (hair direction as colour, opacity, thinning); "
                                "the fin texture at the bottom", "shell layers and fin texture"))
         alb = tex["albedo"]
-        from .preview.render import display_transform
+        from ..preview.render import display_transform
         small = alb[:: max(1, alb.shape[0] // 256), :: max(1, alb.shape[1] // 256)]
         write_png(Path(tmp) / "albedo.png", display_transform(small))
         out.append(_img(Path(tmp) / "albedo.png", "Albedo texture (display colours)", "albedo"))
@@ -171,8 +171,8 @@ def write_viewers(page: Path, assets: dict) -> dict:
     Returns {name: {'viewer': href relative to the page} or {'viewer_note': why not}}."""
     import os
 
-    from .errors import InputError
-    from .preview.web import write_web_viewer
+    from ..errors import InputError
+    from ..preview.web import write_web_viewer
     links = {}
     for name, asset in assets.items():
         try:

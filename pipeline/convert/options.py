@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 
 @dataclass(frozen=True)
@@ -44,7 +44,7 @@ class ConvertOptions:
     animation: bool = True                  # carry skinned/deforming animation as time samples
     fur_coords: str = "auto"                # "auto": the fur's own charts unless st is even; "st": v1
     texture_root: str | None = None         # textures the input names must lie inside this folder
-    # grooming (furpipe.groom): one comb source at most, and a length map
+    # grooming (furpipe.convert.groom): one comb source at most, and a length map
     comb: tuple | None = None               # a world direction: hairs lean along its tangent part
     comb_map: str | None = None             # a tangent-space flow map over albedo st (RG)
     comb_guides: str | None = None          # guide strokes (JSON or USD BasisCurves)
@@ -59,9 +59,9 @@ class ConvertOptions:
 
     def check(self) -> "ConvertOptions":
         """Raise InputError for the first bad value, before any input is read; returns self."""
-        from .colour import config, resolve_space
-        from .furtex import preset
-        from .motion import check_motion_values
+        from ..colour import config, resolve_space
+        from ..furtex import preset
+        from ..motion import check_motion_values
         if self.density is not None:
             require_positive("--density", self.density, allow_zero=True)
         if self.specular_exponent is not None:
@@ -81,7 +81,7 @@ class ConvertOptions:
             raise InputError(None, "; ".join(bad))
         if self.fur_color is not None and not (len(self.fur_color) == 3 and np.isfinite(self.fur_color).all()):
             raise InputError(None, f"--fur-color needs three finite numbers, got {self.fur_color}")
-        from .motion import MAX_BEND
+        from ..motion import MAX_BEND
         sources = [f for f, v in (("--comb", self.comb), ("--comb-map", self.comb_map),
                                   ("--comb-guides", self.comb_guides)) if v is not None]
         if len(sources) > 1:

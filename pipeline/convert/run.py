@@ -8,18 +8,18 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .colour import load_albedo
-from .errors import InputError
+from .. import __version__
+from ..colour import load_albedo
+from ..errors import InputError
 from .fins import bald_fins
-from .fsutil import staged_dir
-from .furapi import FurParams
-from .furtex import preset, synthesize
-from .geometry import build_geometry, default_tile_size
-from .ingest import load, safe_name
+from ..fsutil import staged_dir
+from ..furapi import FurParams
+from ..furtex import preset, synthesize
+from .stages import build_geometry, default_tile_size
+from ..ingest import load, safe_name
 from .options import ConvertOptions
-from .params import GeometryParams
-from .usdwrite import AssetMesh, package_usdz, write_asset
+from ..params import GeometryParams
+from .writer import AssetMesh, package_usdz, write_asset
 
 __all__ = ["ConvertOptions", "ConvertReport", "convert", "bundled_sample"]
 
@@ -70,7 +70,7 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
         from .maps import require_st
         for m in meshes:
             require_st(m, opts.density_map, "density map")
-    from .limits import check_memory
+    from ..limits import check_memory
     check_memory(sum(m.n_faces for m in meshes), preset(opts.preset, dict(opts.overrides),
                                                         [Path(p) for p in opts.preset_files]))
     gp = GeometryParams(clean=opts.clean, tile_size=opts.tile_size, force_xatlas=opts.force_xatlas,

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..furtex.hairs import Hairs, centre_and_tangent, wrap_delta
-from ..topology import st_gradients
-from .gl import depth_writes
+from ..mesh.topology import st_gradients
+from ..preview.gl import depth_writes
 
 
 @dataclass(frozen=True)
@@ -108,7 +108,7 @@ def grow(points, faces, st, st_indices, normals, hairs: Hairs, tiling: float, fu
     (n,), per point, groom the strands as the shaders groom shells and fins: each rises on the
     arc of its root's comb (furpipe.motion.fur_offset) to fur_length x its root's length scale.
     """
-    from ..topology import face_components
+    from ..mesh.topology import face_components
     if fur_st is None:
         fur_st, fur_st_indices = st, st_indices
     ftri = fur_st[fur_st_indices]
@@ -205,7 +205,7 @@ class StrandRenderer:
     """Draws reference strands of every fur mesh of a Renderer, after its bald skin."""
 
     def __init__(self, renderer, segments: int = 8):
-        from .programs import program_sources
+        from ..preview.programs import program_sources
         self.r = renderer
         ctx = renderer.ctx
         vs, fs = program_sources("strand.glsl")
@@ -229,7 +229,7 @@ class StrandRenderer:
 
     def draw(self, camera, size, supersample: int = 2) -> None:
         """Draw skin + strands at `supersample` x `size` into the renderer's framebuffer and wait."""
-        from .gl import RenderOptions, set_uniforms
+        from ..preview.gl import RenderOptions, set_uniforms
         r = self.r
         big = (size[0] * supersample, size[1] * supersample)
         r.index.sync()
@@ -260,7 +260,7 @@ class StrandRenderer:
 
     def render(self, camera, size, supersample: int = 2, background=None):
         """(H, W, 4) scene-linear image of skin + strands, supersampled then box-filtered."""
-        from .render import over_background, read_rgba
+        from ..preview.render import over_background, read_rgba
         self.draw(camera, size, supersample)
         img = read_rgba(self.r.framebuffer((size[0] * supersample, size[1] * supersample)), copy=False)
         img = img.reshape(size[1], supersample, size[0], supersample, 4).mean(axis=(1, 3), dtype=np.float32)
