@@ -157,7 +157,7 @@ def _stage_progress():
 
 
 def _comb_line(name: str, c: dict) -> str:
-    """One line of a mesh's comb report (groom.comb_summary): where a TD should look."""
+    """One line of a mesh's comb report (mesh.tangent.comb_summary): where a TD should look."""
     from collections import Counter
 
     from .params import TOL

@@ -31,7 +31,7 @@ class Tolerances:
     float32_eps: float = 1e-6            # float32 rounding, relative to the magnitude rounded
     comb_normal_share: float = 0.05      # a comb's part along the normal, as a share of its length
     # a smooth comb turns less than this across an edge beyond its singular points' first loops
-    # (groom.beyond_first_loop)
+    # (mesh.tangent.beyond_first_loop)
     comb_turn_deg: float = 30.0
 
 

@@ -79,7 +79,6 @@ def regenerate(out_dir: Path, source: Path | None = None) -> list[Path]:
 
 
 if __name__ == "__main__":      # python -m furpipe.schema [DIR]: regenerate the generated schema files
-    import sys
     target = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[1] / "schemas"
     for p in regenerate(target):
         print("wrote", p)

@@ -94,15 +94,75 @@ def test_no_import_cycle_in_the_package():
     assert cycles(g) == []
 
 
+# Folders are the stages. The base is the package's top-level modules (the contract and the
+# shared primitives) and mesh/; each folder may import the base and the folders named here.
+STAGES = {
+    "base": set(),
+    "ingest": set(),
+    "furtex": set(),
+    "convert": {"ingest", "furtex"},
+    "preview": set(),
+    "validate": {"preview", "furtex"},
+    "fixtures": {"ingest", "furtex", "convert", "preview", "validate"},
+    "bench": {"ingest", "furtex", "convert", "preview", "validate", "fixtures", "top"},
+    "top": None,                    # the CLI and batch, over everything
+}
+TOP = {"furpipe.cli", "furpipe.batch", "furpipe.__main__"}
+
+
+def stage_of(module: str) -> str:
+    parts = module.split(".")
+    if module in TOP:
+        return "top"
+    if len(parts) == 1 or (parts[1] == "mesh") or (len(parts) == 2 and not (PKG / parts[1]).is_dir()):
+        return "base"
+    return parts[1]
+
+
+def layer_violations(graph: dict[str, set[str]]) -> list[tuple[str, str]]:
+    out = []
+    for m, targets in graph.items():
+        s = stage_of(m)
+        allowed = STAGES[s]
+        out += [(m, t) for t in sorted(targets)
+                if allowed is not None and stage_of(t) not in ({s, "base"} | allowed)]
+    return sorted(out)
+
+
+def test_every_folder_is_a_stage():
+    folders = {p.name for p in PKG.iterdir() if p.is_dir() and (p / "__init__.py").is_file()}
+    assert folders == set(STAGES) - {"base", "top"} | {"mesh"}
+
+
 def test_layers_point_one_way():
     g = import_graph()
-    preview = [m for m in g if m.startswith("furpipe.preview")]
-    assert not [(m, t) for m in preview for t in g[m] if t.startswith("furpipe.validate")]
-    below = ("furpipe.asset", "furpipe.furapi", "furpipe.schema")
-    assert not [(m, t) for m in below for t in g[m]
-                if t.startswith(("furpipe.convert.run", "furpipe.validate", "furpipe.preview"))]
-    validate = [m for m in g if m.startswith("furpipe.validate")]
-    assert not [(m, t) for m in validate for t in g[m] if t in ("furpipe.convert.run", "furpipe.fixtures.samples")]
+    assert layer_violations(g) == []
+    planted = dict(g, **{"furpipe.preview.scene": g["furpipe.preview.scene"] | {"furpipe.validate.run"},
+                         "furpipe.mesh.topology": {"furpipe.convert.clean"}})
+    assert layer_violations(planted) == [("furpipe.mesh.topology", "furpipe.convert.clean"),
+                                         ("furpipe.preview.scene", "furpipe.validate.run")]
+
+
+def test_at_most_16_modules_at_the_top():
+    top = sorted(p.name for p in PKG.glob("*.py"))
+    assert len(top) <= 16, top
+
+
+def test_no_function_over_80_lines_outside_bench():
+    long = []
+    for p in PKG.rglob("*.py"):
+        if p.relative_to(PKG).parts[0] == "bench":
+            continue
+        for n in ast.walk(ast.parse(p.read_text())):
+            if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)) and n.end_lineno - n.lineno + 1 > 80:
+                long.append((p.relative_to(PKG).as_posix(), n.name, n.end_lineno - n.lineno + 1))
+    assert long == []
+
+
+def test_one_module_reads_mesh_topology_from_usd():
+    readers = sorted(p.relative_to(PKG).as_posix() for p in PKG.rglob("*.py")
+                     if "GetFaceVertexIndicesAttr" in p.read_text() and p.relative_to(PKG).parts[0] != "bench")
+    assert readers == ["mesh/usd.py"]
 
 
 def test_the_contract_is_spelled_in_one_module():

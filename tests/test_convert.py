@@ -110,7 +110,7 @@ def _even(mesh, name: str) -> bool:
     mean angle distortion at most 3 degrees), measured on the asset as written."""
     from pxr import UsdGeom
 
-    from furpipe.convert.furcoords import coordinate_quality
+    from furpipe.mesh.quality import coordinate_quality
     from furpipe.mesh.topology import triangulate_polygons
     pv = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(name)
     counts = np.array(mesh.GetAttribute("faceVertexCounts").Get())

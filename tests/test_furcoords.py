@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 from conftest import SHARED_MESHES, grid, shared, uv_sphere
 
-from furpipe.convert.furcoords import coordinate_quality, flatten_charts, fur_coordinates, seams
+from furpipe.convert.furcoords import flatten_charts, fur_coordinates, seams
+from furpipe.mesh.quality import coordinate_quality
 from furpipe.params import FurCoordParams
 
 
@@ -49,7 +50,7 @@ def test_unseen_shapes_get_even_coordinates(make):
     assert fc.quality.flipped <= 0.01 and np.isfinite(fc.st).all()
     assert fc.st_indices.shape == f.shape and fc.st_indices.max() < len(fc.st)
     # one world scale: the coordinates' total area is the surface's
-    from furpipe.convert.furcoords import signed_areas
+    from furpipe.mesh.quality import signed_areas
     from furpipe.mesh.topology import face_areas_doubled
     np.testing.assert_allclose(np.abs(signed_areas(fc.st, fc.st_indices)).sum(),
                                0.5 * face_areas_doubled(p, f).sum(), rtol=1e-6)

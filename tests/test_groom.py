@@ -13,8 +13,9 @@ import pytest
 from conftest import grid, requires_gl, shared, uv_sphere
 
 from furpipe.convert.run import ConvertOptions, convert
-from furpipe.convert.groom import (Guide, GuidedComb, comb_from_direction, comb_from_guides, comb_index, comb_summary,
-                           read_guides, singular_faces, transport)
+from furpipe.convert.groom import GuidedComb, comb_from_direction, comb_from_guides
+from furpipe.convert.guides import Guide, read_guides
+from furpipe.mesh.tangent import comb_index, comb_summary, singular_faces, transport
 from furpipe.motion import MotionParams, fur_offset
 from furpipe.mesh.normals import vertex_normals
 from furpipe.fixtures.shapes import blob, write_obj
@@ -174,7 +175,7 @@ def test_three_guides_on_spot_give_a_smooth_field():
     field turns by 3.3 degrees per edge at the median. No edge beyond the singular points' first
     loops turns by more than 30 degrees (22 before the turn was spread). Inside
     them 60 of 8784 edges (0.7%) do, on the first loop of every one of the ten: round a whorl
-    those 8-12 edges turn by 360 degrees less the curvature they enclose (groom.beyond_first_loop).
+    those 8-12 edges turn by 360 degrees less the curvature they enclose (mesh.tangent.beyond_first_loop).
     Spot subdivided once (Loop, 23k faces): none either."""
     import pymeshlab
     m = cleaned("spot_triangulated.obj")

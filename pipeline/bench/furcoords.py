@@ -29,7 +29,8 @@ SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "meshes"
 
 
 def _quality(points, faces, st, idx) -> dict:
-    from ..convert.furcoords import coordinate_quality, seams
+    from ..convert.furcoords import seams
+    from ..mesh.quality import coordinate_quality
     q = coordinate_quality(points, faces, st, idx).as_dict()
     n, length = seams(points, faces, idx)
     diag = float(np.linalg.norm(np.ptp(points, axis=0)))
@@ -122,7 +123,8 @@ def chart_sweep(level: int = 7, sizes=CHART_SWEEP) -> list[dict]:
 def shared_meshes(folder: Path = SHARED) -> list[dict]:
     """The input st's density against the fur coordinates', on every shared mesh."""
     from ..convert.clean import clean
-    from ..convert.furcoords import coordinate_quality, fur_coordinates
+    from ..convert.furcoords import fur_coordinates
+    from ..mesh.quality import coordinate_quality
     from ..ingest import load
     rows = []
     for p in sorted(folder.glob("*")) if folder.is_dir() else []:

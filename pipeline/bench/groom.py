@@ -85,7 +85,7 @@ def table(rows: list[dict]) -> list[str]:
 
 def guide_sets(points: np.ndarray, faces: np.ndarray, seeds=range(1, 6)) -> list[list]:
     """Per seed, three guides at random used points, heading in random directions."""
-    from ..convert.groom import Guide
+    from ..convert.guides import Guide
     used = np.unique(faces)
     out = []
     for seed in seeds:
@@ -103,7 +103,9 @@ def measure_field(folder: Path = SHARED, rounds=FIELD_ROUNDS) -> list[dict]:
     import time
 
     from ..convert.clean import clean
-    from ..convert.groom import comb_from_guides, edge_turns, read_guides, singular_faces, singular_rings
+    from ..convert.groom import comb_from_guides
+    from ..convert.guides import read_guides
+    from ..mesh.tangent import edge_turns, singular_faces, singular_rings
     from ..ingest import load
     from ..mesh.normals import vertex_normals
     from ..params import TOL

@@ -11,31 +11,13 @@ count (every step is a sort, a graph search or a sparse solve of bounded blocks)
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..params import TOL, FurCoordParams
-from ..mesh.topology import directed_edges, edge_keys, face_areas_doubled, normal_frames
-
-
-@dataclass(frozen=True)
-class CoordQuality:
-    """How evenly a coordinate set spreads the fur: density = coordinate area / surface area.
-
-    off_2x : share of the surface (by area) whose density is off the area-weighted geometric mean
-        by more than 2x either way; spread : area-weighted p95 / p5 of density;
-    angle_deg : mean |surface corner angle - coordinate corner angle|; flipped : share of faces
-        (by area) wound against their chart.
-    """
-
-    off_2x: float
-    spread: float
-    angle_deg: float
-    flipped: float
-
-    def as_dict(self) -> dict:
-        return asdict(self)
+from ..mesh.quality import CoordQuality, coordinate_quality, signed_areas
+from ..mesh.topology import directed_edges, edge_keys, normal_frames
 
 
 @dataclass(frozen=True)
@@ -54,52 +36,6 @@ class FurCoords:
     def report(self) -> dict:
         return {"charts": self.charts, "seam_edges": self.seam_edges, "seam_length": self.seam_length,
                 **self.quality.as_dict()}
-
-
-# -- measuring ---------------------------------------------------------------------------------
-
-def _weighted_percentile(x: np.ndarray, w: np.ndarray, q: np.ndarray) -> np.ndarray:
-    o = np.argsort(x, kind="stable")
-    c = np.cumsum(w[o])
-    return x[o][np.clip(np.searchsorted(c, np.asarray(q) * c[-1]), 0, len(x) - 1)]
-
-
-def corner_angles(p: np.ndarray) -> np.ndarray:
-    """(m, 3) corner angles of triangles p (m, 3, d), d = 2 or 3; stable (atan2, no acos)."""
-    out = np.zeros(p.shape[:2])
-    for c in range(3):
-        a = p[:, (c + 1) % 3] - p[:, c]
-        b = p[:, (c + 2) % 3] - p[:, c]
-        cr = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]) if p.shape[2] == 2 else np.linalg.norm(np.cross(a, b), axis=1)
-        out[:, c] = np.arctan2(cr, np.einsum("ij,ij->i", a, b))
-    return out
-
-
-def signed_areas(st: np.ndarray, st_indices: np.ndarray) -> np.ndarray:
-    """(m,) signed area of each face in a coordinate set (positive: counter-clockwise)."""
-    t = st[st_indices]
-    a, b = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
-    return 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
-
-
-def coordinate_quality(points, faces, st, st_indices, sample: int = TOL.stat_sample) -> CoordQuality:
-    """CoordQuality of any coordinate set on a mesh (see the class). The angle statistic uses an
-    even stride of at most `sample` faces: a report, measured to well under a tenth of a degree."""
-    a3 = 0.5 * face_areas_doubled(points, faces)
-    sa = signed_areas(st, st_indices)
-    diag = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0))) if len(points) else 0.0
-    good = (a3 > TOL.zero_area_relative * diag * diag) & (np.abs(sa) > 0)
-    if not good.any():
-        return CoordQuality(1.0, float("inf"), 90.0, 0.0)
-    d, w = np.abs(sa[good]) / a3[good], a3[good]
-    gmean = np.exp(np.sum(w * np.log(d)) / w.sum())
-    off = float(w[(d > 2 * gmean) | (d < gmean / 2)].sum() / w.sum())
-    p5, p95 = _weighted_percentile(d, w, [0.05, 0.95])
-    flipped = float(w[sa[good] < 0].sum() / w.sum())
-    gi = np.flatnonzero(good)
-    gi = gi[:: max(1, len(gi) // sample)]
-    ang = np.abs(corner_angles(points[faces[gi]] - points.mean(axis=0)) - corner_angles(st[st_indices[gi]]))
-    return CoordQuality(off, float(p95 / p5), float(np.degrees(ang.mean())), flipped)
 
 
 def seams(points, faces, st_indices) -> tuple[int, float]:

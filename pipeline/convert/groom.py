@@ -14,15 +14,15 @@ Lean then never depends on how the fur's coordinates are oriented.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+from ..mesh.tangent import beyond_first_loop, frame_rotations, singular_faces, turns
 from ..motion import MAX_BEND
 from ..params import TOL
+from .guides import Guide
 
 
 def _tangential(v: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -71,103 +71,12 @@ def comb_from_map(mesh, normals: np.ndarray, flow: np.ndarray, strength: float) 
 
 
 @dataclass(frozen=True)
-class Guide:
-    point: np.ndarray        # (3,) world
-    direction: np.ndarray    # (3,) world
-    strength: float | None   # radians; None: the option's
-
-
-def read_guides(path: str | Path) -> list[Guide]:
-    """Guide strokes from JSON ({"guides": [{"point": [x, y, z], "direction": [dx, dy, dz],
-    "strength": radians?}, ...]}, or a bare list of those) or USD BasisCurves (each curve's first
-    two points: where it starts and where it heads)."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(path, "--comb-guides: no such file")
-    if path.suffix.lower() in (".usd", ".usda", ".usdc", ".usdz"):
-        return _guides_from_usd(path)
-    try:
-        data = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise InputError(path, f"guides are not JSON or USD ({e})") from None
-    rows = data.get("guides") if isinstance(data, dict) else data
-    if not isinstance(rows, list) or not rows:
-        raise InputError(path, 'guides must be a list of {"point": [x, y, z], "direction": [dx, dy, dz]}')
-    out = []
-    for i, g in enumerate(rows):
-        try:
-            p = np.asarray(g["point"], np.float64).reshape(3)
-            d = np.asarray(g["direction"], np.float64).reshape(3)
-            s = None if g.get("strength") is None else float(g["strength"])
-        except (KeyError, TypeError, ValueError, AttributeError):
-            raise InputError(path, f"guide {i}: needs a point and a direction of three numbers each") from None
-        if not (np.isfinite(p).all() and np.isfinite(d).all() and np.linalg.norm(d) > 0) or \
-                (s is not None and not (np.isfinite(s) and 0 <= s <= MAX_BEND)):
-            raise InputError(path, f"guide {i}: point and direction must be finite, the direction non-zero, "
-                                   f"the strength in 0..{MAX_BEND}")
-        out.append(Guide(p, d, s))
-    return out
-
-
-def _guides_from_usd(path: Path) -> list[Guide]:
-    from pxr import Usd, UsdGeom
-
-    from ..asset import open_stage
-    stage = open_stage(path)
-    out = []
-    for prim in Usd.PrimRange(stage.GetPseudoRoot()):
-        if not prim.IsA(UsdGeom.BasisCurves):
-            continue
-        c = UsdGeom.BasisCurves(prim)
-        pts = np.asarray(c.GetPointsAttr().Get() or [], np.float64).reshape(-1, 3)
-        counts = np.asarray(c.GetCurveVertexCountsAttr().Get() or [], np.int64)
-        m = np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.Default()), np.float64)
-        pts = pts @ m[:3, :3] + m[3, :3]
-        start = np.concatenate([[0], np.cumsum(counts)[:-1]]) if len(counts) else np.zeros(0, np.int64)
-        for s0, n in zip(start, counts):
-            if n >= 2 and s0 + 1 < len(pts) and np.isfinite(pts[s0:s0 + 2]).all() and \
-                    np.linalg.norm(pts[s0 + 1] - pts[s0]) > 0:
-                out.append(Guide(pts[s0], pts[s0 + 1] - pts[s0], None))
-    if not out:
-        raise InputError(path, "holds no BasisCurves with two distinct points to guide the comb")
-    return out
-
-
-@dataclass(frozen=True)
 class GuidedComb:
     """comb (n, 3); weak (n,) bool: points where the smooth field nearly vanishes (its direction
     is not defined there: the neighbourhood of a singular point)."""
 
     comb: np.ndarray
     weak: np.ndarray
-
-
-def transport(v: np.ndarray, n_from: np.ndarray, n_to: np.ndarray) -> np.ndarray:
-    """(k, 3): vectors v carried from the tangent planes of n_from to those of n_to by the least
-    rotation (about n_from x n_to); unchanged where the normals agree, reversed where they are
-    opposite (no axis: the plane is the same)."""
-    k = np.cross(n_from, n_to)
-    sn = np.linalg.norm(k, axis=1)
-    ku = np.divide(k, sn[:, None], out=np.zeros_like(k), where=sn[:, None] > TOL.tiny)
-    th = np.arctan2(sn, np.einsum("ij,ij->i", n_from, n_to))[:, None]
-    return (np.cos(th) * v + np.sin(th) * np.cross(ku, v)
-            + (1.0 - np.cos(th)) * ku * np.einsum("ij,ij->i", ku, v)[:, None])
-
-
-def frame_rotations(normals: np.ndarray, T: np.ndarray, B: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """(k,) complex of modulus 1: r carrying a vector's complex coordinate in point j's frame
-    (topology.normal_frames) into point i's, by the least rotation between their normals."""
-    tj = transport(T[j], normals[j], normals[i])
-    r = np.einsum("ij,ij->i", tj, T[i]) + 1j * np.einsum("ij,ij->i", tj, B[i])
-    return np.divide(r, np.abs(r), out=np.ones_like(r), where=np.abs(r) > TOL.tiny)
-
-
-def _turns(normals: np.ndarray, T: np.ndarray, B: np.ndarray, z: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """(k,) radians in [-pi, pi]: how far the field of complex coordinates z (n,) in the frames
-    (T, B) turns from e[:, 0] to e[:, 1] (e: (k, 2)), after the least rotation of the normals;
-    0 where either end has no lean."""
-    r = frame_rotations(normals, T, B, e[:, 0], e[:, 1])
-    return np.angle(r * z[e[:, 1]] * np.conj(z[e[:, 0]]))
 
 
 @dataclass(frozen=True)
@@ -287,7 +196,7 @@ def _spread_turn(con: Connection, faces: np.ndarray, normals: np.ndarray, z: np.
     n = len(z)
     e, _ = unique_edges(faces, n)
     i, j = e[:, 0], e[:, 1]
-    t = _turns(normals, con.T, con.B, z, e)
+    t = turns(normals, con.T, con.B, z, e)
     sing = singular_faces(faces, normals, con.T * z.real[:, None] + con.B * z.imag[:, None])
     beyond = beyond_first_loop(faces, n, sing, e)
     held = np.zeros(n, bool)
@@ -386,103 +295,3 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
     return GuidedComb(_scaled(_tangential(world, normals), np.clip(np.nan_to_num(s), 0.0, MAX_BEND)), weak)
 
 
-def _frame_coords(normals: np.ndarray, comb: np.ndarray):
-    """(T, B, z): the points' tangent frames (topology.normal_frames) and the comb's complex
-    coordinates in them, (n,) complex."""
-    from ..mesh.topology import normal_frames
-    T, B = normal_frames(normals)
-    return T, B, np.einsum("ij,ij->i", comb, T) + 1j * np.einsum("ij,ij->i", comb, B)
-
-
-def comb_index(faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> np.ndarray:
-    """(m,) int64: the comb field's index in each face, +1 where it leaves or meets a point or
-    circles it, -1 at a saddle, 0 elsewhere; on a closed surface they sum to its Euler
-    characteristic. Measured with the connection the field is solved and judged with: the turn
-    between corners after the least rotation of their normals, less the face's holonomy (the
-    rotation that transport gathers around it). Projecting the corners onto the face's plane
-    instead, as before, missed some where the surface bends fast and reported others where there
-    are none (16 guided fields on five meshes: 14 missed in 8 of them, 5 false in 4; most on Fox
-    and hand_lowres)."""
-    T, B, z = _frame_coords(normals, comb)
-    turn = np.zeros(len(faces))
-    hol = np.ones(len(faces), complex)
-    for k in range(3):           # the three edges of every face, vectorized over faces
-        i, j = faces[:, k], faces[:, (k + 1) % 3]
-        r = frame_rotations(normals, T, B, i, j)
-        turn += np.angle(r * z[j] * np.conj(z[i]))      # 0 where a corner's comb is 0
-        hol *= r
-    return np.rint((turn - np.angle(hol)) / (2.0 * np.pi)).astype(np.int64)
-
-
-def singular_faces(faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> np.ndarray:
-    """(k,) int64: faces holding a singular point of the comb field: a non-zero index
-    (comb_index), or a comb that vanishes at some corners but not all."""
-    zero = np.linalg.norm(comb[faces], axis=2) <= 1e-9
-    vanishes = zero.any(axis=1) & ~zero.all(axis=1)
-    return np.flatnonzero((comb_index(faces, normals, comb) != 0) | vanishes)
-
-
-def edge_turns(faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(edges (e, 2) int64, degrees (e,)): how far the comb turns across each edge after the
-    least rotation of the normals (the connection comb_index and the field solves use); 0 where
-    either end has no lean."""
-    from ..mesh.topology import unique_edges
-    T, B, z = _frame_coords(normals, comb)
-    e, _ = unique_edges(faces, len(comb))
-    return e, np.degrees(np.abs(_turns(normals, T, B, z, e)))
-
-
-def beyond_first_loop(faces: np.ndarray, n_points: int, sing: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """(k,) bool: the edges e (k, 2) whose ends are both two or more edges from every corner of
-    the singular faces sing: beyond each singular point's first loop (the ring through its
-    corners' neighbours). Inside it the turn is forced: round a point of index k the first loop
-    turns by 360 k degrees less the curvature it holds, over only 8-12 edges, so some edge there
-    turns by more than TOL.comb_turn_deg on any mesh (spot's test field: 24 to 40 degrees per
-    edge on average round each of its ten, at most 35 to 54). Beyond it a smooth comb need not."""
-    return singular_rings(faces, n_points, sing, e, 2) >= 2
-
-
-def singular_rings(faces: np.ndarray, n_points: int, sing: np.ndarray, e: np.ndarray, depth: int) -> np.ndarray:
-    """(k,) int64: the rings each edge of e (k, 2) lies out from the corners of the singular
-    faces sing (0: it touches one), counted up to depth (depth + 1 beyond; topology.edge_hops)."""
-    from ..mesh.topology import edge_hops
-    corner = np.zeros(n_points, bool)
-    corner[faces[sing].reshape(-1)] = True
-    return edge_hops(e, n_points, corner, depth)
-
-
-def comb_summary(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> dict:
-    """What convert reports of a comb: its singular points (where each is: the centroid of its
-    face, and its index: +1 a whorl, -1 a parting's saddle, 0 where the comb fades to nothing
-    across the face), the edges beyond their first loops (beyond_first_loop) that turn more than
-    TOL.comb_turn_deg, the largest lean, and the mesh's connected parts with the count of those
-    that lean nowhere (no guide reaches a part the guides are not on; a flat map can leave one
-    bare). The first 100 singular points are listed (a noisy flow map can have thousands; the
-    count is whole)."""
-    from ..mesh.topology import face_components
-    sing = singular_faces(faces, normals, comb)
-    listed = sing[:100]
-    index = comb_index(faces[listed], normals, comb)
-    e, deg = edge_turns(faces, normals, comb)
-    sharp = (deg > TOL.comb_turn_deg) & beyond_first_loop(faces, len(points), sing, e)
-    centre = points[faces[listed]].mean(axis=1)
-    parts, part = face_components(faces, len(points))
-    leans = (np.linalg.norm(comb[faces], axis=2) > 0).any(axis=1)        # per face: some corner leans
-    return {"singular_points": int(len(sing)),
-            "singular": [{"at": [round(float(c), 6) for c in x], "index": int(k)} for x, k in zip(centre, index)],
-            "sharp_turns": int(sharp.sum()), "edges": int(len(e)),
-            "max_lean": float(np.linalg.norm(comb, axis=1).max()) if len(comb) else 0.0,
-            "parts": parts, "bare_parts": parts - len(np.unique(part[leans]))}
-
-
-def length_from_map(mesh, img: np.ndarray) -> np.ndarray:
-    """(n,) lengthScale in [0, 1] from a greyscale map over albedo st (its first channel)."""
-    from .maps import sample_at_points
-    return np.clip(sample_at_points(mesh, img)[:, 0], 0.0, 1.0)
-
-
-def check_map(img: np.ndarray, path, what: str, channels: int) -> None:
-    if img.shape[0] < 2 or img.shape[1] < 2:
-        raise InputError(path, f"the {what} is {img.shape[1]}x{img.shape[0]} pixels; it needs at least 2x2")
-    if img.shape[2] < channels:
-        raise InputError(path, f"the {what} has {img.shape[2]} channel(s); it needs {channels} (R and G)")

@@ -56,9 +56,10 @@ def inspect_mesh(mesh: MeshData) -> dict:
 
 
 def density_report(mesh: MeshData) -> dict:
-    """How evenly each coordinate set would spread the fur (furpipe.convert.furcoords.CoordQuality):
+    """How evenly each coordinate set would spread the fur (furpipe.mesh.quality.CoordQuality):
     the mesh's own st, and the fur coordinates convert would make (or 'st' where st is even)."""
-    from .furcoords import coordinate_quality, fur_coordinates
+    from ..mesh.quality import coordinate_quality
+    from .furcoords import fur_coordinates
     from .stages import even_enough
     from ..params import FurCoordParams
     st = coordinate_quality(mesh.points, mesh.faces, mesh.st, mesh.st_indices) if mesh.has_st else None

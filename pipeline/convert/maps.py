@@ -33,3 +33,15 @@ def sample_at_points(mesh, img: np.ndarray) -> np.ndarray:
     col = np.clip((st[:, 0] * w).astype(np.int64), 0, w - 1)
     row = np.clip(((1 - st[:, 1]) * h).astype(np.int64), 0, h - 1)
     return img[row, col]
+
+
+def length_from_map(mesh, img: np.ndarray) -> np.ndarray:
+    """(n,) lengthScale in [0, 1] from a greyscale map over albedo st (its first channel)."""
+    return np.clip(sample_at_points(mesh, img)[:, 0], 0.0, 1.0)
+
+
+def check_map(img: np.ndarray, path, what: str, channels: int) -> None:
+    if img.shape[0] < 2 or img.shape[1] < 2:
+        raise InputError(path, f"the {what} is {img.shape[1]}x{img.shape[0]} pixels; it needs at least 2x2")
+    if img.shape[2] < channels:
+        raise InputError(path, f"the {what} has {img.shape[2]} channel(s); it needs {channels} (R and G)")

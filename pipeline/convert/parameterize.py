@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import InputError
 from ..mesh.data import MeshData
 from ..params import TOL
-from .furcoords import corner_angles
+from ..mesh.quality import angle_distortion, signed_areas
 from ..mesh.topology import bbox_diagonal, face_areas_doubled
 
 
@@ -34,12 +34,6 @@ class UVReport:
         return asdict(self)
 
 
-def _signed_st_area(st: np.ndarray, st_idx: np.ndarray) -> np.ndarray:
-    t = st[st_idx]
-    a, b = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
-    return 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
-
-
 def st_quality(mesh: MeshData, welded: bool = False) -> tuple[UVReport, bool, str]:
     """Measure the mesh's st. Returns (report with source 'input', valid?, reason).
     welded : the st is welded already (clean does it), so islands are counted as they are."""
@@ -48,7 +42,7 @@ def st_quality(mesh: MeshData, welded: bool = False) -> tuple[UVReport, bool, st
     # count islands on welded st: one st per face corner (as some exporters write) is no seam
     st, si = (mesh.st, mesh.st_indices) if welded else weld_st(mesh.points, mesh.faces, mesh.st, mesh.st_indices)[:2]
     m = mesh.n_faces
-    sa = _signed_st_area(st, si)
+    sa = signed_areas(st, si)
     deg = np.abs(sa) <= TOL.uv_zero_area
     ncharts, lab = face_components(si, len(st))
     pos = np.bincount(lab, weights=(sa > 0) & ~deg, minlength=ncharts)
@@ -63,13 +57,7 @@ def st_quality(mesh: MeshData, welded: bool = False) -> tuple[UVReport, bool, st
         ratio = np.abs(sa[good]) / a3[good]
         p5, p95 = np.percentile(ratio, [5, 95])
         spread = float(p95 / p5) if p5 > 0 else float("inf")
-        # the angle statistic is a report, not a decision: an even stride of at most
-        # TOL.stat_sample faces measures it to well under a tenth of a degree
-        gi = np.flatnonzero(good)
-        gi = gi[:: max(1, len(gi) // TOL.stat_sample)]
-        ang = np.abs(corner_angles(mesh.points[mesh.faces[gi]] - mesh.points.mean(axis=0))
-                     - corner_angles(st[si[gi]]))
-        angle = float(np.degrees(ang.mean()))
+        angle = angle_distortion(mesh.points, mesh.faces, st, si, good)
     else:
         spread, angle = float("inf"), 90.0
     deg_share = float(deg.mean()) if m else 0.0
@@ -164,7 +152,7 @@ def st_tiling(mesh: MeshData, tile_size: float) -> float:
     """Repeats of the fur tile per st unit so one tile spans `tile_size` stage units, where the
     fur uses st itself (v1): the world length of one st unit is sqrt(3D area / st area)."""
     a3 = float(face_areas_doubled(mesh.points, mesh.faces).sum() * 0.5)
-    ast = float(np.abs(_signed_st_area(mesh.st, mesh.st_indices)).sum())
+    ast = float(np.abs(signed_areas(mesh.st, mesh.st_indices)).sum())
     if not (a3 > 0 and ast > 0 and tile_size > 0):
         return 1.0
     return float(np.sqrt(a3 / ast) / tile_size)

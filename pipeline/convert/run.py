@@ -152,8 +152,8 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
 def _read_groom_maps(opts: ConvertOptions) -> dict:
     """The grooming inputs, read and checked before any mesh is: {'comb': flow map, 'length':
     map, 'guides': [Guide]} (only those given)."""
-    from .groom import check_map, read_guides
-    from .maps import read_map
+    from .guides import read_guides
+    from .maps import check_map, read_map
     out = {}
     if opts.comb_map:
         out["comb"] = read_map(opts.comb_map, "comb map")
@@ -167,10 +167,11 @@ def _read_groom_maps(opts: ConvertOptions) -> dict:
 
 
 def groom_mesh(g, opts: ConvertOptions, maps: dict):
-    """(comb (n, 3) or None, lengthScale (n,) or None, the comb's report (groom.comb_summary and
+    """(comb (n, 3) or None, lengthScale (n,) or None, the comb's report (mesh.tangent.comb_summary and
     its source) or None) of one mesh."""
+    from ..mesh.tangent import comb_summary
     from . import groom
-    from .maps import require_st
+    from .maps import length_from_map, require_st
     m, n = g.mesh, g.normals
     comb = None
     if opts.comb is not None:
@@ -184,11 +185,11 @@ def groom_mesh(g, opts: ConvertOptions, maps: dict):
     length = None
     if "length" in maps:
         require_st(m, opts.length_map, "length map")
-        length = groom.length_from_map(m, maps["length"])
+        length = length_from_map(m, maps["length"])
     info = None
     if comb is not None:
         source = "direction" if opts.comb is not None else "map" if "comb" in maps else "guides"
-        info = {"source": source, **groom.comb_summary(m.points, m.faces, n, comb)}
+        info = {"source": source, **comb_summary(m.points, m.faces, n, comb)}
     return comb, length, info
 
 

@@ -10,7 +10,8 @@ import numpy as np
 from .clean import CleanReport, clean
 from ..errors import InputError
 from .fins import FinData, build_fins
-from .furcoords import FurCoords, coordinate_quality, fur_coordinates
+from ..mesh.quality import coordinate_quality
+from .furcoords import FurCoords, fur_coordinates
 from ..mesh.data import MeshData
 from ..mesh.normals import vertex_normals
 from ..params import TOL, FurCoordParams, GeometryParams

@@ -84,10 +84,10 @@ class Renderer(SceneView):
                      colour=(1.0, 0.8, 0.1), singular_colour=(1.0, 0.25, 0.85)) -> np.ndarray:
         """The comb field drawn over a display image (H, W, 3) as short lines, one per point
         (evenly thinned to max_lines), each from the skin along its comb, and a small ring on each
-        of the field's singular points (groom.singular_faces: where the groom whorls or parts),
+        of the field's singular points (mesh.tangent.singular_faces: where the groom whorls or parts),
         hidden where the skin is in front (the bald skin's depth); rgb None: over that bald skin
         itself. Returns a new image."""
-        from ..convert.groom import singular_faces
+        from ..mesh.tangent import singular_faces
         from .gl import RenderOptions
         self.draw(camera, size, RenderOptions(fur=False))
         w, h = size

@@ -373,7 +373,7 @@ def fur_density(prim):
     """Hair density is even: the fur's coordinates (fur:st, else st) spread it within bounds."""
     from pxr import UsdGeom
 
-    from ..convert.furcoords import coordinate_quality
+    from ..mesh.quality import coordinate_quality
     if prim.GetTypeName() != "Mesh":
         return []
     name = fa.FUR_ST if _has_primvar(prim, fa.FUR_ST) else fa.ST
