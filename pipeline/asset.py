@@ -63,6 +63,21 @@ def fur_prims(stage) -> list:
     return [p for p in Usd.PrimRange(stage.GetPseudoRoot()) if p.IsA(UsdGeom.Mesh) and furapi.has_fur(p)]
 
 
+PROVENANCE_KEY = "furpipe"      # the root layer's customLayerData key convert records its inputs under
+
+
+def provenance(stage) -> dict:
+    """What furpipe convert recorded in the root layer (hair parameters, tile size, versions);
+    {} for an asset it did not write, or a record that is not a JSON object."""
+    import json
+    raw = stage.GetRootLayer().customLayerData.get(PROVENANCE_KEY) or "{}"
+    try:
+        data = json.loads(raw)
+    except (TypeError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
 def asset_root(stage) -> Path:
     """The asset's folder: where its root layer lives (for a usdz, where the package lives)."""
     p = stage.GetRootLayer().realPath or stage.GetRootLayer().identifier

@@ -33,6 +33,7 @@ class Tolerances:
     # a smooth comb turns less than this across an edge beyond its singular points' first loops
     # (mesh.tangent.beyond_first_loop)
     comb_turn_deg: float = 30.0
+    tiles_per_diagonal: float = 20.0     # the default fur tile: this many across the bounding-box diagonal
 
 
 TOL = Tolerances()

@@ -189,11 +189,10 @@ def ribbon_arrays(s: Strands):
 
 def asset_hairs(stage):
     """The asset's fur tile hairs and tile size, from the parameters its root layer records."""
-    import json
-
+    from ..asset import provenance
     from ..furtex.hairs import generate
     from ..furtex.params import HairParams
-    data = json.loads(stage.GetRootLayer().customLayerData.get("furpipe", "{}"))
+    data = provenance(stage)
     if "hair" not in data:
         from ..errors import InputError
         raise InputError(stage.GetRootLayer().identifier, "the asset records no hair parameters, so its strands "
@@ -215,8 +214,8 @@ class StrandRenderer:
         self.count = 0
         for prim in renderer.index.prims.values():
             t = prim.topo
-            s = grow(prim.points, t["faces"], t["st"], t["st_indices"], prim.normals, hairs,
-                     prim.params.tiling, prim.params.length, tile, segments, t["fur_st"], t["fur_st_indices"],
+            s = grow(prim.points, t.faces, t.st, t.st_indices, prim.normals, hairs,
+                     prim.params.tiling, prim.params.length, tile, segments, t.fur_st, t.fur_st_indices,
                      prim.comb, prim.length_scale)
             self.count += len(s.thinning)
             a = ribbon_arrays(s)

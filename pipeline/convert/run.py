@@ -15,7 +15,8 @@ from .fins import bald_fins
 from ..fsutil import staged_dir
 from ..furapi import FurParams
 from ..furtex import preset, synthesize
-from .stages import build_geometry, default_tile_size
+from ..mesh.topology import default_tile_size
+from .stages import build_geometry
 from ..ingest import load, safe_name
 from .options import ConvertOptions
 from ..params import GeometryParams
@@ -77,7 +78,7 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
                         fur_on_st=opts.fur_coords == "st")
     # one tile size for the whole asset, so the fur has one world scale on every mesh
     if gp.tile_size is None:
-        gp = dataclasses.replace(gp, tile_size=max(default_tile_size(m) for m in meshes))
+        gp = dataclasses.replace(gp, tile_size=max(default_tile_size(m.points) for m in meshes))
     geos = []
     for m in meshes:
         g = build_geometry(m, gp, progress=tick)

@@ -16,7 +16,7 @@ from ..mesh.data import MeshData
 from ..mesh.normals import vertex_normals
 from ..params import TOL, FurCoordParams, GeometryParams
 from .parameterize import UVReport, parameterize, st_tiling
-from ..mesh.topology import bbox_diagonal
+from ..mesh.topology import default_tile_size
 
 
 @dataclass
@@ -34,11 +34,6 @@ class GeometryResult:
     fur_st: FurCoords | None     # the fur's own coordinates; None: the input st already is even
     fur_report: dict = field(default_factory=dict)    # density of st and of the fur's coordinates
     timings: dict = field(default_factory=dict)
-
-
-def default_tile_size(mesh: MeshData) -> float:
-    """One fur tile spans 1/20 of the bounding-box diagonal unless the user says otherwise."""
-    return bbox_diagonal(mesh.points) / 20.0
 
 
 def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), progress=None) -> GeometryResult:
@@ -66,7 +61,7 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
         raise InputError(mesh.source, "no faces are left after cleaning (all degenerate)")
     nrm = timed("normals", vertex_normals, mesh.points, mesh.faces, mesh.up_axis)
     mesh, uvrep = timed("parameterize", parameterize, mesh, params.force_xatlas, params.clean)
-    tile = params.tile_size if params.tile_size else default_tile_size(mesh)
+    tile = params.tile_size if params.tile_size else default_tile_size(mesh.points)
     if not (tile > 0 and np.isfinite(tile)):
         raise InputError(mesh.source, f"tile size must be a positive number, got {tile}")
     st_q = coordinate_quality(mesh.points, mesh.faces, mesh.st, mesh.st_indices) if mesh.has_st else None

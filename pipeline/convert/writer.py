@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import furapi as fa
+from ..asset import PROVENANCE_KEY
 from ..colour import Albedo, write_albedo
 from ..furtex import FurTextures
 from ..furtex.io import write_fins, write_shells
@@ -142,7 +143,7 @@ def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextur
     stage = Usd.Stage.Open(root)
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if up_axis.upper() == "Z" else UsdGeom.Tokens.y)
     UsdGeom.SetStageMetersPerUnit(stage, float(meters_per_unit))
-    root.customLayerData = {"furpipe": json.dumps(provenance, sort_keys=True, default=str)}
+    root.customLayerData = {PROVENANCE_KEY: json.dumps(provenance, sort_keys=True, default=str)}
 
     # geometry.usdc stands alone too: its own metadata and a def of the model
     stage.SetEditTarget(Usd.EditTarget(geo))

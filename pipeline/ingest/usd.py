@@ -8,7 +8,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..mesh.data import MeshData
-from ..mesh.topology import triangulate_polygons
+from .. import furapi as fa
+from ..mesh.usd import first_texcoord_name, motion_times, read_mesh, read_primvar, texcoords, world_point_samples, world_transform
 
 
 def _albedo_of(prim) -> str | None:
@@ -37,21 +38,6 @@ def _albedo_of(prim) -> str | None:
     return resolved or None
 
 
-def _st_primvar(mesh):
-    from pxr import Sdf, UsdGeom
-    api = UsdGeom.PrimvarsAPI(mesh.GetPrim())
-    pv = api.GetPrimvar("st")
-    if not pv or not pv.HasValue():
-        for cand in api.GetPrimvars():
-            if cand.GetTypeName() in (Sdf.ValueTypeNames.TexCoord2fArray, Sdf.ValueTypeNames.Float2Array,
-                                      Sdf.ValueTypeNames.TexCoord2dArray) and cand.HasValue():
-                pv = cand
-                break
-        else:
-            return None
-    return pv
-
-
 def _bake_skel(stage) -> None:
     """UsdSkel input: bake skinning into time-sampled points, in the stage's session layer only
     (the input files are never written). The meshes then read as deforming meshes."""
@@ -75,87 +61,44 @@ def read_usd_meshes(path: Path, prims: str | None = None) -> list[MeshData]:
 
 
 def _read_usd_meshes(path: Path, prims: str | None = None) -> list[MeshData]:
-    from pxr import Tf, Usd, UsdGeom
-    from ..errors import safe_message
-    try:
-        stage = Usd.Stage.Open(str(path))
-    except Tf.ErrorException as e:
-        raise InputError(path, f"not a readable USD layer ({safe_message(e)})") from None
-    if stage is None:
-        raise InputError(path, "not a readable USD layer")
+    from pxr import Usd, UsdGeom
+
+    from ..asset import open_stage
+    stage = open_stage(path)
     root = stage.GetDefaultPrim() or stage.GetPseudoRoot()
     _bake_skel(stage)
-    up = UsdGeom.GetStageUpAxis(stage)
-    mpu = UsdGeom.GetStageMetersPerUnit(stage)
     pat = re.compile(prims) if prims else None
-    cache = UsdGeom.XformCache()
     out = []
     for prim in Usd.PrimRange(root):
-        if not prim.IsA(UsdGeom.Mesh):
-            continue
-        ppath = str(prim.GetPath())
-        if pat and not pat.search(ppath):
-            continue
-        mesh = UsdGeom.Mesh(prim)
-        pattr = mesh.GetPointsAttr()
-        times = pattr.GetTimeSamples()
-        t0 = Usd.TimeCode(times[0]) if times else Usd.TimeCode.Default()
-        got = pattr.Get(t0)
-        pts = np.array(got if got is not None else [], dtype=np.float64).reshape(-1, 3)
-        counts = np.array(mesh.GetFaceVertexCountsAttr().Get() or [], dtype=np.int64)
-        idx = np.array(mesh.GetFaceVertexIndicesAttr().Get() or [], dtype=np.int64)
-        if counts.sum() != idx.size:
-            raise InputError(f"{path}:{ppath}", f"faceVertexCounts sum to {counts.sum()} but there are "
-                                                f"{idx.size} faceVertexIndices")
-        corners, poly = triangulate_polygons(counts, idx)
-        if mesh.GetOrientationAttr().Get() == UsdGeom.Tokens.leftHanded:
-            corners = corners[:, ::-1]
-        faces = idx[corners]
-        cache.SetTime(t0)
-        xf = np.array(cache.GetLocalToWorldTransform(prim), dtype=np.float64)  # row-vector convention
-        pts_w = pts @ xf[:3, :3] + xf[3, :3]
-        samples = None
-        # a deforming or moving mesh: its points' samples and its (ancestors') transforms'
-        all_times = set(times)
-        q = prim
-        while q and not q.IsPseudoRoot():
-            if q.IsA(UsdGeom.Xformable):
-                all_times |= set(UsdGeom.Xformable(q).GetTimeSamples())
-            q = q.GetParent()
-        if len(all_times) > 1:
-            frames = []
-            for t in sorted(all_times):
-                v = np.array(pattr.Get(Usd.TimeCode(t)), np.float64).reshape(-1, 3)
-                if v.shape != pts.shape:
-                    frames = None
-                    break
-                cache.SetTime(Usd.TimeCode(t))
-                x = np.array(cache.GetLocalToWorldTransform(prim), np.float64)
-                frames.append(v @ x[:3, :3] + x[3, :3])
-            if frames is not None:
-                ts = np.array(sorted(all_times), np.float64)
-                samples = ((ts - ts[0]) / stage.GetTimeCodesPerSecond(), np.stack(frames))
-        st = st_idx = None
-        pv = _st_primvar(mesh)
-        if pv is not None:
-            vals = np.array(pv.Get(), dtype=np.float64).reshape(-1, 2)
-            interp = pv.GetInterpolation()
-            ind = np.array(pv.GetIndices() or [], dtype=np.int64) if pv.IsIndexed() else None
-            if interp == UsdGeom.Tokens.faceVarying:
-                per_corner = ind if ind is not None else np.arange(len(vals), dtype=np.int64)
-                if per_corner.size == idx.size:
-                    st, st_idx = vals, per_corner[corners]
-            elif interp in (UsdGeom.Tokens.vertex, UsdGeom.Tokens.varying):
-                per_point = ind if ind is not None else np.arange(len(vals), dtype=np.int64)
-                if per_point.size == len(pts):
-                    st, st_idx = vals, per_point[faces]
-            elif interp == UsdGeom.Tokens.uniform:
-                per_face = ind if ind is not None else np.arange(len(vals), dtype=np.int64)
-                if per_face.size == len(counts):
-                    st, st_idx = vals, np.repeat(per_face[poly][:, None], 3, axis=1)
-        albedo = _albedo_of(prim)
-        out.append(MeshData(points=pts_w, faces=faces, st=st, st_indices=st_idx, albedo=albedo,
-                            name=prim.GetName(), source=f"{path}:{ppath}",
-                            up_axis=str(up), meters_per_unit=float(mpu),
-                            points_samples=samples))
+        if prim.IsA(UsdGeom.Mesh) and not (pat and not pat.search(str(prim.GetPath()))):
+            out.append(_mesh_data(path, stage, prim))
     return out
+
+
+def _mesh_data(path: Path, stage, prim) -> MeshData:
+    """One Mesh prim as world-space MeshData at its first time sample, with its motion."""
+    from pxr import Usd, UsdGeom
+    where = f"{path}:{prim.GetPath()}"
+    times = UsdGeom.Mesh(prim).GetPointsAttr().GetTimeSamples()
+    t0 = Usd.TimeCode(times[0]) if times else Usd.TimeCode.Default()
+    m = read_mesh(prim, t0)
+    if m.corners is None:
+        n_idx = 0 if m.indices is None else m.indices.size
+        n_sum = 0 if m.counts is None else int(m.counts.sum())
+        raise InputError(where, f"faceVertexCounts sum to {n_sum} but there are {n_idx} faceVertexIndices")
+    pts = m.points if m.points is not None else np.zeros((0, 3))
+    xf = world_transform(prim, t0)
+    samples = None
+    all_times = motion_times(prim)
+    if len(all_times) > 1:
+        frames = world_point_samples(prim, all_times)
+        if frames is not None and frames.shape[1] == len(pts):
+            ts = np.array(all_times, np.float64)
+            samples = ((ts - ts[0]) / stage.GetTimeCodesPerSecond(), frames)
+    name = fa.ST if read_primvar(prim, fa.ST) is not None else first_texcoord_name(prim)
+    got = texcoords(prim, name, m, t0) if name else None
+    st, st_idx = got if got is not None else (None, None)
+    return MeshData(points=pts @ xf[:3, :3] + xf[3, :3], faces=m.faces, st=st, st_indices=st_idx,
+                    albedo=_albedo_of(prim), name=prim.GetName(), source=where,
+                    up_axis=str(UsdGeom.GetStageUpAxis(stage)), meters_per_unit=float(UsdGeom.GetStageMetersPerUnit(stage)),
+                    points_samples=samples)

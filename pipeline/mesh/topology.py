@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..params import TOL
+
 
 def triangulate_polygons(counts: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Fan-triangulate polygons given as USD/OBJ-style counts and flat indices.
@@ -60,7 +62,6 @@ def st_gradients(points: np.ndarray, faces: np.ndarray, st_tri: np.ndarray):
     st_tri : (m, 3, 2) the corners' st. A triangle whose st area is under TOL.uv_zero_area has
     no gradient: both are 0 there (callers take their own fallback), never a division by ~0.
     """
-    from ..params import TOL
     p = points[faces]
     e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
     d1, d2 = st_tri[:, 1] - st_tri[:, 0], st_tri[:, 2] - st_tri[:, 0]
@@ -143,6 +144,12 @@ def face_areas_doubled(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(m,) float64: twice the area of each triangle."""
     a, b, c = (points[faces[:, k]] for k in range(3))     # contiguous corners: 2x faster than points[faces]
     return np.linalg.norm(np.cross(b - a, c - a), axis=1)
+
+
+def default_tile_size(points: np.ndarray) -> float:
+    """One fur tile spans 1/TOL.tiles_per_diagonal of the bounding-box diagonal of `points`
+    unless the user says otherwise (convert; the preview, for assets that record no tile)."""
+    return bbox_diagonal(points) / TOL.tiles_per_diagonal
 
 
 def bbox_diagonal(points: np.ndarray) -> float:

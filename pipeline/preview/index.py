@@ -37,18 +37,18 @@ class FurMeshPrim:
         if bits & DirtyBits.TOPOLOGY:
             self.topo = scene.get_topology(self.path)
             t = self.topo
-            vp, vs, vf, tris = gpu_vertices(t["faces"], t["st_indices"], t["fur_st_indices"])
+            vp, vs, vf, tris = gpu_vertices(t.faces, t.st_indices, t.fur_st_indices)
             self.vert_point, self.vert_st, self.tris = vp, vs, tris
-            jac = (st_jacobian(t["st"], t["st_indices"], t["fur_st"], t["fur_st_indices"], tris, len(vp))
-                   if t["has_fur_st"] else np.tile(np.array([1.0, 0.0, 0.0, 1.0], np.float32), (len(vp), 1)))
-            self.upload_topology(t["st"][vs].astype(np.float32), t["fur_st"][vf].astype(np.float32), jac, tris)
+            jac = (st_jacobian(t.st, t.st_indices, t.fur_st, t.fur_st_indices, tris, len(vp))
+                   if t.has_fur_st else np.tile(np.array([1.0, 0.0, 0.0, 1.0], np.float32), (len(vp), 1)))
+            self.upload_topology(t.st[vs].astype(np.float32), t.fur_st[vf].astype(np.float32), jac, tris)
             bits |= DirtyBits.POINTS | DirtyBits.FINS
         if bits & DirtyBits.FINS:
             self.fins = scene.get_fins(self.path)
         if bits & DirtyBits.POINTS:
             self.points = scene.get_points(self.path)
             t = self.topo
-            self.normals = vertex_normals(self.points, t["faces"])
+            self.normals = vertex_normals(self.points, t.faces)
             off = scene.get_vertex_primvar(self.path, fa.NORMAL_OFFSET, 3)
             if off is not None and off.shape == self.normals.shape and np.isfinite(off).all():
                 # vertex tweening: the extrusion direction is normalize(normal + offset)
@@ -59,7 +59,7 @@ class FurMeshPrim:
             lo, hi = self.points.min(axis=0), self.points.max(axis=0)
             self.centre = self.points.mean(axis=0)          # object space: where LOD measures from
             self.wind_scale = 2.0 / max(float(np.linalg.norm(hi - lo)), 1e-9)   # ~2 gusts across the object
-            tan = tangent_frames(self.points, t["faces"], t["fur_st"], t["fur_st_indices"], self.normals,
+            tan = tangent_frames(self.points, t.faces, t.fur_st, t.fur_st_indices, self.normals,
                                  self.vert_point, self.tris)
             vp = self.vert_point
             self.upload_points(self.points[vp].astype(np.float32), self.normals[vp].astype(np.float32), tan,
@@ -67,8 +67,8 @@ class FurMeshPrim:
                                 "length_scale": self.length_scale[vp].astype(np.float32)})
         if bits & (DirtyBits.POINTS | DirtyBits.FINS):
             f, t = self.fins, self.topo
-            q = fin_quads(self.points, self.normals, t["faces"], f["edges"], f["faces"], f["st"], f["dudv"], f["tiling"])
-            e = f["edges"]
+            q = fin_quads(self.points, self.normals, t.faces, f.edges, f.faces, f.st, f.dudv, f.tiling)
+            e = f.edges
             self.fin_centre = 0.5 * (self.points[e[:, 0]] + self.points[e[:, 1]])
             self.fin_normal = q["edge_normal"][::4].astype(np.float64)
             self.fin_half = 0.5 * np.linalg.norm(self.points[e[:, 1]] - self.points[e[:, 0]], axis=1)

@@ -125,7 +125,7 @@ class Renderer(SceneView):
             a = a + n * reach * 0.05
             row, col, seen = pixels((a[:, None, :] + d[:, None, :] * (reach * t)[None, :, None]).reshape(-1, 3))
             out[row[seen], col[seen]] = colour
-            faces = p.topo["faces"]
+            faces = p.topo.faces
             sing = singular_faces(faces, p.normals, p.comb)
             if len(sing):
                 c = p.points[faces[sing]].mean(axis=1) + p.normals[faces[sing]].mean(axis=1) * reach * 0.05

@@ -5,6 +5,7 @@ and turns USD change notices into dirty bits, like Hydra's UsdImaging scene dele
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from enum import IntFlag
 
 import numpy as np
@@ -12,6 +13,36 @@ import numpy as np
 from .. import furapi as fa
 from ..asset import fur_prims, read_fur_textures
 from ..errors import InputError
+from ..mesh.usd import point_values, read_mesh, read_primvar, texcoords, world_transform
+
+
+@dataclass(frozen=True)
+class Topology:
+    """A fur mesh's triangles and coordinates, per triangle corner.
+
+    faces (m, 3) int64; st (k, 2) float64 + st_indices (m, 3) int64, the albedo's (one (0, 0)
+    where the mesh has none: its albedo is uniform); fur_st + fur_st_indices, the fur's (st where
+    the asset has no primvars:fur:st, as v1 assets); has_fur_st.
+    """
+
+    faces: np.ndarray
+    st: np.ndarray
+    st_indices: np.ndarray
+    fur_st: np.ndarray
+    fur_st_indices: np.ndarray
+    has_fur_st: bool
+
+
+@dataclass(frozen=True)
+class Fins:
+    """A fur mesh's fins as the renderer draws them: edges (k, 2) int64, faces (k, 2) int64,
+    st (2k, 2) float64, dudv (k, 2) float64 (FUR-SCHEMA.md's fin arrays), tiling fur:finTiling."""
+
+    edges: np.ndarray
+    faces: np.ndarray
+    st: np.ndarray
+    dudv: np.ndarray
+    tiling: float | None
 
 
 class DirtyBits(IntFlag):
@@ -106,97 +137,72 @@ class UsdSceneDelegate:
         return self.stage.GetPrimAtPath(path)
 
     def get_points(self, path: str) -> np.ndarray:
-        from pxr import UsdGeom
-        return np.asarray(UsdGeom.Mesh(self._prim(path)).GetPointsAttr().Get(self.time), np.float64)
+        return read_mesh(self._prim(path), self.time).points
 
     def get_transform(self, path: str) -> np.ndarray:
         """(4, 4) float64 local-to-world, column-vector convention (M @ [x, 1])."""
-        from pxr import UsdGeom
-        m = UsdGeom.Xformable(self._prim(path)).ComputeLocalToWorldTransform(self.time)
-        return np.array(m, np.float64).T
+        return world_transform(self._prim(path), self.time).T
 
     def get_vertex_primvar(self, path: str, name: str, width: int):
-        """A vertex-interpolated primvar as (n,) or (n, width) float64, or None."""
-        from pxr import UsdGeom
-        pv = UsdGeom.PrimvarsAPI(self._prim(path)).GetPrimvar(name)
-        if not pv or not pv.HasValue():
-            return None
-        v = np.asarray(pv.ComputeFlattened(self.time), np.float64)
-        return v.reshape(-1, width) if width > 1 else v.reshape(-1)
+        """A per-point primvar as (n,) or (n, width) float64, or None."""
+        prim = self._prim(path)
+        return point_values(prim, name, read_mesh(prim, self.time).n_points, width, self.time)
 
-    def get_topology(self, path: str) -> dict:
-        """Triangles and both coordinate sets, per triangle corner:
-        faces (m, 3); st (k, 2) + st_indices (m, 3), the albedo's (one (0, 0) where the mesh has
-        none: its albedo is uniform); fur_st + fur_st_indices, the fur's (st where the asset has
-        no primvars:fur:st, as v1 assets); has_fur_st."""
-        from pxr import UsdGeom
-
-        from ..mesh.topology import triangulate_polygons
-        mesh = UsdGeom.Mesh(self._prim(path))
-        counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get(), np.int64)
-        idx = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(), np.int64)
-        corners, _ = triangulate_polygons(counts, idx)
-        faces = idx[corners]
-        st, sti = self._coordinates(mesh, fa.ST, idx, corners)
+    def get_topology(self, path: str) -> Topology:
+        """Triangles (orientation honoured) and both coordinate sets per triangle corner."""
+        prim = self._prim(path)
+        mesh = read_mesh(prim, self.time)
+        if mesh.corners is None:
+            raise InputError(path, "faceVertexCounts disagree with faceVertexIndices (furpipe validate names the defect)")
+        st = self._coordinates(prim, mesh, fa.ST)
         if st is None:
-            st, sti = np.zeros((1, 2)), np.zeros_like(faces)
-        fst, fsti = self._coordinates(mesh, fa.FUR_ST, idx, corners)
-        has = fst is not None
-        if not has:
-            fst, fsti = st, sti
-        return {"faces": faces, "st": st, "st_indices": sti, "fur_st": fst, "fur_st_indices": fsti,
-                "has_fur_st": has}
+            st = (np.zeros((1, 2)), np.zeros_like(mesh.faces))
+        fst = self._coordinates(prim, mesh, fa.FUR_ST)
+        return Topology(mesh.faces, *st, *(fst or st), fst is not None)
 
-    def _coordinates(self, mesh, name: str, idx, corners):
-        """(values (k, 2), per-corner indices (m, 3)) of a texCoord primvar, or (None, None)."""
-        from pxr import UsdGeom
-        pv = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(name)
-        if not pv or not pv.HasValue():
-            return None, None
-        v = np.asarray(pv.Get(self.time), np.float64).reshape(-1, 2)
-        ind = np.asarray(pv.GetIndices(self.time), np.int64) if pv.IsIndexed() else np.arange(len(v))
-        if pv.GetInterpolation() in ("vertex", "varying"):      # per point: spread to the corners
-            ind = ind[idx] if len(ind) > idx.max(initial=-1) else None
-        where = f"{mesh.GetPath()}.{fa.primvar_attr(name)}"
-        if ind is None or len(ind) != len(idx) or (ind.size and (ind.min() < 0 or ind.max() >= len(v))) \
-                or not np.isfinite(v).all():
-            raise InputError(where, "does not give every face corner a finite coordinate "
-                                    "(furpipe validate names the defect)")
-        return v, ind[corners]
+    def _coordinates(self, prim, mesh, name: str):
+        """(values (k, 2), per-corner indices (m, 3)) of a texCoord primvar, None where absent;
+        InputError where it does not give every corner a finite coordinate."""
+        if read_primvar(prim, name, self.time) is None:
+            return None
+        got = texcoords(prim, name, mesh, self.time)
+        v, ind = got if got is not None else (None, None)
+        if got is None or (ind.size and (ind.min() < 0 or ind.max() >= len(v))) or not np.isfinite(v).all():
+            raise InputError(f"{prim.GetPath()}.{fa.primvar_attr(name)}", "does not give every face corner a finite "
+                                                                         "coordinate (furpipe validate names the defect)")
+        return v, ind
 
     def get_fur_params(self, path: str) -> fa.FurParams:
         """The prim's FurParams at the current time (schema fallbacks where unauthored)."""
         return fa.FurParams.read(self._prim(path), self.time)
 
-    def get_fins(self, path: str) -> dict:
+    def get_fins(self, path: str) -> Fins:
         """Fin arrays (empty where unauthored) and fur:finTiling; InputError where they cannot be
         drawn (arrays of other lengths, indices past the mesh, NaN, no finTiling for the fins)."""
-        from pxr import UsdGeom
         p = self._prim(path)
         a = fa.FinArrays.read(p, self.time)
         z = lambda v, dt: np.zeros((0, 2), dt) if v is None else v  # noqa: E731
-        out = {"edges": z(a.edges, np.int64), "faces": z(a.faces, np.int64), "st": z(a.st, np.float64),
-               "dudv": z(a.dudv, np.float64), "tiling": fa.FurParams.read(p, self.time).fin_tiling}
-        k = len(out["edges"])
+        out = Fins(z(a.edges, np.int64), z(a.faces, np.int64), z(a.st, np.float64), z(a.dudv, np.float64),
+                   fa.FurParams.read(p, self.time).fin_tiling)
+        k = len(out.edges)
         if k == 0:
             return out
-        mesh = UsdGeom.Mesh(p)
-        n_points = len(mesh.GetPointsAttr().Get(self.time) or [])
-        n_faces = len(mesh.GetFaceVertexCountsAttr().Get(self.time) or [])
+        mesh = read_mesh(p, self.time)
+        n_points, n_faces = mesh.n_points, 0 if mesh.counts is None else len(mesh.counts)
         site = lambda name: f"{path}.{name}"  # noqa: E731
         tip = " (furpipe validate names the defect)"
-        for name, key, want in ((fa.FIN_FACES, "faces", k), (fa.FIN_ST, "st", 2 * k), (fa.FIN_ALBEDO_DUDV, "dudv", k)):
-            if len(out[key]) != want:
-                raise InputError(site(name), f"has {len(out[key])} entries for {k} fins (needs {want}){tip}")
-        e, f = out["edges"], out["faces"]
+        for name, got, want in ((fa.FIN_FACES, out.faces, k), (fa.FIN_ST, out.st, 2 * k), (fa.FIN_ALBEDO_DUDV, out.dudv, k)):
+            if len(got) != want:
+                raise InputError(site(name), f"has {len(got)} entries for {k} fins (needs {want}){tip}")
+        e, f = out.edges, out.faces
         if e.min() < 0 or e.max() >= n_points:
             raise InputError(site(fa.FIN_EDGES), f"names points outside the mesh's {n_points}{tip}")
         if f[:, 0].min() < 0 or f.max() >= n_faces or f[:, 1].min() < -1:
             raise InputError(site(fa.FIN_FACES), f"names faces outside the mesh's {n_faces}{tip}")
-        for name, key in ((fa.FIN_ST, "st"), (fa.FIN_ALBEDO_DUDV, "dudv")):
-            if not np.isfinite(out[key]).all():
+        for name, got in ((fa.FIN_ST, out.st), (fa.FIN_ALBEDO_DUDV, out.dudv)):
+            if not np.isfinite(got).all():
                 raise InputError(site(name), f"holds NaN or Inf{tip}")
-        if out["tiling"] is None or not np.isfinite(out["tiling"]):
+        if out.tiling is None or not np.isfinite(out.tiling):
             raise InputError(site(fa.FIN_TILING), f"is not authored or not a number: the fins' texture needs it{tip}")
         return out
 

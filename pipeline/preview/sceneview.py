@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..asset import open_asset
+from ..asset import open_asset, provenance
 from ..errors import InputError
+from ..mesh.topology import default_tile_size
 from .camera import Camera, frame_bounds
 from .index import RenderIndex
 from .scene import UsdSceneDelegate
@@ -72,7 +73,7 @@ class SceneView:
             if d[i] < best_d:
                 best, best_d = w[i], d[i]
             scale = float(np.linalg.norm(p.transform[:3, :3], axis=0).max())
-            tile = min(tile, scale / max(p.params.tiling, 1e-12) if p.topo["has_fur_st"] else np.inf)
+            tile = min(tile, scale / max(p.params.tiling, 1e-12) if p.topo.has_fur_st else np.inf)
         if not np.isfinite(tile):       # v1: a tile per 1/tiling of st; its world size from the asset's record
             tile = self.tile_size()
         lo, hi = self.bounds()
@@ -82,11 +83,11 @@ class SceneView:
                             distance=float(np.clip(want / max(framing, 1e-12), 1e-4, 1.0)), target=best)
 
     def tile_size(self) -> float:
-        """The fur tile's world size the asset records (furpipe convert), else 1/20 of the bounds."""
-        import json
-        data = json.loads(self.stage.GetRootLayer().customLayerData.get("furpipe", "{}") or "{}")
+        """The fur tile's world size the asset records (furpipe convert), else convert's default
+        for these bounds."""
+        data = provenance(self.stage)
         lo, hi = self.bounds(with_fur=False)
-        return float(data.get("tile_size") or np.linalg.norm(hi - lo) / 20)
+        return float(data.get("tile_size") or default_tile_size(np.stack([lo, hi])))
 
     def set_time(self, time_code: float) -> None:
         """Move the stage's time: animated points, tweened normals and motion follow."""

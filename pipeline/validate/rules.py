@@ -5,6 +5,11 @@ with FurAPI applied (schemaTypes = the generated TfType); layer rules on every u
 Each returns findings as (message, site) pairs, turned into UsdValidation.ValidationError
 values: errors are data, never exceptions. Rules skip what an earlier rule already reports
 (an unreadable texture is not also "missing channels"), so one defect gives one finding.
+
+Meshes and primvars are read through mesh.usd, as every other stage reads them. The contract's
+formulas (finAlbedoDuDv, finFaces, the coordinate checks) are recomputed here on purpose, from
+the stored arrays and independently of convert's fins and writer: an independent check of what
+convert wrote, so a bug in one is not hidden by the same bug in the other.
 """
 from __future__ import annotations
 
@@ -15,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import furapi as fa
+from ..mesh.usd import read_mesh, texcoords
 from ..params import TOL
 from .textures import TextureCache
 
@@ -54,20 +60,10 @@ def _np(v, dtype=np.float64):
 
 
 def _mesh_arrays(prim):
-    from pxr import UsdGeom
-    m = UsdGeom.Mesh(prim)
-    pts = _np(m.GetPointsAttr().Get())
-    counts = _np(m.GetFaceVertexCountsAttr().Get(), np.int64)
-    idx = _np(m.GetFaceVertexIndicesAttr().Get(), np.int64)
-    return pts, counts, idx
-
-
-def _triangles(counts, idx):
-    from ..mesh.topology import triangulate_polygons
-    if counts is None or idx is None or counts.sum() != idx.size:
-        return None
-    corners, _ = triangulate_polygons(counts, idx)
-    return idx[corners]
+    """(points, counts, indices, triangles): mesh.usd's reader (leftHanded honoured); None where
+    absent, triangles None where counts and indices disagree."""
+    m = read_mesh(prim)
+    return m.points, m.counts, m.indices, m.faces
 
 
 def _fins(prim):
@@ -77,7 +73,7 @@ def _fins(prim):
 
 def _valid_edges(prim, e):
     """(k,) bool: fins whose edge is in point range with distinct ends (others are FinEdgesValid's)."""
-    pts, _, _ = _mesh_arrays(prim)
+    pts, _, _, _ = _mesh_arrays(prim)
     n = 0 if pts is None else len(pts)
     return (e >= 0).all(axis=1) & (e < n).all(axis=1) & (e[:, 0] != e[:, 1])
 
@@ -222,7 +218,7 @@ def fin_edges_valid(prim):
     out = []
     if not ok.all():
         i = int(np.flatnonzero(~ok)[0])
-        pts, _, _ = _mesh_arrays(prim)
+        pts, _, _, _ = _mesh_arrays(prim)
         out.append((f"{prim.GetPath()}.{fa.FIN_EDGES}: {int((~ok).sum())} fin(s) index past the last point or "
                     f"repeat a point (first: fin {i} = {tuple(e[i])}, {0 if pts is None else len(pts)} points)",
                     prim.GetPath().AppendProperty(fa.FIN_EDGES)))
@@ -239,8 +235,7 @@ def fin_faces_consistent(prim):
     """finFaces name the faces on each side of each fin's edge (-1 only on boundaries)."""
     from ..mesh.topology import edge_keys, unique_edges
     e, f, _, _ = _fins(prim)
-    pts, counts, idx = _mesh_arrays(prim)
-    tris = _triangles(counts, idx)
+    pts, _, _, tris = _mesh_arrays(prim)
     if e is None or f is None or tris is None or pts is None or len(f) != len(e) or len(e) == 0:
         return []
     ok_e = _valid_edges(prim, e)
@@ -292,7 +287,7 @@ def fin_dudv_formula(prim):
     """finAlbedoDuDv = (finSt[2i+1] - finSt[2i]) / (edge length * fur:finTiling)."""
     e, _, s, d = _fins(prim)
     ft = _get(prim, fa.FIN_TILING)
-    pts, _, _ = _mesh_arrays(prim)
+    pts, _, _, _ = _mesh_arrays(prim)
     if e is None or s is None or d is None or ft is None or pts is None or len(s) != 2 * len(e) \
             or len(d) != len(e) or not (math.isfinite(ft) and ft > 0):
         return []
@@ -318,7 +313,7 @@ def _coordinate_problems(prim, name: str) -> list[str]:
     interpolation, one index per face corner, indices in range, finite values."""
     from pxr import UsdGeom
     pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
-    _, counts, idx = _mesh_arrays(prim)
+    _, counts, idx, _ = _mesh_arrays(prim)
     corners = int(counts.sum()) if counts is not None else 0
     npts = int(idx.max()) + 1 if idx is not None and idx.size else 0
     interp = pv.GetInterpolation()
@@ -371,26 +366,20 @@ def fur_st_valid(prim):
 @rule("FurDensity", severity="warning")
 def fur_density(prim):
     """Hair density is even: the fur's coordinates (fur:st, else st) spread it within bounds."""
-    from pxr import UsdGeom
-
     from ..mesh.quality import coordinate_quality
     if prim.GetTypeName() != "Mesh":
         return []
     name = fa.FUR_ST if _has_primvar(prim, fa.FUR_ST) else fa.ST
     if not _has_primvar(prim, name) or _coordinate_problems(prim, name):
         return []                       # StPresent / FurStValid report those
-    pts, counts, idx = _mesh_arrays(prim)
-    tris = _triangles(counts, idx)
+    mesh = read_mesh(prim)
+    pts, tris = mesh.points, mesh.faces
     if pts is None or tris is None or len(tris) == 0 or not np.isfinite(pts).all() or tris.max() >= len(pts):
         return []
-    from ..mesh.topology import triangulate_polygons
-    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
-    v = _np(pv.Get())
-    ind = _np(pv.GetIndices(), np.int64) if pv.IsIndexed() else np.arange(len(v))
-    if pv.GetInterpolation() == UsdGeom.Tokens.vertex:
-        ind = ind[idx]
-    corners, _ = triangulate_polygons(counts, idx)
-    q = coordinate_quality(pts, tris, v, ind[corners])
+    got = texcoords(prim, name, mesh)
+    if got is None:
+        return []
+    q = coordinate_quality(pts, tris, *got)
     if q.spread > TOL.density_spread or q.off_2x > TOL.density_off_2x:
         site = prim.GetPath().AppendProperty(fa.primvar_attr(name))
         return [(f"{site}: hair density varies {q.spread:.3g}x (p95/p5) and is off its mean by more than 2x on "
@@ -408,7 +397,7 @@ def _per_point(prim, name: str, width: int):
     if not pv or not pv.HasValue():
         return site, None, None
     v = _np(pv.ComputeFlattened())
-    pts, _, _ = _mesh_arrays(prim)
+    pts, _, _, _ = _mesh_arrays(prim)
     n = 0 if pts is None else len(pts)
     want = (n, width) if width > 1 else (n,)
     if pv.GetInterpolation() != UsdGeom.Tokens.vertex or v.shape != want:
@@ -433,8 +422,7 @@ def comb_valid(prim):
     if over.any():
         out.append((f"{site}: {int(over.sum())} point(s) lean more than the bend limit {MAX_BEND} rad "
                     f"(up to {lean.max():.3g})", site))
-    pts, counts, idx = _mesh_arrays(prim)
-    tris = _triangles(counts, idx)
+    pts, _, _, tris = _mesh_arrays(prim)
     if tris is not None and len(tris) and np.isfinite(pts).all() and tris.max() < len(pts):
         off = np.abs(np.einsum("ij,ij->i", c, vertex_normals(pts, tris)))
         bad = off > TOL.comb_normal_share * lean + TOL.float32_eps
@@ -461,8 +449,7 @@ def length_scale_valid(prim):
 def extrusion_normals(prim):
     """Every point used by a face has a non-zero angle-weighted extrusion normal."""
     from ..mesh.normals import vertex_normals
-    pts, counts, idx = _mesh_arrays(prim)
-    tris = _triangles(counts, idx)
+    pts, _, _, tris = _mesh_arrays(prim)
     if pts is None or tris is None or len(tris) == 0 or not np.isfinite(pts).all() or tris.max() >= len(pts):
         return []
     _, fallback = vertex_normals(pts, tris, return_fallback=True)
