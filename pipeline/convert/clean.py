@@ -278,6 +278,39 @@ def _from_pymeshlab(ms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             np.asarray(m.face_scalar_array()).round().astype(np.int64))
 
 
+def _weld_and_dedupe(rel: np.ndarray, faces: np.ndarray, orig: np.ndarray, weld_relative: float,
+                     rep: "CleanReport"):
+    """(points, faces, source face per face) after pymeshlab's weld, null, duplicate-face and
+    unreferenced-point filters, where one has work (the zero-area test before this already
+    removed every null face a weld did not make); each change added to rep."""
+    tol = weld_relative * bbox_diagonal(rel)
+    weld = weld_relative <= 0 or points_may_weld(rel, 1.001 * tol)
+    if not (weld or _has_duplicate_faces(faces, len(rel)) or
+            np.count_nonzero(np.bincount(faces.reshape(-1), minlength=len(rel))) < len(rel)):
+        return rel, faces, orig
+    import pymeshlab      # only here: a mesh with nothing for these filters never loads it
+    ms = _pymeshlab_mesh(rel, faces, orig)
+
+    def step(name: str, fn, **params):
+        m = ms.current_mesh()
+        v0, f0 = m.vertex_number(), m.face_number()
+        getattr(ms, fn)(**params)
+        m = ms.current_mesh()
+        rep.add(name, "vertices removed", v0 - m.vertex_number())
+        rep.add(name, "faces removed", f0 - m.face_number())
+
+    if weld_relative <= 0:
+        step("weld", "meshing_remove_duplicate_vertices")
+    elif weld:
+        # an absolute threshold: pymeshlab's PercentageValue(p) merged only within p / 10^4
+        # of the diagonal (measured), 100x tighter than the p / 100 it is documented as
+        step("weld", "meshing_merge_close_vertices", threshold=pymeshlab.PureValue(tol))
+    step("degenerate", "meshing_remove_null_faces")
+    step("duplicate faces", "meshing_remove_duplicate_faces")
+    step("unreferenced", "meshing_remove_unreferenced_vertices")
+    return _from_pymeshlab(ms)
+
+
 def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[MeshData, CleanReport]:
     """Clean a mesh; returns the new mesh and a report of every change."""
     rep = CleanReport()
@@ -296,35 +329,7 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
     if len(faces) == 0:
         return mesh.with_(faces=faces, st=None, st_indices=None), rep
 
-    # pymeshlab's weld, null, duplicate-face and unreferenced-point filters, where one has work:
-    # the zero-area test above already removed every null face a weld did not make
-    tol = weld_relative * bbox_diagonal(rel)
-    weld = weld_relative <= 0 or points_may_weld(rel, 1.001 * tol)
-    if weld or _has_duplicate_faces(faces, len(rel)) or \
-            np.count_nonzero(np.bincount(faces.reshape(-1), minlength=len(rel))) < len(rel):
-        import pymeshlab      # only here: a mesh with nothing for these filters never loads it
-        ms = _pymeshlab_mesh(rel, faces, orig)
-
-        def step(name: str, fn, **params):
-            m = ms.current_mesh()
-            v0, f0 = m.vertex_number(), m.face_number()
-            getattr(ms, fn)(**params)
-            m = ms.current_mesh()
-            rep.add(name, "vertices removed", v0 - m.vertex_number())
-            rep.add(name, "faces removed", f0 - m.face_number())
-
-        if weld_relative <= 0:
-            step("weld", "meshing_remove_duplicate_vertices")
-        elif weld:
-            # an absolute threshold: pymeshlab's PercentageValue(p) merged only within p / 10^4
-            # of the diagonal (measured), 100x tighter than the p / 100 it is documented as
-            step("weld", "meshing_merge_close_vertices", threshold=pymeshlab.PureValue(tol))
-        step("degenerate", "meshing_remove_null_faces")
-        step("duplicate faces", "meshing_remove_duplicate_faces")
-        step("unreferenced", "meshing_remove_unreferenced_vertices")
-        v, f, src = _from_pymeshlab(ms)
-    else:
-        v, f, src = rel, faces, orig
+    v, f, src = _weld_and_dedupe(rel, faces, orig, weld_relative, rep)
     topo = unique_edges(f, len(v))
     v2, f2, nsplit = split_nonmanifold_edges(v, f, topo)
     if nsplit:

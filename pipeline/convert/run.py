@@ -61,77 +61,26 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
         return r
 
     maps = _read_groom_maps(opts)          # read and checked before the mesh
-    meshes = timed("ingest", load, src, opts.prims)
-    if opts.texture_root is not None:
-        from .options import check_texture_root
-        for m in meshes:
-            if m.albedo:
-                check_texture_root(m.albedo, opts.texture_root)
-    if opts.density_map and not opts.force_xatlas:
-        from .maps import require_st
-        for m in meshes:
-            require_st(m, opts.density_map, "density map")
-    from ..limits import check_memory
-    check_memory(sum(m.n_faces for m in meshes), preset(opts.preset, dict(opts.overrides),
-                                                        [Path(p) for p in opts.preset_files]))
-    gp = GeometryParams(clean=opts.clean, tile_size=opts.tile_size, force_xatlas=opts.force_xatlas,
-                        fur_on_st=opts.fur_coords == "st")
-    # one tile size for the whole asset, so the fur has one world scale on every mesh
-    if gp.tile_size is None:
-        gp = dataclasses.replace(gp, tile_size=max(default_tile_size(m.points) for m in meshes))
-    geos = []
-    for m in meshes:
-        g = build_geometry(m, gp, progress=tick)
-        for k, v in g.timings.items():
-            t[k] = t.get(k, 0.0) + v
-        geos.append(g)
-    tile = gp.tile_size
-    if not (tile > 0 and np.isfinite(tile)):
-        raise InputError(src, f"tile size must be a positive number, got {tile}")   # a point-sized mesh
-
+    meshes = timed("ingest", _read_meshes, src, opts)
+    geos, tile = _build_geometries(src, meshes, opts, tick, t)
     overrides = dict(opts.overrides)
     if opts.fur_length is not None:
         overrides["height"] = opts.fur_length / tile      # so slant and curl keep their world scale
     params = preset(opts.preset, overrides, [Path(p) for p in opts.preset_files])
     fur_length = params.height * tile
     tex = timed("fur textures", synthesize, params)
-
-    albedos = []
-    for m in meshes:
-        albedos.append(timed("colour", load_albedo, m.albedo, m.albedo_data,
-                             opts.colour_space, opts.target_space, opts.density_map,
-                             opts.fur_color or (0.5, 0.4, 0.3)))
-    items, mesh_info = [], []
-    used = set()
+    albedos = [timed("colour", load_albedo, m.albedo, m.albedo_data, opts.colour_space, opts.target_space,
+                     opts.density_map, opts.fur_color or (0.5, 0.4, 0.3)) for m in meshes]
+    items, mesh_info, used = [], [], set()
     for m, g, a in zip(meshes, geos, albedos):
-        if opts.drop_bald_fins:
-            bald = bald_fins(g.fins, a.rgba[..., 3])
-            g = dataclasses.replace(g, fins=g.fins.subset(~bald))
-        nm = safe_name(m.name)
-        while nm in used or nm == "Looks":
-            nm += "_"
-        used.add(nm)
-        samples = m.points_samples if opts.animation else None
-        if samples is not None and g.mesh.vertex_source is not None:
-            samples = (samples[0], samples[1][:, g.mesh.vertex_source])
-        if samples is not None and samples[1].shape[1:] != g.mesh.points.shape:
-            samples = None
-        stiff = _stiffness(g.mesh, opts.stiffness_map) if opts.stiffness_map else None
-        comb, length_scale, comb_info = timed("groom", groom_mesh, g, opts, maps)
-        items.append(AssetMesh(g, a, nm, samples, stiff, comb, length_scale))
-        mesh_info.append({"name": nm, "source": m.source, "points": g.mesh.n_points, "faces": g.mesh.n_faces,
-                          "fins": g.fins.count, "tiling": g.tiling, "fin_tiling": g.fin_tiling,
-                          "uv": g.uv_report.as_dict(), "cleaning": g.clean_report.as_dict(),
-                          "albedo": a.source, "notes": list(m.notes), "density": g.fur_report,
-                          "comb": comb_info,
-                          "length_scale": None if length_scale is None else
-                          {"min": float(length_scale.min()), "max": float(length_scale.max())}})
+        item, info = _asset_mesh(m, g, a, opts, maps, used, timed)
+        items.append(item)
+        mesh_info.append(info)
     up = (opts.up_axis or meshes[0].up_axis).upper()
     mpu = opts.meters_per_unit if opts.meters_per_unit is not None else meshes[0].meters_per_unit
     provenance = {"version": __version__, "source": src.name, "preset": opts.preset,
                   "hair": params.as_dict(), "tile_size": tile}
-    out_dir = Path(out_dir)
-    final = out_dir / name
+    final = Path(out_dir) / name
     tick("usd")
     t0 = time.perf_counter()
     fur = FurParams.defaults(length=fur_length, shell_count=params.shells, hair_radius=params.area_radius * tile,
@@ -148,6 +97,72 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
                          {"shells": list(tex.shells.shape), "fins": list(tex.fins.shape),
                           "fur_length": fur_length, "tile_size": tile, "preset": opts.preset},
                          t, files)
+
+
+def _read_meshes(src: Path, opts: ConvertOptions) -> list:
+    """The input's meshes, their textures and maps checked against the options, and the memory
+    the conversion will need checked against the machine's."""
+    meshes = load(src, opts.prims)
+    if opts.texture_root is not None:
+        from .options import check_texture_root
+        for m in meshes:
+            if m.albedo:
+                check_texture_root(m.albedo, opts.texture_root)
+    if opts.density_map and not opts.force_xatlas:
+        from .maps import require_st
+        for m in meshes:
+            require_st(m, opts.density_map, "density map")
+    from ..limits import check_memory
+    check_memory(sum(m.n_faces for m in meshes), preset(opts.preset, dict(opts.overrides),
+                                                        [Path(p) for p in opts.preset_files]))
+    return meshes
+
+
+def _build_geometries(src: Path, meshes: list, opts: ConvertOptions, tick, t: dict):
+    """(GeometryResult per mesh, the asset's one tile size): the geometry stages, their timings
+    added to t."""
+    gp = GeometryParams(clean=opts.clean, tile_size=opts.tile_size, force_xatlas=opts.force_xatlas,
+                        fur_on_st=opts.fur_coords == "st")
+    # one tile size for the whole asset, so the fur has one world scale on every mesh
+    if gp.tile_size is None:
+        gp = dataclasses.replace(gp, tile_size=max(default_tile_size(m.points) for m in meshes))
+    geos = []
+    for m in meshes:
+        g = build_geometry(m, gp, progress=tick)
+        for k, v in g.timings.items():
+            t[k] = t.get(k, 0.0) + v
+        geos.append(g)
+    tile = gp.tile_size
+    if not (tile > 0 and np.isfinite(tile)):
+        raise InputError(src, f"tile size must be a positive number, got {tile}")   # a point-sized mesh
+    return geos, tile
+
+
+def _asset_mesh(m, g, a, opts: ConvertOptions, maps: dict, used: set, timed):
+    """(AssetMesh, its report row) of one mesh: bald fins dropped, a unique prim name (added to
+    used), its motion, stiffness and groom."""
+    if opts.drop_bald_fins:
+        bald = bald_fins(g.fins, a.rgba[..., 3])
+        g = dataclasses.replace(g, fins=g.fins.subset(~bald))
+    nm = safe_name(m.name)
+    while nm in used or nm == "Looks":
+        nm += "_"
+    used.add(nm)
+    samples = m.points_samples if opts.animation else None
+    if samples is not None and g.mesh.vertex_source is not None:
+        samples = (samples[0], samples[1][:, g.mesh.vertex_source])
+    if samples is not None and samples[1].shape[1:] != g.mesh.points.shape:
+        samples = None
+    stiff = _stiffness(g.mesh, opts.stiffness_map) if opts.stiffness_map else None
+    comb, length_scale, comb_info = timed("groom", groom_mesh, g, opts, maps)
+    info = {"name": nm, "source": m.source, "points": g.mesh.n_points, "faces": g.mesh.n_faces,
+            "fins": g.fins.count, "tiling": g.tiling, "fin_tiling": g.fin_tiling,
+            "uv": g.uv_report.as_dict(), "cleaning": g.clean_report.as_dict(),
+            "albedo": a.source, "notes": list(m.notes), "density": g.fur_report,
+            "comb": comb_info,
+            "length_scale": None if length_scale is None else
+            {"min": float(length_scale.min()), "max": float(length_scale.max())}}
+    return AssetMesh(g, a, nm, samples, stiff, comb, length_scale), info
 
 
 def _read_groom_maps(opts: ConvertOptions) -> dict:

@@ -99,18 +99,18 @@ def _from_obj(p: Path) -> MeshData:
     from .obj import read_mtl_albedo, read_obj
     d = read_obj(p)
     albedo = None
-    for lib in d["mtllib"]:
+    for lib in d.mtllib:
         albedo = read_mtl_albedo(p.parent / lib)
         if albedo:
             break
-    if albedo is None and d["st"] is not None:
+    if albedo is None and d.st is not None:
         albedo = _pair_texture(p)
     if albedo is not None and not Path(albedo).is_file():
-        d["notes"].append(f"albedo texture {albedo} not found: ignored")
+        d.notes.append(f"albedo texture {albedo} not found: ignored")
         albedo = None
-    return MeshData(points=d["points"], faces=d["faces"], st=d["st"], st_indices=d["st_indices"],
+    return MeshData(points=d.points, faces=d.faces, st=d.st, st_indices=d.st_indices,
                     albedo=albedo, name=safe_name(p.stem), source=str(p), up_axis="Y",
-                    meters_per_unit=0.01, notes=tuple(d["notes"]))
+                    meters_per_unit=0.01, notes=tuple(d.notes))
 
 
 def _from_gltf(p: Path) -> list[MeshData]:

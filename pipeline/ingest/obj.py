@@ -7,6 +7,8 @@ It works on the file's bytes with numpy: no Python loop over lines, vertices or 
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import warnings
 from pathlib import Path
 
@@ -72,15 +74,23 @@ def _numbers_per_line(buf, starts, ends, sel, skip, dtype, path, what):
     return vals, per_line
 
 
-def read_obj(path: Path) -> dict:
-    """Read an OBJ file.
+@dataclass(frozen=True)
+class ObjMesh:
+    """An OBJ file's mesh: points (n, 3) float64, faces (m, 3) int64, st (k, 2) float64 or None,
+    st_indices (m, 3) int64 or None, mtllib (material libraries named), polygons (source polygon
+    count), notes (what was skipped or ignored)."""
 
-    Returns
-    -------
-    dict with points (n, 3) float64, faces (m, 3) int64, st (k, 2) float64 or None,
-    st_indices (m, 3) int64 or None, mtllib (list of str), polygons (int: source polygon count),
-    notes (list of str).
-    """
+    points: np.ndarray
+    faces: np.ndarray
+    st: np.ndarray | None
+    st_indices: np.ndarray | None
+    mtllib: list
+    polygons: int
+    notes: list
+
+
+def read_obj(path: Path) -> ObjMesh:
+    """Read an OBJ file (vectorized over its lines: v, vt and f records; the rest is ignored)."""
     data = path.read_bytes()
     if not data.strip():
         raise InputError(path, "file is empty")
@@ -110,49 +120,14 @@ def read_obj(path: Path) -> dict:
     points = np.stack([vv[voff], vv[voff + 1], vv[voff + 2]], axis=1) if vcount.size else np.zeros((0, 3))
 
     tv, tcount = _numbers_per_line(buf, starts, ends, is_vt, 3, np.float64, path, "texture (vt)")
-    if np.any(tcount < 2):
-        # 1D texture coordinates exist in the spec; we need two.
-        tcount_ok = False
-    else:
-        tcount_ok = True
+    # 1D texture coordinates exist in the spec; we need two.
     toff = np.concatenate([[0], np.cumsum(tcount)[:-1]]).astype(np.int64)
-    st = (np.stack([tv[toff], tv[toff + 1]], axis=1) if tcount.size and tcount_ok else None)
+    st = (np.stack([tv[toff], tv[toff + 1]], axis=1) if tcount.size and not np.any(tcount < 2) else None)
 
-    # Faces: groups "v", "v/t", "v//n", "v/t/n" separated by spaces.
     nflines = int(is_f.sum())
     if nflines == 0:
-        return dict(points=points, faces=np.zeros((0, 3), np.int64), st=None, st_indices=None,
-                    mtllib=_mtllibs(data), polygons=0, notes=notes)
-    fsub, f_starts = _select_lines(buf, starts, ends, is_f, 1)
-    sep = (fsub == _SP) | (fsub == _NL)
-    grp_start, grp_line = _tokens(fsub, sep, f_starts)
-    groups_per_line = np.bincount(grp_line, minlength=nflines).astype(np.int64)
-    slash = fsub == _SLASH
-    fld_start, _ = _tokens(fsub, sep | slash, f_starts)
-    grp_of_fld = np.searchsorted(grp_start, fld_start, side="right") - 1
-    nfld = np.bincount(grp_of_fld, minlength=len(grp_start))
-    dbl = np.flatnonzero(slash[:-1] & slash[1:])
-    has_dbl = np.zeros(len(grp_start), bool)
-    has_dbl[np.searchsorted(grp_start, dbl, side="right") - 1] = True
-    ftext = fsub
-    ftext[slash] = _SP
-    fv = _parse(ftext.tobytes(), np.int64, int(nfld.sum()), path, "face (f)")
-    goff = np.concatenate([[0], np.cumsum(nfld)[:-1]]).astype(np.int64)
-    if np.any(nfld == 0):
-        raise InputError(path, "a face record has an empty vertex reference")
-
-    # Resolve 1-based and negative (relative) indices against the records seen so far.
-    f_line = np.flatnonzero(is_f)
-    v_before = np.cumsum(is_v)[f_line][grp_line]
-    t_before = np.cumsum(is_vt)[f_line][grp_line]
-    vi = fv[goff]
-    if np.any(vi == 0):
-        raise InputError(path, "a face uses vertex index 0 (OBJ indices start at 1)")
-    vi = np.where(vi < 0, v_before + vi, vi - 1)
-    has_t = (nfld >= 2) & ~has_dbl
-    ti = np.where(has_t, fv[np.minimum(goff + 1, fv.size - 1)], 0)
-    ti = np.where(ti < 0, t_before + ti, ti - 1)
-
+        return ObjMesh(points, np.zeros((0, 3), np.int64), None, None, _mtllibs(data), 0, notes)
+    groups_per_line, vi, ti, has_t = _face_records(buf, starts, ends, is_f, is_v, is_vt, path)
     corners, _ = triangulate_polygons(groups_per_line, vi)
     faces = vi[corners]
     if faces.size and (faces.min() < 0 or faces.max() >= len(points)):
@@ -171,8 +146,43 @@ def read_obj(path: Path) -> dict:
         st = None  # vt records that no face uses
     if np.any(groups_per_line < 3):
         notes.append(f"{int((groups_per_line < 3).sum())} face record(s) with fewer than 3 vertices skipped")
-    return dict(points=points, faces=faces, st=st, st_indices=st_indices, mtllib=_mtllibs(data),
-                polygons=int(nflines), notes=notes)
+    return ObjMesh(points, faces, st, st_indices, _mtllibs(data), nflines, notes)
+
+
+def _face_records(buf, starts, ends, is_f, is_v, is_vt, path):
+    """The f records' vertex groups ("v", "v/t", "v//n", "v/t/n" separated by spaces): (groups
+    per record (r,) int64, 0-based vertex index per group (g,), 0-based texture index per group
+    (g,), has a texture index (g,) bool); 1-based and negative (relative) indices resolved
+    against the records seen so far."""
+    nflines = int(is_f.sum())
+    fsub, f_starts = _select_lines(buf, starts, ends, is_f, 1)
+    sep = (fsub == _SP) | (fsub == _NL)
+    grp_start, grp_line = _tokens(fsub, sep, f_starts)
+    groups_per_line = np.bincount(grp_line, minlength=nflines).astype(np.int64)
+    slash = fsub == _SLASH
+    fld_start, _ = _tokens(fsub, sep | slash, f_starts)
+    grp_of_fld = np.searchsorted(grp_start, fld_start, side="right") - 1
+    nfld = np.bincount(grp_of_fld, minlength=len(grp_start))
+    dbl = np.flatnonzero(slash[:-1] & slash[1:])
+    has_dbl = np.zeros(len(grp_start), bool)
+    has_dbl[np.searchsorted(grp_start, dbl, side="right") - 1] = True
+    ftext = fsub
+    ftext[slash] = _SP
+    fv = _parse(ftext.tobytes(), np.int64, int(nfld.sum()), path, "face (f)")
+    goff = np.concatenate([[0], np.cumsum(nfld)[:-1]]).astype(np.int64)
+    if np.any(nfld == 0):
+        raise InputError(path, "a face record has an empty vertex reference")
+    f_line = np.flatnonzero(is_f)
+    v_before = np.cumsum(is_v)[f_line][grp_line]
+    t_before = np.cumsum(is_vt)[f_line][grp_line]
+    vi = fv[goff]
+    if np.any(vi == 0):
+        raise InputError(path, "a face uses vertex index 0 (OBJ indices start at 1)")
+    vi = np.where(vi < 0, v_before + vi, vi - 1)
+    has_t = (nfld >= 2) & ~has_dbl
+    ti = np.where(has_t, fv[np.minimum(goff + 1, fv.size - 1)], 0)
+    ti = np.where(ti < 0, t_before + ti, ti - 1)
+    return groups_per_line, vi, ti, has_t
 
 
 def _mtllibs(data: bytes) -> list[str]:
