@@ -1,6 +1,8 @@
 """`furpipe inspect`: what a mesh is and what cleaning would change, without writing anything."""
 from __future__ import annotations
 
+from dataclasses import asdict
+
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
@@ -40,7 +42,7 @@ def inspect_mesh(mesh: MeshData) -> dict:
     if mesh.has_st:
         uv, valid, reason = st_quality(mesh)
         out["uv"] = {"status": "valid" if valid else "replaced by xatlas on convert", "reason": reason,
-                     **{k: v for k, v in uv.as_dict().items() if k not in ("source", "reason")}}
+                     **{k: v for k, v in asdict(uv).items() if k not in ("source", "reason")}}
         out["fins_before_cleaning"] = build_fins(mesh.points, f, mesh.st, mesh.st_indices, 1.0).count
     else:
         out["uv"] = {"status": "none (xatlas will unwrap on convert)"}

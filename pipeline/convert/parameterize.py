@@ -2,7 +2,7 @@
 xatlas when asked; report their quality. The fur's own coordinates are furpipe.convert.furcoords'."""
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -29,9 +29,6 @@ class UVReport:
     mirrored_charts: int
     area_ratio_spread: float
     angle_distortion_deg: float
-
-    def as_dict(self) -> dict:
-        return asdict(self)
 
 
 def st_quality(mesh: MeshData, welded: bool = False) -> tuple[UVReport, bool, str]:

@@ -157,7 +157,7 @@ def _asset_mesh(m, g, a, opts: ConvertOptions, maps: dict, used: set, timed):
     comb, length_scale, comb_info = timed("groom", groom_mesh, g, opts, maps)
     info = {"name": nm, "source": m.source, "points": g.mesh.n_points, "faces": g.mesh.n_faces,
             "fins": g.fins.count, "tiling": g.tiling, "fin_tiling": g.fin_tiling,
-            "uv": g.uv_report.as_dict(), "cleaning": g.clean_report.as_dict(),
+            "uv": dataclasses.asdict(g.uv_report), "cleaning": g.clean_report.as_dict(),
             "albedo": a.source, "notes": list(m.notes), "density": g.fur_report,
             "comb": comb_info,
             "length_scale": None if length_scale is None else

@@ -50,8 +50,8 @@ class MeshArrays:
 
 def read_mesh(prim, time=None) -> MeshArrays:
     """MeshArrays of a Mesh prim at `time` (a Usd.TimeCode; None: the default time)."""
-    from pxr import Usd, UsdGeom
-    t = Usd.TimeCode.Default() if time is None else time
+    from pxr import UsdGeom
+    t = _timecode(time)
     m = UsdGeom.Mesh(prim)
     pts = _array(m.GetPointsAttr().Get(t), np.float64)
     counts = _array(m.GetFaceVertexCountsAttr().Get(t), np.int64)
@@ -81,12 +81,23 @@ class Primvar:
         return self.indices if self.indices is not None else np.arange(len(self.values), dtype=np.int64)
 
 
+def _timecode(time):
+    from pxr import Usd
+    return Usd.TimeCode.Default() if time is None else time
+
+
+def _authored_primvar(prim, name: str):
+    """The UsdGeom.Primvar `name` (no `primvars:` namespace), or None where it has no value."""
+    from pxr import UsdGeom
+    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
+    return pv if pv and pv.HasValue() else None
+
+
 def read_primvar(prim, name: str, time=None) -> Primvar | None:
     """The primvar `name` (without its `primvars:` namespace), or None where it has no value."""
-    from pxr import Usd, UsdGeom
-    t = Usd.TimeCode.Default() if time is None else time
-    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
-    if not pv or not pv.HasValue():
+    t = _timecode(time)
+    pv = _authored_primvar(prim, name)
+    if pv is None:
         return None
     v = pv.Get(t)
     if v is None:
@@ -140,12 +151,11 @@ def first_texcoord_name(prim) -> str | None:
 def point_values(prim, name: str, n_points: int, width: int, time=None) -> np.ndarray | None:
     """A per-point primvar flattened as (n,) or (n, width) float64: vertex or varying with one
     value per point, a constant spread to every point; None otherwise (absent or another shape)."""
-    from pxr import Usd, UsdGeom
-    t = Usd.TimeCode.Default() if time is None else time
-    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
-    if not pv or not pv.HasValue():
+    from pxr import UsdGeom
+    pv = _authored_primvar(prim, name)
+    if pv is None:
         return None
-    got = pv.ComputeFlattened(t)
+    got = pv.ComputeFlattened(_timecode(time))
     if got is None:
         return None
     v = np.asarray(got, np.float64)
@@ -159,9 +169,8 @@ def point_values(prim, name: str, n_points: int, width: int, time=None) -> np.nd
 
 def world_transform(prim, time=None) -> np.ndarray:
     """(4, 4) float64 local-to-world in USD's row-vector convention (p_world = [p, 1] @ M)."""
-    from pxr import Usd, UsdGeom
-    t = Usd.TimeCode.Default() if time is None else time
-    return np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(t), np.float64)
+    from pxr import UsdGeom
+    return np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(_timecode(time)), np.float64)
 
 
 def motion_times(prim) -> list[float]:

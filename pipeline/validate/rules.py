@@ -81,6 +81,21 @@ def _valid_edges(prim, e):
 _resolved = fa.texture_path
 
 
+def _at(prim, name: str, text: str):
+    """A finding on the property `name` of prim: its message starts with the property's path."""
+    return f"{prim.GetPath()}.{name}{text}", prim.GetPath().AppendProperty(name)
+
+
+def _readable(prim, names):
+    """(name, resolved path, TextureCache entry) of each texture in names that reads whole
+    (TextureReadable reports the others)."""
+    for n in names:
+        r = _resolved(prim, n)
+        t = CACHE.get(r) if r else None
+        if t is not None and t.ok:
+            yield n, r, t
+
+
 # -- rules -----------------------------------------------------------------------------------
 
 @rule("FurApiOnMesh")
@@ -111,7 +126,7 @@ def attributes_finite(prim):
     for n in fa.SCALARS + fa.OPTIONAL_SCALARS:
         v = _get(prim, n)
         if v is not None and not math.isfinite(float(v)):
-            out.append((f"{prim.GetPath()}.{n} = {v}: expected a finite number", prim.GetPath().AppendProperty(n)))
+            out.append(_at(prim, n, f" = {v}: expected a finite number"))
     return out
 
 
@@ -128,7 +143,7 @@ def attribute_ranges(prim):
     for n, (ok, want) in ranges.items():
         v = _get(prim, n)
         if v is not None and math.isfinite(float(v)) and not ok(v):
-            out.append((f"{prim.GetPath()}.{n} = {v}: expected {want}", prim.GetPath().AppendProperty(n)))
+            out.append(_at(prim, n, f" = {v}: expected {want}"))
     return out
 
 
@@ -141,7 +156,7 @@ def texture_readable(prim):
         if r:
             t = CACHE.get(r)
             if not t.ok:
-                out.append((f"{prim.GetPath()}.{n}: {r} cannot be read ({t.error})", prim.GetPath().AppendProperty(n)))
+                out.append(_at(prim, n, f": {r} cannot be read ({t.error})"))
     return out
 
 
@@ -149,18 +164,15 @@ def texture_readable(prim):
 def texture_channels(prim):
     """Each fur texture (every part of shells.exr) has the contract's channels."""
     out = []
-    for n, want in fa.CHANNELS.items():
-        r = _resolved(prim, n)
-        t = CACHE.get(r) if r else None
-        if t is None or not t.ok:
-            continue
+    for n, _, t in _readable(prim, fa.CHANNELS):
+        want = fa.CHANNELS[n]
         for i, (pname, chans, _) in enumerate(t.parts):
             miss = [c for c in want if c not in chans and not (n == fa.ALBEDO_TEXTURE and c == "A")]
             if n == fa.ALBEDO_TEXTURE and not {"R", "G", "B"} <= set(chans):
                 miss = ["R", "G", "B"]
             if miss:
-                out.append((f"{prim.GetPath()}.{n}: part {pname or i} lacks channel(s) {', '.join(miss)} "
-                            f"(has {', '.join(chans)})", prim.GetPath().AppendProperty(n)))
+                out.append(_at(prim, n, f": part {pname or i} lacks channel(s) {', '.join(miss)} "
+                            f"(has {', '.join(chans)})"))
     return out
 
 
@@ -168,26 +180,20 @@ def texture_channels(prim):
 def texture_finite(prim):
     """Fur textures hold no NaN or Inf."""
     out = []
-    for n in fa.TEXTURES:
-        r = _resolved(prim, n)
-        t = CACHE.get(r) if r else None
-        if t is None or not t.ok:
-            continue
+    for n, _, t in _readable(prim, fa.TEXTURES):
         bad = sum(int((~np.isfinite(px)).sum()) for _, _, px in t.parts)
         if bad:
-            out.append((f"{prim.GetPath()}.{n}: {bad} value(s) are NaN or Inf", prim.GetPath().AppendProperty(n)))
+            out.append(_at(prim, n, f": {bad} value(s) are NaN or Inf"))
     return out
 
 
 @rule("ShellCountMatchesTexture")
 def shell_count_matches(prim):
     """fur:shellCount equals the number of parts in shells.exr."""
-    r = _resolved(prim, fa.SHELL_TEXTURE)
     n = _get(prim, fa.SHELL_COUNT)
-    t = CACHE.get(r) if r else None
-    if t is None or not t.ok or n is None:
-        return []
-    if len(t.parts) != n:
+    for _, r, t in _readable(prim, [fa.SHELL_TEXTURE]):
+        if n is None or len(t.parts) == n:
+            return []
         return [(f"{prim.GetPath()}.{fa.SHELL_COUNT} = {n}, but {Path(r).name} has {len(t.parts)} part(s)",
                  prim.GetPath().AppendProperty(fa.SHELL_COUNT))]
     return []
@@ -203,8 +209,7 @@ def fin_array_lengths(prim):
     out = []
     for n, arr, want in ((fa.FIN_FACES, f, k), (fa.FIN_ST, s, 2 * k), (fa.FIN_ALBEDO_DUDV, d, k)):
         if arr is not None and len(arr) != want:
-            out.append((f"{prim.GetPath()}.{n} has {len(arr)} entries, expected {want} for {k} fins",
-                        prim.GetPath().AppendProperty(n)))
+            out.append(_at(prim, n, f" has {len(arr)} entries, expected {want} for {k} fins"))
     return out
 
 
@@ -277,8 +282,7 @@ def fin_data_finite(prim):
     out = []
     for n, arr in ((fa.FIN_ST, s), (fa.FIN_ALBEDO_DUDV, d)):
         if arr is not None and not np.isfinite(arr).all():
-            out.append((f"{prim.GetPath()}.{n}: {int((~np.isfinite(arr)).any(axis=-1).sum())} entries are NaN or Inf",
-                        prim.GetPath().AppendProperty(n)))
+            out.append(_at(prim, n, f": {int((~np.isfinite(arr)).any(axis=-1).sum())} entries are NaN or Inf"))
     return out
 
 
@@ -506,8 +510,9 @@ def asset_path_inside_package(layer):
 RUN: dict = {}   # per validation run: "root", the asset's folder
 
 
-def _layer_asset_paths(layer) -> list[str]:
-    """Every asset path a layer names: sublayers, references, payloads, asset-valued attributes."""
+def _layer_asset_paths(layer, attributes: bool = True) -> list[str]:
+    """Every asset path a layer names: sublayers, references, payloads and, with attributes,
+    asset-valued attributes (without: the layer-valued paths only)."""
     from pxr import Sdf
     paths = list(layer.subLayerPaths)
 
@@ -515,10 +520,8 @@ def _layer_asset_paths(layer) -> list[str]:
         spec = layer.GetObjectAtPath(path)
         if isinstance(spec, Sdf.PrimSpec):
             for lst in (spec.referenceList, spec.payloadList):
-                for item in lst.GetAddedOrExplicitItems():
-                    if item.assetPath:
-                        paths.append(item.assetPath)
-        elif isinstance(spec, Sdf.AttributeSpec):
+                paths.extend(i.assetPath for i in lst.GetAddedOrExplicitItems() if i.assetPath)
+        elif attributes and isinstance(spec, Sdf.AttributeSpec):
             v = spec.default
             if isinstance(v, Sdf.AssetPath):
                 paths.append(v.path)
@@ -535,7 +538,7 @@ def broken_layers(root_layer) -> list[tuple[str, str]]:
     out, seen, todo = [], set(), [root_layer]
     while todo:
         layer = todo.pop()
-        for path in _layer_dependencies(layer):
+        for path in _layer_asset_paths(layer, attributes=False):
             full = layer.ComputeAbsolutePath(path)
             if full in seen or "[" in full:
                 continue
@@ -549,17 +552,3 @@ def broken_layers(root_layer) -> list[tuple[str, str]]:
             if sub is not None:
                 todo.append(sub)
     return out
-
-
-def _layer_dependencies(layer) -> list[str]:
-    """Layer-valued asset paths only: sublayers, references, payloads."""
-    from pxr import Sdf
-    paths = list(layer.subLayerPaths)
-
-    def visit(path):
-        spec = layer.GetObjectAtPath(path)
-        if isinstance(spec, Sdf.PrimSpec):
-            for lst in (spec.referenceList, spec.payloadList):
-                paths.extend(i.assetPath for i in lst.GetAddedOrExplicitItems() if i.assetPath)
-    layer.Traverse(Sdf.Path.absoluteRootPath, visit)
-    return paths
