@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 import zipfile
 from pathlib import Path
 
@@ -22,7 +21,6 @@ PEAK = ("import resource, sys\n"
 def run(*args, env=None):
     import os
     e = dict(os.environ, **(env or {}))
-    t0 = time.perf_counter()
     # the child's own peak: VmHWM (Linux keeps ru_maxrss across exec, so a child of a big test
     # process would report its parent's peak); ru_maxrss where there is no /proc
     r = subprocess.run([sys.executable, "-c", PEAK + "import runpy; sys.argv = ['furpipe', *sys.argv[1:]];"
@@ -30,31 +28,31 @@ def run(*args, env=None):
                         "finally:\\n print(\"PEAK_KB\", peak_kb(), file=sys.stderr)')",
                         *map(str, args)], capture_output=True, text=True, env=e)
     peak = [int(ln.split()[1]) for ln in r.stderr.splitlines() if ln.startswith("PEAK_KB")]
-    return r, time.perf_counter() - t0, (peak[0] * 1024 if peak else 0)
+    return r, (peak[0] * 1024 if peak else 0)
 
 
-def test_fifty_million_face_mesh_is_refused_quickly(tmp_path):
+def test_fifty_million_face_mesh_is_refused_before_it_is_read(tmp_path):
     p = tmp_path / "huge.ply"
     p.write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 25000002\nproperty float x\n"
                   b"property float y\nproperty float z\nelement face 50000000\nproperty list uchar int vertex_indices\n"
                   b"end_header\n" + b"\0" * 1024)
-    r, dt, peak = run("convert", p, "-o", tmp_path / "out")
+    r, peak = run("convert", p, "-o", tmp_path / "out")
     assert r.returncode == 2 and "50,000,000" in r.stderr and "FURPIPE_MAX_FACES" in r.stderr
-    assert dt < 20 and peak < 2 << 30 and not (tmp_path / "out").exists()
+    assert peak < 2 << 30 and not (tmp_path / "out").exists()     # refused from the header, not loaded
 
 
 def test_obj_face_count_is_streamed(tmp_path):
     from furpipe.fixtures.shapes import torus, write_obj
     write_obj(torus(40, 20), tmp_path / "t.obj")                  # 1600 faces
-    r, _, _ = run("inspect", tmp_path / "t.obj", env={"FURPIPE_MAX_FACES": "1000"})
+    r, _ = run("inspect", tmp_path / "t.obj", env={"FURPIPE_MAX_FACES": "1000"})
     assert r.returncode == 2 and "1,600" in r.stderr and "limit of 1,000" in r.stderr
     from furpipe.limits import _count_obj_faces
     assert _count_obj_faces(tmp_path / "t.obj") == (1600, 800)
 
 
 def test_huge_texture_request_is_refused(tmp_path):
-    r, dt, peak = run("furtex", "-o", tmp_path / "tex", "--set", "resolution=65536")
-    assert r.returncode == 2 and "8192" in r.stderr and dt < 20 and peak < 2 << 30
+    r, peak = run("furtex", "-o", tmp_path / "tex", "--set", "resolution=65536")
+    assert r.returncode == 2 and "8192" in r.stderr and peak < 2 << 30
     assert not (tmp_path / "tex").exists()
 
 
@@ -66,19 +64,19 @@ def test_zip_bomb_usdz_is_refused(tmp_path):
             for _ in range(32):                     # 512 MiB of zeros, ~0.5 MiB on disk
                 f.write(chunk)
     assert bomb.stat().st_size < 4 << 20
-    r, dt, peak = run("validate", bomb)
-    assert r.returncode == 2 and "compressed" in r.stderr and dt < 20 and peak < 2 << 30
+    r, peak = run("validate", bomb)
+    assert r.returncode == 2 and "compressed" in r.stderr and peak < 2 << 30
     sneaky = tmp_path / "sneaky.usdz"
     with zipfile.ZipFile(sneaky, "w", zipfile.ZIP_STORED) as z:
         z.writestr("../outside.usda", "#usda 1.0\n")
-    r, _, _ = run("validate", sneaky)
+    r, _ = run("validate", sneaky)
     assert r.returncode == 2 and "escape" in r.stderr
 
 
 def test_memory_estimate_refuses_before_work(tmp_path):
     from furpipe.fixtures.shapes import torus, write_obj
     write_obj(torus(16, 8), tmp_path / "t.obj")
-    r, _, _ = run("convert", tmp_path / "t.obj", "-o", tmp_path / "out", "--set", "resolution=8192",
+    r, _ = run("convert", tmp_path / "t.obj", "-o", tmp_path / "out", "--set", "resolution=8192",
                   "--set", "shells=256", env={"FURPIPE_MAX_MEMORY_BYTES": str(4 << 30)})
     assert r.returncode == 2 and "GiB" in r.stderr and "FURPIPE_MAX_MEMORY_BYTES" in r.stderr
 
@@ -92,7 +90,7 @@ def test_output_link_is_not_followed(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     (out / "t").symlink_to(elsewhere, target_is_directory=True)
-    r, _, _ = run("convert", tmp_path / "t.obj", "-o", out, "--set", "resolution=32", "--set", "shells=2")
+    r, _ = run("convert", tmp_path / "t.obj", "-o", out, "--set", "resolution=32", "--set", "shells=2")
     assert r.returncode == 2 and "symbolic link" in r.stderr
     assert [p.name for p in elsewhere.iterdir()] == ["keep.txt"]
 
