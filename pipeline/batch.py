@@ -20,7 +20,7 @@ from pathlib import Path
 
 from . import __version__
 from .errors import InputError
-from .ingest import MESH_EXTS, USD_EXTS
+from .ingest import MESH_EXTS, TEXTURE_EXTS, USD_EXTS
 from .convert.options import OPTIONS, PATH_OPTIONS, options_from_mapping, path_list
 
 if sys.version_info >= (3, 11):
@@ -143,7 +143,7 @@ def _inputs_of(task: Task) -> list[str]:
         return [str(f) for f in sorted(p.rglob("*")) if f.is_file()]
     files = [str(p)]
     if p.suffix.lower() == ".obj":
-        files += [str(f) for f in p.parent.iterdir() if f.suffix.lower() in (".mtl", ".png", ".jpg", ".jpeg", ".exr")
+        files += [str(f) for f in p.parent.iterdir() if f.suffix.lower() in (".mtl", *TEXTURE_EXTS)
                   and f.stem.split("_")[0].lower() == p.stem.split("_")[0].lower()]
     for k in PATH_OPTIONS:
         if task.options.get(k):

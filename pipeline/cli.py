@@ -213,6 +213,7 @@ def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OF
             density_map: Optional[Path] = typer.Option(None, help="greyscale image: hair density, becomes albedo A"),
             fur_color: Optional[str] = typer.Option(None, help="constant fur colour 'r g b' (sRGB 0..1) when there is no albedo"),
             density: Optional[float] = typer.Option(None, help="global density multiplier (default: the schema's fallback, 1)"),
+            specular_exponent: Optional[float] = typer.Option(None, help="strand lighting's specular exponent (default: the schema's fallback, 40)"),
             up_axis: Optional[str] = typer.Option(None, help="Y or Z (default: from the input)"),
             meters_per_unit: Optional[float] = typer.Option(None, help="default: from the input"),
             usdz: bool = typer.Option(False, "--usdz", help="also package NAME.usdz"),
@@ -240,7 +241,7 @@ def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OF
             "name": name, "preset": preset_name, "set": sets, "presets": presets_file, "tile_size": tile_size,
             "fur_length": fur_length, "clean": not no_clean, "xatlas": xatlas, "albedo_colorspace": colour_space,
             "working_colorspace": target_space, "density_map": density_map, "fur_color": fur_color,
-            "density": density, "up_axis": up_axis, "meters_per_unit": meters_per_unit, "usdz": usdz,
+            "density": density, "specular_exponent": specular_exponent, "up_axis": up_axis, "meters_per_unit": meters_per_unit, "usdz": usdz,
             "prims": prims, "drop_bald_fins": drop_bald_fins, "gravity": gravity, "wind": wind,
             "gustiness": gustiness, "wind_frequency": wind_frequency, "stiffness_map": stiffness_map,
             "animation": not no_animation, "fur_coords": fur_coords, "texture_root": texture_root,
@@ -381,6 +382,7 @@ def _size(s: str) -> tuple[int, int]:
     return w, h
 
 
+# the formats a preview picture is written in (what OIIO writes here; a turntable may also be a GIF)
 IMAGE_EXTS = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".exr")
 
 

@@ -76,8 +76,11 @@ def _read(path: Path) -> tuple[np.ndarray, str]:
         raise InputError(path, f"cannot read the image ({oiio_error('unknown format')})")
     try:
         spec = inp.spec()
-        if spec.width * spec.height > 16384 * 16384:
-            raise InputError(path, f"image of {spec.width}x{spec.height} is over the 16384^2 limit")
+        from .limits import Limits
+        limit = Limits.from_env().max_image_pixels
+        if spec.width * spec.height > limit:
+            raise InputError(path, f"image of {spec.width}x{spec.height} is over the limit of {limit:,} pixels "
+                                   "(FURPIPE_MAX_IMAGE_PIXELS)")
         px = inp.read_image(oiio.FLOAT)
         if px is None:
             from .errors import oiio_error

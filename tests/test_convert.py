@@ -321,3 +321,23 @@ def test_demo_command(tmp_path):
     assert r.returncode == 0, r.stderr
     check_asset(tmp_path / "spot" / "spot.usda")
     assert str(tmp_path / "spot" / "spot.usda") in r.stdout and (tmp_path / "review.html").is_file()
+
+
+def test_cli_offers_the_specular_exponent(tmp_path):
+    """Every fur value a manifest takes, the CLI offers too (in-process, through typer's runner)."""
+    from typer.testing import CliRunner
+
+    from furpipe.asset import fur_prims, open_asset
+    from furpipe.cli import app
+    from furpipe.fixtures.shapes import torus, write_obj
+    from furpipe.furapi import FurParams
+    write_obj(torus(12, 6, name="t"), tmp_path / "t.obj")
+    r = CliRunner().invoke(app, ["convert", str(tmp_path / "t.obj"), "-o", str(tmp_path / "out"),
+                                 "--set", "hairs=800", "--set", "resolution=32", "--set", "shells=4",
+                                 "--specular-exponent", "12.5"])
+    assert r.exit_code == 0, r.output
+    _, stage = open_asset(tmp_path / "out" / "t")
+    assert FurParams.read(fur_prims(stage)[0]).specular_exponent == 12.5
+    bad = CliRunner().invoke(app, ["convert", str(tmp_path / "t.obj"), "-o", str(tmp_path / "out2"),
+                                   "--specular-exponent", "-1"])
+    assert bad.exit_code == 2 and "specular-exponent" in bad.output and not (tmp_path / "out2").exists()

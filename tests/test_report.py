@@ -10,7 +10,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 pytest.importorskip("playwright.sync_api")
-from furpipe.preview import browser as chromium  # noqa: E402
+from furpipe.bench import browser as chromium  # noqa: E402
 
 pytestmark = pytest.mark.skipif(chromium.chromium() is None, reason="no chromium here (.ci/run installs it)")
 

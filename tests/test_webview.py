@@ -13,7 +13,7 @@ import pytest
 from conftest import shared
 
 pytest.importorskip("playwright.sync_api")
-from furpipe.preview import browser  # noqa: E402
+from furpipe.bench import browser  # noqa: E402
 
 pytestmark = pytest.mark.skipif(browser.chromium() is None, reason="no chromium here (.ci/run installs it)")
 ROOT = Path(__file__).resolve().parents[1]

@@ -17,7 +17,8 @@ from ..mesh.data import MeshData
 MESH_EXTS = {".obj", ".ply", ".stl", ".off", ".gltf", ".glb"}
 USD_EXTS = {".usd", ".usda", ".usdc", ".usdz"}
 _TEX_HINTS = ("albedo", "diffuse", "basecolor", "base_color", "texture", "color", "col")
-_IMG_EXTS = (".png", ".jpg", ".jpeg", ".exr", ".tif", ".tiff", ".tga")
+# the image files a mesh may name or sit beside as its albedo (what OIIO reads here)
+TEXTURE_EXTS = (".png", ".jpg", ".jpeg", ".exr", ".tif", ".tiff", ".tga")
 
 
 def safe_name(name: str) -> str:
@@ -84,7 +85,7 @@ def _pair_texture(p: Path) -> str | None:
     """An albedo next to a mesh that names none: same stem, or stem's first word + a hint."""
     stem = p.stem.lower()
     first = re.split(r"[_\-. ]", stem)[0]
-    cands = sorted(x for x in p.parent.iterdir() if x.suffix.lower() in _IMG_EXTS)
+    cands = sorted(x for x in p.parent.iterdir() if x.suffix.lower() in TEXTURE_EXTS)
     for x in cands:
         if x.stem.lower() == stem:
             return str(x.resolve())
