@@ -100,6 +100,7 @@ def test_killed_worker_is_retried(tmp_path, cluster):
     no_partials(out)
 
 
+@pytest.mark.slow
 def test_local_pool_cli_reports_and_idempotency(tmp_path):
     src = tmp_path / "meshes"
     src.mkdir()

@@ -13,6 +13,7 @@ from conftest import requires_gl
 pytest.importorskip("matplotlib")
 
 
+@pytest.mark.slow
 @requires_gl
 def test_report_has_every_section_and_finite_numbers(tmp_path):
     out = tmp_path / "bench"

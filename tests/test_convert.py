@@ -212,6 +212,7 @@ def test_failure_in_usd_stage_leaves_no_partial_asset(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["hand_lowres"]        # no temp left
 
 
+@pytest.mark.slow
 def test_killed_convert_leaves_no_asset_and_next_run_cleans_up(tmp_path):
     import signal
     import time
@@ -316,6 +317,7 @@ def test_density_map_and_constant_colour(tmp_path):
         load_albedo(None, constant=(2.0, 0.0, 0.0))
 
 
+@pytest.mark.slow
 def test_demo_command(tmp_path):
     r = subprocess.run([sys.executable, "-m", "furpipe", "demo", "-o", str(tmp_path)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr

@@ -40,6 +40,7 @@ def ring(tmp_path_factory):
     return d, rep.asset
 
 
+@pytest.mark.slow
 @requires_gl
 def test_demo_walks_the_whole_path(tmp_path):
     r = run("demo", "-o", tmp_path / "D")
@@ -127,6 +128,7 @@ def test_fur_length_is_one_rule(tmp_path, ring):
             one_clear_line(run(*verb, "--fur-length", bad), "--fur-length", "> 0")
 
 
+@pytest.mark.slow
 def test_no_verb_reports_an_internal_error_on_bad_input(tmp_path, ring):
     """Every verb, given input that is wrong in the user's way, answers with one line and exit 2."""
     junk = tmp_path / "junk.usda"

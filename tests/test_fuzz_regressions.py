@@ -26,6 +26,7 @@ def test_target_survives_its_corpus_and_past_crashes(name, path):
     targets.TARGETS[name](path.read_bytes())      # raises only on a bug
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(importlib.util.find_spec("atheris") is None, reason="atheris not installed")
 @pytest.mark.parametrize("name", sorted(targets.TARGETS))
 def test_brief_fuzz_run(name, tmp_path):

@@ -12,7 +12,8 @@ ROOT = Path(__file__).resolve().parents[1]
 pytest.importorskip("playwright.sync_api")
 from furpipe.bench import browser as chromium  # noqa: E402
 
-pytestmark = pytest.mark.skipif(chromium.chromium() is None, reason="no chromium here (.ci/run installs it)")
+pytestmark = [pytest.mark.slow,     # a real browser: seconds per page
+              pytest.mark.skipif(chromium.chromium() is None, reason="no chromium here (.ci/run installs it)")]
 
 
 @pytest.fixture(scope="module")

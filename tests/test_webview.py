@@ -15,7 +15,8 @@ from conftest import shared
 pytest.importorskip("playwright.sync_api")
 from furpipe.bench import browser  # noqa: E402
 
-pytestmark = pytest.mark.skipif(browser.chromium() is None, reason="no chromium here (.ci/run installs it)")
+pytestmark = [pytest.mark.slow,     # a real browser: seconds per page
+              pytest.mark.skipif(browser.chromium() is None, reason="no chromium here (.ci/run installs it)")]
 ROOT = Path(__file__).resolve().parents[1]
 SIZE = (320, 256)
 
