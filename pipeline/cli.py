@@ -197,56 +197,45 @@ def _convert_summary(rep) -> None:
     out.print(f"root layer: {rep.root_layer}" + (f"\nusdz: {rep.usdz}" if rep.usdz else ""))
 
 
+def _with_convert_options(fn):
+    """fn's signature with a typer option per ConvertOptions field (convert.options declares each
+    once: its name, help and kind), so the command line cannot drift from the manifests."""
+    import inspect
+    from dataclasses import MISSING
+
+    from .convert.options import OPTIONS, flag
+    from .convert.options import _float as float_option
+    kinds = {"path": Optional[Path], "paths": Optional[List[Path]], "list": Optional[List[str]],
+             "triple": Optional[str]}
+    params = [q for q in inspect.signature(fn).parameters.values() if q.kind is not q.VAR_KEYWORD]
+    for name, f in OPTIONS.items():
+        kind, default = f.metadata["kind"], (None if f.default is MISSING else f.default)
+        decls = [flag(name)]
+        if kind == "flag":
+            decls = [f"{flag(name)}/--no-{flag(name)[2:]}"]
+            ann = bool
+        elif kind in kinds:
+            ann = kinds[kind]
+        else:
+            t = float if f.metadata["parse"] is float_option else str
+            ann = t if default is not None else Optional[t]
+        params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, annotation=ann,
+                                        default=typer.Option(default, *decls, help=f.metadata["help"])))
+    fn.__signature__ = inspect.Signature(params)
+    return fn
+
+
 @app.command()
+@_with_convert_options
 def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OFF, glTF, GLB) or USD layer"),
             output: Path = typer.Option(..., "-o", "--output", help="output folder; the asset goes in OUTPUT/NAME"),
-            name: Optional[str] = typer.Option(None, help="asset name (default: the input's file name)"),
-            preset_name: str = typer.Option("default", "--preset", help="fur preset (furpipe furtex --list)"),
-            sets: Optional[List[str]] = typer.Option(None, "--set", help="hair parameter override key=value"),
-            presets_file: Optional[List[Path]] = typer.Option(None, "--presets", help="extra TOML preset file"),
-            tile_size: Optional[float] = typer.Option(None, help="world size of one fur tile (stage units)"),
-            fur_length: Optional[float] = typer.Option(None, help="fur length in stage units"),
-            no_clean: bool = typer.Option(False, "--no-clean", help="skip the cleaning stage"),
-            xatlas: bool = typer.Option(False, "--xatlas", help="unwrap with xatlas even if the input st is valid"),
-            colour_space: Optional[str] = typer.Option(None, "--albedo-colorspace", help="the albedo's colour space (default: sRGB for 8-bit, linear for EXR)"),
-            target_space: str = typer.Option("acescg", "--working-colorspace", help="scene-linear space of the asset"),
-            density_map: Optional[Path] = typer.Option(None, help="greyscale image: hair density, becomes albedo A"),
-            fur_color: Optional[str] = typer.Option(None, help="constant fur colour 'r g b' (sRGB 0..1) when there is no albedo"),
-            density: Optional[float] = typer.Option(None, help="global density multiplier (default: the schema's fallback, 1)"),
-            specular_exponent: Optional[float] = typer.Option(None, help="strand lighting's specular exponent (default: the schema's fallback, 40)"),
-            up_axis: Optional[str] = typer.Option(None, help="Y or Z (default: from the input)"),
-            meters_per_unit: Optional[float] = typer.Option(None, help="default: from the input"),
-            usdz: bool = typer.Option(False, "--usdz", help="also package NAME.usdz"),
-            prims: Optional[str] = typer.Option(None, help="USD input: regex on prim paths to give fur"),
-            drop_bald_fins: bool = typer.Option(False, help="drop fins whose both ends have density 0"),
-            gravity: Optional[str] = typer.Option(None, help="gravity 'x y z' (world; length = bend at the tip, radians)"),
-            wind: Optional[str] = typer.Option(None, help="wind 'x y z' (world; like gravity)"),
-            gustiness: Optional[float] = typer.Option(None, help="wind gustiness, 0..1 (default 0: steady)"),
-            wind_frequency: Optional[float] = typer.Option(None, help="wind gusts per second (default 1)"),
-            stiffness_map: Optional[Path] = typer.Option(None, help="greyscale image over st: 1 = stiff hair"),
-            no_animation: bool = typer.Option(False, "--no-animation", help="drop skinned/deforming animation"),
-            texture_root: Optional[Path] = typer.Option(None, help="read the textures the input names only from inside this folder"),
-            comb: Optional[str] = typer.Option(None, help="comb: hairs lean along this world direction 'x y z' (its tangent part)"),
-            comb_map: Optional[Path] = typer.Option(None, help="comb: a tangent-space flow map over albedo st (R along s, G along t, 0.5 none)"),
-            comb_guides: Optional[Path] = typer.Option(None, help="comb: guide strokes (JSON point + direction, or USD BasisCurves) spread smoothly"),
-            comb_strength: float = typer.Option(0.6, help="the comb's lean at the tip, radians (0..1.5)"),
-            length_map: Optional[Path] = typer.Option(None, help="greyscale over albedo st: fur length scale 0 (bald) .. 1"),
-            fur_coords: str = typer.Option("auto", "--fur-coords", help="auto: the fur's own even charts (primvars:fur:st) unless st is already even; st: the fur on the albedo st (v1 assets)"),
-            json_out: Optional[Path] = typer.Option(None, "--json", help="write the report as JSON here")):
+            json_out: Optional[Path] = typer.Option(None, "--json", help="write the report as JSON here"),
+            **options):
     """Convert a mesh into a fur-ready USD asset."""
     from .convert.run import convert as run_convert
     from .convert.options import options_from_mapping
     try:
-        opts = options_from_mapping({
-            "name": name, "preset": preset_name, "set": sets, "presets": presets_file, "tile_size": tile_size,
-            "fur_length": fur_length, "clean": not no_clean, "xatlas": xatlas, "albedo_colorspace": colour_space,
-            "working_colorspace": target_space, "density_map": density_map, "fur_color": fur_color,
-            "density": density, "specular_exponent": specular_exponent, "up_axis": up_axis, "meters_per_unit": meters_per_unit, "usdz": usdz,
-            "prims": prims, "drop_bald_fins": drop_bald_fins, "gravity": gravity, "wind": wind,
-            "gustiness": gustiness, "wind_frequency": wind_frequency, "stiffness_map": stiffness_map,
-            "animation": not no_animation, "fur_coords": fur_coords, "texture_root": texture_root,
-            "comb": comb, "comb_map": comb_map, "comb_guides": comb_guides, "comb_strength": comb_strength,
-            "length_map": length_map})
+        opts = options_from_mapping(options)
         prog, tick, done = _stage_progress()
         with prog:
             rep = run_convert(input, output, opts, progress=tick)

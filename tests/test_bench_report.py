@@ -61,7 +61,7 @@ def test_fill_floor_ablations_compile_and_each_changes_only_its_term(tmp_path):
     from furpipe.convert.run import ConvertOptions, bundled_sample, convert
     from furpipe.preview.render import Renderer, headless_context
     # spot: a textured albedo, so where a hair takes its colour from shows
-    rep = convert(bundled_sample(), tmp_path, ConvertOptions(name="t", overrides={"resolution": 64, "shells": 4}))
+    rep = convert(bundled_sample(), tmp_path, ConvertOptions(name="t", set={"resolution": 64, "shells": 4}))
     ctx = headless_context()
     real = Renderer(rep.asset, ctx=ctx)
     cam = real.default_camera()
@@ -79,7 +79,7 @@ def test_pass_order_bench_draws_the_product_order_as_the_renderer_does(tmp_path)
     from furpipe.bench.passes import ORDERS, draw
     from furpipe.convert.run import ConvertOptions, bundled_sample, convert
     from furpipe.preview.render import Renderer, over_background, read_rgba
-    rep = convert(bundled_sample(), tmp_path, ConvertOptions(name="p", overrides={"resolution": 64, "shells": 4}))
+    rep = convert(bundled_sample(), tmp_path, ConvertOptions(name="p", set={"resolution": 64, "shells": 4}))
     r = Renderer(rep.asset)
     cam, size = r.default_camera(150.0), (64, 64)
     want = r.render(cam, size)

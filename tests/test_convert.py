@@ -17,7 +17,7 @@ from furpipe.convert.run import ConvertOptions, convert
 from furpipe.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
-FAST = ConvertOptions(overrides={"hairs": 1500, "resolution": 64, "shells": 6, "fin_width": 64, "fin_height": 16})
+FAST = ConvertOptions(set={"hairs": 1500, "resolution": 64, "shells": 6, "fin_width": 64, "fin_height": 16})
 
 
 def py(code: str) -> subprocess.CompletedProcess:
@@ -174,7 +174,7 @@ def test_convert_every_shared_mesh(tmp_path, name):
 
 
 def test_usdz_opens_and_passes_validators(tmp_path):
-    rep = convert(shared("Fox.glb"), tmp_path, ConvertOptions(overrides=FAST.overrides, usdz=True))
+    rep = convert(shared("Fox.glb"), tmp_path, ConvertOptions(set=FAST.set, usdz=True))
     assert rep.usdz.is_file()
     code = VALIDATE.format(imp="import furpipe", imported=True)
     r = subprocess.run([sys.executable, "-c", textwrap.dedent(code), str(rep.usdz)], capture_output=True, text=True)
@@ -207,7 +207,7 @@ def test_failure_in_usd_stage_leaves_no_partial_asset(tmp_path, monkeypatch):
         raise RuntimeError("injected failure in the USD stage")   # ... then the stage dies
     monkeypatch.setattr(conv, "write_asset", broken)
     with pytest.raises(RuntimeError, match="injected"):
-        convert(src, tmp_path, ConvertOptions(overrides=dict(FAST.overrides, seed=9)))
+        convert(src, tmp_path, ConvertOptions(set=dict(FAST.set, seed=9)))
     assert {f: (good.asset / f).read_bytes() for f in good.files} == before     # old asset intact
     assert sorted(p.name for p in tmp_path.iterdir()) == ["hand_lowres"]        # no temp left
 
@@ -267,7 +267,7 @@ def test_usd_input_selected_prims(tmp_path):
         pv.Set(t.st.astype(np.float32))
         pv.SetIndices(t.st_indices.reshape(-1).tolist())
     stage.Save()
-    rep = convert(tmp_path / "scene.usda", tmp_path / "out", ConvertOptions(overrides=FAST.overrides, prims="Cat$"))
+    rep = convert(tmp_path / "scene.usda", tmp_path / "out", ConvertOptions(set=FAST.set, prims="Cat$"))
     assert [m["name"] for m in rep.meshes] == ["Cat"]
     assert rep.meshes[0]["uv"]["source"] == "input"
     check_asset(rep.root_layer)
@@ -343,3 +343,24 @@ def test_cli_offers_the_specular_exponent(tmp_path):
     bad = CliRunner().invoke(app, ["convert", str(tmp_path / "t.obj"), "-o", str(tmp_path / "out2"),
                                    "--specular-exponent", "-1"])
     assert bad.exit_code == 2 and "specular-exponent" in bad.output and not (tmp_path / "out2").exists()
+
+
+def test_every_option_is_declared_once_and_offered_everywhere():
+    """ConvertOptions' fields are the CLI's options and the manifests' keys, by one name each."""
+    import typer.main
+
+    from furpipe.cli import app
+    from furpipe.convert.options import OPTIONS, PATH_OPTIONS, ConvertOptions, flag, options_from_mapping
+    cmd = typer.main.get_command(app).commands["convert"]
+    offered = {o for p in cmd.params for o in p.opts if o.startswith("--")} - {"--output", "--json"}
+    assert offered == {flag(n) for n in OPTIONS}
+    assert {"--xatlas", "--gustiness", "--specular-exponent", "--no-clean"} <= offered | {
+        s for p in cmd.params for s in p.secondary_opts}
+    opts = options_from_mapping({"xatlas": "true", "gustiness": "0.25", "set": "hairs=9", "presets": "a.toml"})
+    assert opts.xatlas and opts.gustiness == 0.25 and opts.set == {"hairs": "9"} and opts.presets == ("a.toml",)
+    assert opts.fur_values()["wind_gustiness"] == 0.25
+    assert set(PATH_OPTIONS) == {"presets", "density_map", "stiffness_map", "texture_root", "comb_map",
+                                 "comb_guides", "length_map"}
+    with pytest.raises(Exception, match="unknown option 'force_xatlas'"):
+        options_from_mapping({"force_xatlas": True})
+    assert ConvertOptions().clean and ConvertOptions().animation

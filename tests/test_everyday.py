@@ -36,7 +36,7 @@ def one_clear_line(r, *words):
 def ring(tmp_path_factory):
     d = tmp_path_factory.mktemp("ring")
     write_obj(torus(24, 12, name="ring"), d / "ring.obj")
-    rep = convert(d / "ring.obj", d / "out", ConvertOptions(overrides=TINY, fur_color=(0.7, 0.5, 0.3)))
+    rep = convert(d / "ring.obj", d / "out", ConvertOptions(set=TINY, fur_color=(0.7, 0.5, 0.3)))
     return d, rep.asset
 
 
@@ -174,7 +174,7 @@ def test_blender_style_face_varying_st_without_indices_is_welded(tmp_path):
     stage.Save()
     info = json.loads(run("inspect", tmp_path / "b.usda", "--json").stdout)[0]
     assert info["uv"]["charts"] == 1 and info["uv"]["mirrored_charts"] == 0
-    rep = convert(tmp_path / "b.usda", tmp_path / "out", ConvertOptions(overrides=TINY))
+    rep = convert(tmp_path / "b.usda", tmp_path / "out", ConvertOptions(set=TINY))
     uv = rep.meshes[0]["uv"]
     assert uv["charts"] == 1
     from furpipe.convert.furcoords import seams

@@ -109,10 +109,10 @@ def test_rendered_pixels_are_unchanged(tmp_path):
     from furpipe.fixtures.shapes import torus, write_obj
     write_obj(torus(32, 16, name="torus"), tmp_path / "torus.obj")
     for suffix, coords in (("", "auto"), ("_v1", "st")):
-        convert(tmp_path / "torus.obj", tmp_path, ConvertOptions(name="torus" + suffix, preset="long", overrides=SMALL,
+        convert(tmp_path / "torus.obj", tmp_path, ConvertOptions(name="torus" + suffix, preset="long", set=SMALL,
                                                                  fur_color=(0.7, 0.5, 0.3), fur_coords=coords))
         convert(ROOT / "samples" / "spot" / "spot_triangulated.obj", tmp_path,
-                ConvertOptions(name="spot" + suffix, preset="long", overrides=dict(SMALL, resolution=128),
+                ConvertOptions(name="spot" + suffix, preset="long", set=dict(SMALL, resolution=128),
                                fur_coords=coords))
     convert(ROOT / "samples" / "spot" / "spot_triangulated.obj", tmp_path, ConvertOptions(name="spot_default"))
     views = [("torus_v1", 20.0, {}), ("spot_v1", 150.0, {}), ("torus", 20.0, {}), ("spot", 150.0, {}),

@@ -293,7 +293,7 @@ def test_convert_writes_comb_and_length_scale_and_they_validate(tmp_path):
     buf.set_pixels(oiio.ROI(), img)
     buf.write(str(tmp_path / "len.exr"))
     rep = convert(tmp_path / "plane.obj", tmp_path / "out", ConvertOptions(
-        overrides=TINY, up_axis="Z", comb=(1.0, 0.0, 0.0), comb_strength=0.9, length_map=str(tmp_path / "len.exr")))
+        set=TINY, up_axis="Z", comb=(1.0, 0.0, 0.0), comb_strength=0.9, length_map=str(tmp_path / "len.exr")))
     stage = Usd.Stage.Open(str(rep.root_layer))
     mesh = [q for q in stage.Traverse() if q.IsA(UsdGeom.Mesh)][0]
     api = UsdGeom.PrimvarsAPI(mesh)
@@ -322,7 +322,7 @@ def test_length_scale_zero_draws_no_fur_and_no_fins(tmp_path, ctx):
     buf.set_pixels(oiio.ROI(), img)
     buf.write(str(tmp_path / "len.exr"))
     rep = convert(tmp_path / "plane.obj", tmp_path / "out", ConvertOptions(
-        overrides=dict(TINY, hairs=3000, root_radius=0.006), up_axis="Z", tile_size=0.25, fur_length=0.15,
+        set=dict(TINY, hairs=3000, root_radius=0.006), up_axis="Z", tile_size=0.25, fur_length=0.15,
         fur_color=(0.8, 0.8, 0.8), length_map=str(tmp_path / "len.exr")))
     r = Renderer(rep.asset, ctx=ctx)
     cam = Camera(np.array([0.5, -1.6, 1.2]), np.array([0.5, 0.5, 0.0]), np.array([0.0, 0.0, 1.0]), 40.0, 0.1, 10)
@@ -359,7 +359,7 @@ def test_comb_overlay_draws_the_lean_and_rings_the_singular_points(tmp_path, ctx
     cam = Camera(np.array([0.5, 0.5, 1.6]), np.array([0.5, 0.5, 0.0]), np.array([0.0, 1.0, 0.0]), 40.0, 0.1, 10)
     drawn = {}
     for name, extra in (("along_x", {"comb": (1.0, 0.0, 0.0)}), ("outwards", {"comb_map": str(tmp_path / "flow.exr")})):
-        rep = convert(tmp_path / "plane.obj", tmp_path / name, ConvertOptions(overrides=TINY, up_axis="Z", **extra))
+        rep = convert(tmp_path / "plane.obj", tmp_path / name, ConvertOptions(set=TINY, up_axis="Z", **extra))
         r = Renderer(rep.asset, ctx=ctx)
         img = r.comb_overlay(cam, (160, 160))
         r.release()

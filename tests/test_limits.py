@@ -99,5 +99,5 @@ def test_asset_names_cannot_escape_the_output(tmp_path):
     from furpipe.convert.run import ConvertOptions, convert
     from furpipe.fixtures.shapes import torus, write_obj
     write_obj(torus(16, 8), tmp_path / "t.obj")
-    rep = convert(tmp_path / "t.obj", tmp_path / "out", ConvertOptions(name="../../evil", overrides={"resolution": 32, "shells": 2}))
+    rep = convert(tmp_path / "t.obj", tmp_path / "out", ConvertOptions(name="../../evil", set={"resolution": 32, "shells": 2}))
     assert rep.asset.parent == tmp_path / "out" and ".." not in rep.asset.name

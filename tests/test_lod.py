@@ -55,7 +55,7 @@ def test_silhouette_fins_keep_fins_whose_view_or_normal_is_undefined():
 def torus_asset(tmp_path_factory):
     out = tmp_path_factory.mktemp("lod")
     write_obj(torus(32, 16, name="torus"), out / "torus.obj")
-    convert(out / "torus.obj", out, ConvertOptions(preset="long", overrides=SMALL, fur_color=(0.7, 0.5, 0.3)))
+    convert(out / "torus.obj", out, ConvertOptions(preset="long", set=SMALL, fur_color=(0.7, 0.5, 0.3)))
     return out / "torus"
 
 

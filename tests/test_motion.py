@@ -119,7 +119,7 @@ def deforming(tmp_path_factory):
 def test_usd_input_with_time_samples_is_carried(deforming, tmp_path):
     from pxr import Usd
     _, src = deforming
-    rep = convert(src, tmp_path, ConvertOptions(overrides=SMALL))
+    rep = convert(src, tmp_path, ConvertOptions(set=SMALL))
     stage = Usd.Stage.Open(str(rep.root_layer))
     mesh = [p for p in stage.Traverse() if p.GetTypeName() == "Mesh"][0]
     assert len(mesh.GetAttribute("points").GetTimeSamples()) == 12
@@ -132,7 +132,7 @@ def test_deforming_mesh_is_followed_without_rerunning_the_pipeline(ctx, deformin
     from furpipe.preview.render import Renderer
     from furpipe.preview.scene import UsdSceneDelegate
     _, src = deforming
-    rep = convert(src, tmp_path, ConvertOptions(overrides=SMALL))
+    rep = convert(src, tmp_path, ConvertOptions(set=SMALL))
     r = Renderer(rep.asset, ctx=ctx)
     cam = r.default_camera()
     r.set_time(0)
@@ -155,7 +155,7 @@ def test_deforming_mesh_is_followed_without_rerunning_the_pipeline(ctx, deformin
 @gl
 def test_fox_plays_with_fur(ctx, tmp_path):
     from furpipe.preview.render import Renderer
-    rep = convert(shared("Fox.glb"), tmp_path, ConvertOptions(overrides=SMALL))
+    rep = convert(shared("Fox.glb"), tmp_path, ConvertOptions(set=SMALL))
     r = Renderer(rep.asset, ctx=ctx)
     start, end, tps = r.scene.time_range()
     assert end > start and tps == 24
@@ -177,7 +177,7 @@ def test_gravity_bends_fur_but_never_past_its_length_in_a_render(ctx, tmp_path):
     from furpipe.mesh.data import MeshData
     p, f, st = grid(16)
     write_obj(MeshData(p, f, st, f, name="plane", up_axis="Z"), tmp_path / "plane.obj")
-    rep = convert(tmp_path / "plane.obj", tmp_path, ConvertOptions(overrides=dict(SMALL, hairs=3000), up_axis="Z",
+    rep = convert(tmp_path / "plane.obj", tmp_path, ConvertOptions(set=dict(SMALL, hairs=3000), up_axis="Z",
                                                                   fur_length=0.3, fur_color=(0.9, 0.9, 0.9)))
     r = Renderer(rep.asset, ctx=ctx)
     cam = Camera(np.array([0.65, 0.5, 3.0]), np.array([0.65, 0.5, 0.0]), np.array([0, 1.0, 0]), 40.0, 0.1, 10)
@@ -232,7 +232,7 @@ def test_tweened_normals_follow_usd_interpolation(tmp_path):
 
 
 def test_preview_time_sequence_cli(tmp_path):
-    rep = convert(shared("Fox.glb"), tmp_path, ConvertOptions(overrides=SMALL))
+    rep = convert(shared("Fox.glb"), tmp_path, ConvertOptions(set=SMALL))
     r = subprocess.run([sys.executable, "-m", "furpipe", "preview", str(rep.asset), "-o", str(tmp_path / "fox.gif"),
                         "--time", "0:24", "--fps", "4", "--size", "64x64"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
@@ -279,7 +279,7 @@ def test_usdskel_input_is_baked_to_time_samples(tmp_path):
     b.CreateGeomBindTransformAttr(Gf.Matrix4d(1))
     stage.Save()
     before = (tmp_path / "rig.usda").read_text()
-    rep = convert(tmp_path / "rig.usda", tmp_path / "out", ConvertOptions(overrides=SMALL))
+    rep = convert(tmp_path / "rig.usda", tmp_path / "out", ConvertOptions(set=SMALL))
     assert (tmp_path / "rig.usda").read_text() == before            # the input is untouched
     out = Usd.Stage.Open(str(rep.root_layer))
     m = [p for p in out.Traverse() if p.GetTypeName() == "Mesh"][0]

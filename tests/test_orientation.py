@@ -67,7 +67,7 @@ def twins(tmp_path_factory):
         (out / hand).mkdir()
         _author(out / hand / "twin.usda", t.faces, t.st, t.st_indices, t.points, hand == "left")
         reports[hand] = convert(out / hand / "twin.usda", out / hand / "asset",
-                                ConvertOptions(name="twin", overrides=SMALL, fur_color=(0.6, 0.4, 0.3)))
+                                ConvertOptions(name="twin", set=SMALL, fur_color=(0.6, 0.4, 0.3)))
     return reports
 
 

@@ -29,10 +29,10 @@ def assets(tmp_path_factory):
     t = torus(32, 16, name="torus")
     write_obj(t, out / "torus.obj")
     for suffix, coords in (("", "auto"), ("_v1", "st")):     # v1: the fur on the albedo st
-        convert(out / "torus.obj", out, ConvertOptions(name="torus" + suffix, preset="long", overrides=SMALL,
+        convert(out / "torus.obj", out, ConvertOptions(name="torus" + suffix, preset="long", set=SMALL,
                                                        fur_color=(0.7, 0.5, 0.3), fur_coords=coords))
         convert(ROOT / "samples" / "spot" / "spot_triangulated.obj", out,
-                ConvertOptions(name="spot" + suffix, preset="long", overrides=dict(SMALL, resolution=128),
+                ConvertOptions(name="spot" + suffix, preset="long", set=dict(SMALL, resolution=128),
                                fur_coords=coords))
     return out
 
@@ -119,7 +119,7 @@ def plane(tmp_path_factory):
     buf = oiio.ImageBuf(oiio.ImageSpec(64, 64, 1, oiio.FLOAT))
     buf.set_pixels(oiio.ROI(), d)
     buf.write(str(out / "density.exr"))
-    convert(out / "plane.obj", out, ConvertOptions(overrides=dict(SMALL, hairs=3000, root_radius=0.006),
+    convert(out / "plane.obj", out, ConvertOptions(set=dict(SMALL, hairs=3000, root_radius=0.006),
                                                   density_map=str(out / "density.exr"), up_axis="Z",
                                                   fur_color=(0.8, 0.8, 0.8), tile_size=0.25))
     return out / "plane"
@@ -180,7 +180,7 @@ def test_far_from_origin_renders_like_near(ctx, tmp_path):
     write_obj(t.with_(points=t.points + 1e6), tmp_path / "far.obj")
     imgs = []
     for nm, off in (("near", 0.0), ("far", 1e6)):
-        convert(tmp_path / f"{nm}.obj", tmp_path, ConvertOptions(overrides=SMALL, fur_color=(0.6, 0.5, 0.4)))
+        convert(tmp_path / f"{nm}.obj", tmp_path, ConvertOptions(set=SMALL, fur_color=(0.6, 0.5, 0.4)))
         r = renderer(ctx, tmp_path / nm)
         lo, hi = t.points.min(0) + off, t.points.max(0) + off
         imgs.append(r.render(frame_bounds(lo, hi, "Z"), (96, 96)))

@@ -42,7 +42,7 @@ def test_strand_reference_renders(ctx, tmp_path):
     from furpipe.bench.strands import StrandRenderer
     from furpipe.fixtures.shapes import torus, write_obj
     write_obj(torus(24, 12), tmp_path / "t.obj")
-    rep = convert(tmp_path / "t.obj", tmp_path, ConvertOptions(overrides={"hairs": 300, "resolution": 32, "shells": 8},
+    rep = convert(tmp_path / "t.obj", tmp_path, ConvertOptions(set={"hairs": 300, "resolution": 32, "shells": 8},
                                                               tile_size=0.4, fur_color=(0.7, 0.5, 0.3)))
     r = Renderer(rep.asset, ctx=ctx)
     sr = StrandRenderer(r)

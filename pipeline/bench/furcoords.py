@@ -72,8 +72,8 @@ def convert_case(path: str, xatlas: bool) -> dict:
     from ..convert.run import ConvertOptions, convert
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        rep = convert(path, tmp, ConvertOptions(overrides={"hairs": 500, "resolution": 32, "shells": 4},
-                                                force_xatlas=xatlas))
+        rep = convert(path, tmp, ConvertOptions(set={"hairs": 500, "resolution": 32, "shells": 4},
+                                                xatlas=xatlas))
         s = time.perf_counter() - t0
     return {"faces": rep.meshes[0]["faces"], "s": s, "peak_mb": _peak_rss_mb(), "stages": rep.timings}
 

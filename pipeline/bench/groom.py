@@ -46,7 +46,7 @@ def measure(size: int = 256, hairs: int = 1500, views=(150.0, 60.0, 270.0), supe
             for seed in seeds:
                 # a name of its own each: USD keeps a layer it has opened, so a path must not be reused
                 rep = convert(bundled_sample(), tmp, ConvertOptions(
-                    name=f"spot{i}_{seed}", preset="long", overrides={"hairs": hairs, "seed": seed},
+                    name=f"spot{i}_{seed}", preset="long", set={"hairs": hairs, "seed": seed},
                     comb_strength=0.6, **extra))
                 r = Renderer(rep.asset, ctx=ctx)
                 sr = StrandRenderer(r)

@@ -42,7 +42,7 @@ def main(argv=None) -> None:
         asset = a.asset
         if asset is None:
             rep = convert(bundled_sample(), tmp, ConvertOptions(name="spot", preset="long",
-                                                                overrides={"shells": 32}))
+                                                                set={"shells": 32}))
             asset = rep.asset
         r = Renderer(asset)
         cam = r.default_camera(azimuth=150.0)

@@ -110,7 +110,7 @@ def _table(header: list[str], rows: list[list]) -> list[str]:
 
 def _asset(tmp: Path, name: str, res: int, shells: int, hairs: int = HAIRS):
     from ..convert.run import ConvertOptions, bundled_sample, convert
-    rep = convert(bundled_sample(), tmp, ConvertOptions(name=name, preset="long", overrides={
+    rep = convert(bundled_sample(), tmp, ConvertOptions(name=name, preset="long", set={
         "resolution": res, "shells": shells, "hairs": hairs}))
     return rep.asset
 

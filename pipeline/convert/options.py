@@ -12,100 +12,6 @@ import numpy as np
 from ..errors import InputError
 
 
-@dataclass(frozen=True)
-class ConvertOptions:
-    """Everything `furpipe convert` takes besides the input and the output folder."""
-
-    name: str | None = None                 # asset name (default: the input's stem)
-    preset: str = "default"
-    overrides: dict = field(default_factory=dict)
-    preset_files: tuple = ()
-    tile_size: float | None = None          # stage units; default: 1/20 of the diagonal
-    fur_length: float | None = None         # stage units; default: preset height x tile size
-    clean: bool = True
-    force_xatlas: bool = False
-    colour_space: str | None = None         # of the input albedo
-    target_space: str = "acescg"
-    density_map: str | None = None
-    fur_color: tuple | None = None
-    up_axis: str | None = None
-    meters_per_unit: float | None = None
-    usdz: bool = False
-    prims: str | None = None
-    drop_bald_fins: bool = False
-    # fur attributes; None: the schema's fallback (furpipe.furapi), which the asset then omits
-    density: float | None = None
-    specular_exponent: float | None = None
-    gravity: tuple | None = None            # motion (schemas/README.md): world-space bends, radians
-    wind: tuple | None = None
-    wind_gustiness: float | None = None
-    wind_frequency: float | None = None
-    stiffness_map: str | None = None        # greyscale image: 1 = stiff (sampled at each point's st)
-    animation: bool = True                  # carry skinned/deforming animation as time samples
-    fur_coords: str = "auto"                # "auto": the fur's own charts unless st is even; "st": v1
-    texture_root: str | None = None         # textures the input names must lie inside this folder
-    # grooming (furpipe.convert.groom): one comb source at most, and a length map
-    comb: tuple | None = None               # a world direction: hairs lean along its tangent part
-    comb_map: str | None = None             # a tangent-space flow map over albedo st (RG)
-    comb_guides: str | None = None          # guide strokes (JSON or USD BasisCurves)
-    comb_strength: float = 0.6              # the lean at the tip, radians (guides may set their own)
-    length_map: str | None = None           # greyscale over albedo st: primvars:fur:lengthScale
-
-    def fur_values(self) -> dict:
-        """The FurParams fields these options set (those left None take the schema's fallback)."""
-        v = {"density": self.density, "specular_exponent": self.specular_exponent, "gravity": self.gravity,
-             "wind": self.wind, "wind_gustiness": self.wind_gustiness, "wind_frequency": self.wind_frequency}
-        return {k: (tuple(x) if k in ("gravity", "wind") else x) for k, x in v.items() if x is not None}
-
-    def check(self) -> "ConvertOptions":
-        """Raise InputError for the first bad value, before any input is read; returns self."""
-        from ..colour import config, resolve_space
-        from ..furtex import preset
-        from ..motion import check_motion_values
-        if self.density is not None:
-            require_positive("--density", self.density, allow_zero=True)
-        if self.specular_exponent is not None:
-            require_positive("--specular-exponent", self.specular_exponent)
-        if self.fur_length is not None:
-            require_positive("--fur-length", self.fur_length)
-        if self.tile_size is not None:
-            require_positive("--tile-size", self.tile_size)
-        if self.meters_per_unit is not None:
-            require_positive("--meters-per-unit", self.meters_per_unit)
-        if self.fur_coords not in ("auto", "st"):
-            raise InputError(None, f"--fur-coords must be auto or st, got {self.fur_coords!r}")
-        if self.up_axis is not None and self.up_axis.upper() not in ("Y", "Z"):
-            raise InputError(None, f"--up-axis must be Y or Z, got {self.up_axis}")
-        bad = check_motion_values(self.gravity, self.wind, self.wind_gustiness, self.wind_frequency)
-        if bad:
-            raise InputError(None, "; ".join(bad))
-        if self.fur_color is not None and not (len(self.fur_color) == 3 and np.isfinite(self.fur_color).all()):
-            raise InputError(None, f"--fur-color needs three finite numbers, got {self.fur_color}")
-        from ..motion import MAX_BEND
-        sources = [f for f, v in (("--comb", self.comb), ("--comb-map", self.comb_map),
-                                  ("--comb-guides", self.comb_guides)) if v is not None]
-        if len(sources) > 1:
-            raise InputError(None, f"give one comb source, not {' and '.join(sources)}")
-        if not (np.isfinite(self.comb_strength) and 0 <= self.comb_strength <= MAX_BEND):
-            raise InputError(None, f"--comb-strength must be in 0..{MAX_BEND} radians, got {self.comb_strength}")
-        if self.comb is not None and not (len(self.comb) == 3 and np.isfinite(self.comb).all()
-                                          and np.linalg.norm(self.comb) > 0):
-            raise InputError(None, f"--comb needs a non-zero direction of three finite numbers, got {self.comb}")
-        if self.texture_root is not None and not Path(self.texture_root).is_dir():
-            raise InputError(self.texture_root, "--texture-root: no such folder")
-        for flag, path in (("--density-map", self.density_map), ("--stiffness-map", self.stiffness_map),
-                           ("--comb-map", self.comb_map), ("--comb-guides", self.comb_guides),
-                           ("--length-map", self.length_map)):
-            if path is not None and not Path(path).is_file():
-                raise InputError(path, f"{flag}: no such file")
-        preset(self.preset, dict(self.overrides), [Path(p) for p in self.preset_files])
-        cfg = config()
-        for name in (self.colour_space, self.target_space):
-            if name is not None:
-                resolve_space(cfg, name)
-        return self
-
-
 def require_positive(what: str, value, allow_zero: bool = False) -> float:
     """value as a float if finite and > 0 (>= 0 with allow_zero), else InputError naming `what`.
     The one rule for every length, scale and count-like option."""
@@ -168,43 +74,138 @@ def path_list(v, what: str = "") -> tuple:
     return tuple(str(p) for p in ([v] if isinstance(v, (str, Path)) else v))
 
 
-# mapping key (the CLI's long option, '-' as '_') -> (ConvertOptions field, parser)
-OPTIONS = {
-    "name": ("name", lambda v, w: str(v)),
-    "preset": ("preset", lambda v, w: str(v)),
-    "set": ("overrides", key_values),
-    "presets": ("preset_files", path_list),
-    "tile_size": ("tile_size", _float),
-    "fur_length": ("fur_length", _float),
-    "clean": ("clean", _bool),
-    "xatlas": ("force_xatlas", _bool),
-    "albedo_colorspace": ("colour_space", lambda v, w: str(v)),
-    "working_colorspace": ("target_space", lambda v, w: str(v)),
-    "density_map": ("density_map", lambda v, w: str(v)),
-    "fur_color": ("fur_color", three),
-    "density": ("density", _float),
-    "specular_exponent": ("specular_exponent", _float),
-    "up_axis": ("up_axis", lambda v, w: str(v)),
-    "meters_per_unit": ("meters_per_unit", _float),
-    "usdz": ("usdz", _bool),
-    "prims": ("prims", lambda v, w: str(v)),
-    "drop_bald_fins": ("drop_bald_fins", _bool),
-    "gravity": ("gravity", three),
-    "wind": ("wind", three),
-    "gustiness": ("wind_gustiness", _float),
-    "wind_frequency": ("wind_frequency", _float),
-    "stiffness_map": ("stiffness_map", lambda v, w: str(v)),
-    "animation": ("animation", _bool),
-    "fur_coords": ("fur_coords", lambda v, w: str(v)),
-    "texture_root": ("texture_root", lambda v, w: str(v)),
-    "comb": ("comb", three),
-    "comb_map": ("comb_map", lambda v, w: str(v)),
-    "comb_guides": ("comb_guides", lambda v, w: str(v)),
-    "comb_strength": ("comb_strength", _float),
-    "length_map": ("length_map", lambda v, w: str(v)),
-}
-PATH_OPTIONS = ("density_map", "stiffness_map", "presets", "texture_root", "comb_map", "comb_guides", "length_map")   # relative to a manifest's folder
-assert {f for f, _ in OPTIONS.values()} <= {f.name for f in fields(ConvertOptions)}
+def _str(v, what: str) -> str:
+    return str(v)
+
+
+def _option(help: str, parse=_str, kind: str = "value", default=None, factory=None):
+    """A ConvertOptions field, declared once: its help, its parser of strings (the command
+    line, CSV manifests) and its kind on the command line (value, flag, path, paths, list,
+    triple). Its name is its CLI option (`--tile-size` for tile_size) and its manifest key."""
+    meta = {"help": help, "parse": parse, "kind": kind}
+    if factory is not None:
+        return field(default_factory=factory, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class ConvertOptions:
+    """Everything `furpipe convert` takes besides the input and the output folder. Each field is
+    one option: the CLI's `--name-with-dashes`, a manifest's `name_with_underscores`."""
+
+    name: str | None = _option("asset name (default: the input's file name)")
+    preset: str = _option("fur preset (furpipe furtex --list)", default="default")
+    set: dict = _option("hair parameter override key=value", key_values, "list", factory=dict)
+    presets: tuple = _option("extra TOML preset file", path_list, "paths", default=())
+    tile_size: float | None = _option("world size of one fur tile (stage units; default 1/20 of the diagonal)",
+                                      _float)
+    fur_length: float | None = _option("fur length in stage units (default: the preset's height x tile size)",
+                                       _float)
+    clean: bool = _option("the cleaning stage (--no-clean skips it)", _bool, "flag", default=True)
+    xatlas: bool = _option("unwrap with xatlas even if the input st is valid", _bool, "flag",
+                           default=False)
+    albedo_colorspace: str | None = _option("the albedo's colour space (default: sRGB for 8-bit, linear for EXR)")
+    working_colorspace: str = _option("scene-linear space of the asset", default="acescg")
+    density_map: str | None = _option("greyscale image: hair density, becomes albedo A", kind="path")
+    fur_color: tuple | None = _option("constant fur colour 'r g b' (sRGB 0..1) when there is no albedo",
+                                      three, "triple")
+    up_axis: str | None = _option("Y or Z (default: from the input)")
+    meters_per_unit: float | None = _option("default: from the input", _float)
+    usdz: bool = _option("also package NAME.usdz", _bool, "flag", default=False)
+    prims: str | None = _option("USD input: regex on prim paths to give fur")
+    drop_bald_fins: bool = _option("drop fins whose both ends have density 0", _bool, "flag",
+                                   default=False)
+    # fur attributes; None: the schema's fallback (furpipe.furapi), which the asset then omits
+    density: float | None = _option("global density multiplier (default: the schema's fallback, 1)",
+                                    _float)
+    specular_exponent: float | None = _option("strand lighting's specular exponent (default: the schema's "
+                                              "fallback, 40)", _float)
+    gravity: tuple | None = _option("gravity 'x y z' (world; length = bend at the tip, radians)",
+                                    three, "triple")
+    wind: tuple | None = _option("wind 'x y z' (world; like gravity)", three, "triple")
+    gustiness: float | None = _option("wind gustiness, 0..1 (default 0: steady)", _float)
+    wind_frequency: float | None = _option("wind gusts per second (default 1)", _float)
+    stiffness_map: str | None = _option("greyscale image over st: 1 = stiff hair", kind="path")
+    animation: bool = _option("carry skinned/deforming animation as time samples (--no-animation drops it)",
+                              _bool, "flag", default=True)
+    fur_coords: str = _option("auto: the fur's own even charts (primvars:fur:st) unless st is already even; "
+                              "st: the fur on the albedo st (v1 assets)", default="auto")
+    texture_root: str | None = _option("read the textures the input names only from inside this folder", kind="path")
+    # grooming (furpipe.convert.groom): one comb source at most, and a length map
+    comb: tuple | None = _option("comb: hairs lean along this world direction 'x y z' (its tangent part)",
+                                 three, "triple")
+    comb_map: str | None = _option("comb: a tangent-space flow map over albedo st (R along s, G along t, 0.5 none)",
+                                   kind="path")
+    comb_guides: str | None = _option("comb: guide strokes (JSON point + direction, or USD BasisCurves) spread "
+                                      "smoothly", kind="path")
+    comb_strength: float = _option("the comb's lean at the tip, radians (0..1.5)", _float,
+                                   default=0.6)
+    length_map: str | None = _option("greyscale over albedo st: fur length scale 0 (bald) .. 1", kind="path")
+
+    def fur_values(self) -> dict:
+        """The FurParams fields these options set (those left None take the schema's fallback)."""
+        v = {"density": self.density, "specular_exponent": self.specular_exponent, "gravity": self.gravity,
+             "wind": self.wind, "wind_gustiness": self.gustiness, "wind_frequency": self.wind_frequency}
+        return {k: (tuple(x) if k in ("gravity", "wind") else x) for k, x in v.items() if x is not None}
+
+    def check(self) -> "ConvertOptions":
+        """Raise InputError for the first bad value, before any input is read; returns self."""
+        from ..colour import config, resolve_space
+        from ..furtex import preset
+        from ..motion import check_motion_values
+        if self.density is not None:
+            require_positive("--density", self.density, allow_zero=True)
+        if self.specular_exponent is not None:
+            require_positive("--specular-exponent", self.specular_exponent)
+        if self.fur_length is not None:
+            require_positive("--fur-length", self.fur_length)
+        if self.tile_size is not None:
+            require_positive("--tile-size", self.tile_size)
+        if self.meters_per_unit is not None:
+            require_positive("--meters-per-unit", self.meters_per_unit)
+        if self.fur_coords not in ("auto", "st"):
+            raise InputError(None, f"--fur-coords must be auto or st, got {self.fur_coords!r}")
+        if self.up_axis is not None and self.up_axis.upper() not in ("Y", "Z"):
+            raise InputError(None, f"--up-axis must be Y or Z, got {self.up_axis}")
+        bad = check_motion_values(self.gravity, self.wind, self.gustiness, self.wind_frequency)
+        if bad:
+            raise InputError(None, "; ".join(bad))
+        if self.fur_color is not None and not (len(self.fur_color) == 3 and np.isfinite(self.fur_color).all()):
+            raise InputError(None, f"--fur-color needs three finite numbers, got {self.fur_color}")
+        from ..motion import MAX_BEND
+        sources = [f for f, v in (("--comb", self.comb), ("--comb-map", self.comb_map),
+                                  ("--comb-guides", self.comb_guides)) if v is not None]
+        if len(sources) > 1:
+            raise InputError(None, f"give one comb source, not {' and '.join(sources)}")
+        if not (np.isfinite(self.comb_strength) and 0 <= self.comb_strength <= MAX_BEND):
+            raise InputError(None, f"--comb-strength must be in 0..{MAX_BEND} radians, got {self.comb_strength}")
+        if self.comb is not None and not (len(self.comb) == 3 and np.isfinite(self.comb).all()
+                                          and np.linalg.norm(self.comb) > 0):
+            raise InputError(None, f"--comb needs a non-zero direction of three finite numbers, got {self.comb}")
+        if self.texture_root is not None and not Path(self.texture_root).is_dir():
+            raise InputError(self.texture_root, "--texture-root: no such folder")
+        for flag, path in (("--density-map", self.density_map), ("--stiffness-map", self.stiffness_map),
+                           ("--comb-map", self.comb_map), ("--comb-guides", self.comb_guides),
+                           ("--length-map", self.length_map)):
+            if path is not None and not Path(path).is_file():
+                raise InputError(path, f"{flag}: no such file")
+        preset(self.preset, dict(self.set), [Path(p) for p in self.presets])
+        cfg = config()
+        for name in (self.albedo_colorspace, self.working_colorspace):
+            if name is not None:
+                resolve_space(cfg, name)
+        return self
+
+
+# the options a manifest row or the command line may give: ConvertOptions' fields, by name
+OPTIONS = {f.name: f for f in fields(ConvertOptions)}
+# those that name files: a manifest's are relative to its folder
+PATH_OPTIONS = tuple(n for n, f in OPTIONS.items() if f.metadata["kind"] in ("path", "paths"))
+
+
+def flag(name: str) -> str:
+    """The command-line spelling of an option: --tile-size for tile_size."""
+    return "--" + name.replace("_", "-")
 
 
 def options_from_mapping(values: dict, where=None) -> ConvertOptions:
@@ -217,8 +218,7 @@ def options_from_mapping(values: dict, where=None) -> ConvertOptions:
             continue
         if key not in OPTIONS:
             raise InputError(where, f"unknown option '{key}' (known: {', '.join(sorted(OPTIONS))})")
-        f, parse = OPTIONS[key]
-        kw[f] = parse(v, "--" + key.replace("_", "-"))
+        kw[key] = OPTIONS[key].metadata["parse"](v, flag(key))
     return ConvertOptions(**kw)
 
 

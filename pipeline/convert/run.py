@@ -63,13 +63,13 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
     maps = _read_groom_maps(opts)          # read and checked before the mesh
     meshes = timed("ingest", _read_meshes, src, opts)
     geos, tile = _build_geometries(src, meshes, opts, tick, t)
-    overrides = dict(opts.overrides)
+    overrides = dict(opts.set)
     if opts.fur_length is not None:
         overrides["height"] = opts.fur_length / tile      # so slant and curl keep their world scale
-    params = preset(opts.preset, overrides, [Path(p) for p in opts.preset_files])
+    params = preset(opts.preset, overrides, [Path(p) for p in opts.presets])
     fur_length = params.height * tile
     tex = timed("fur textures", synthesize, params)
-    albedos = [timed("colour", load_albedo, m.albedo, m.albedo_data, opts.colour_space, opts.target_space,
+    albedos = [timed("colour", load_albedo, m.albedo, m.albedo_data, opts.albedo_colorspace, opts.working_colorspace,
                      opts.density_map, opts.fur_color or (0.5, 0.4, 0.3)) for m in meshes]
     items, mesh_info, used = [], [], set()
     for m, g, a in zip(meshes, geos, albedos):
@@ -108,20 +108,20 @@ def _read_meshes(src: Path, opts: ConvertOptions) -> list:
         for m in meshes:
             if m.albedo:
                 check_texture_root(m.albedo, opts.texture_root)
-    if opts.density_map and not opts.force_xatlas:
+    if opts.density_map and not opts.xatlas:
         from .maps import require_st
         for m in meshes:
             require_st(m, opts.density_map, "density map")
     from ..limits import check_memory
-    check_memory(sum(m.n_faces for m in meshes), preset(opts.preset, dict(opts.overrides),
-                                                        [Path(p) for p in opts.preset_files]))
+    check_memory(sum(m.n_faces for m in meshes), preset(opts.preset, dict(opts.set),
+                                                        [Path(p) for p in opts.presets]))
     return meshes
 
 
 def _build_geometries(src: Path, meshes: list, opts: ConvertOptions, tick, t: dict):
     """(GeometryResult per mesh, the asset's one tile size): the geometry stages, their timings
     added to t."""
-    gp = GeometryParams(clean=opts.clean, tile_size=opts.tile_size, force_xatlas=opts.force_xatlas,
+    gp = GeometryParams(clean=opts.clean, tile_size=opts.tile_size, force_xatlas=opts.xatlas,
                         fur_on_st=opts.fur_coords == "st")
     # one tile size for the whole asset, so the fur has one world scale on every mesh
     if gp.tile_size is None:
