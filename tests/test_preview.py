@@ -317,3 +317,28 @@ def test_unusable_fins_are_refused_in_one_line(tmp_path):
                             "-o", str(tmp_path / "x.png")], capture_output=True, text=True)
         assert r.returncode == 2 and cause in r.stderr and "Traceback" not in r.stderr, r.stderr
         assert not (tmp_path / "x.png").exists()
+
+
+def test_the_window_uses_the_shared_controls():
+    """furpipe view's handlers are furpipe.preview.controls (the page's are checked against the
+    same functions in test_webview): drag up tips the model's top towards you, a notch away
+    from you comes nearer, zoom stops short of the target, Up lengthens the fur."""
+    import glfw
+
+    from furpipe.preview.camera import frame_bounds
+    from furpipe.preview.controls import CONTROLS, drag, zoom
+    from furpipe.preview.window import Viewer
+    first = frame_bounds(np.zeros(3) - 1, np.ones(3), "Y")
+    v = Viewer.__new__(Viewer)                  # the handlers alone: no window is opened
+    v.glfw, v.camera, v.first, v.length, v.drag = glfw, first, first, 0.02, (100.0, 100.0)
+    v.on_move(None, 130.0, 80.0)
+    np.testing.assert_array_equal(v.camera.eye, drag(first, 30, -20).eye)
+    assert v.camera.eye[1] < first.eye[1]                       # dragged up: seen from lower down
+    v.on_scroll(None, 0.0, 1.0)
+    np.testing.assert_array_equal(v.camera.eye, zoom(drag(first, 30, -20), first, 1).eye)
+    for _ in range(200):
+        v.on_scroll(None, 0.0, 5.0)
+    d, d0 = (np.linalg.norm(c.eye - c.target) for c in (v.camera, first))
+    assert d == pytest.approx(CONTROLS.min_zoom * d0) and 0 < v.camera.near < first.near
+    v.on_key(None, glfw.KEY_UP, 0, glfw.PRESS, 0)
+    assert v.length == pytest.approx(0.02 * CONTROLS.length_step)

@@ -216,3 +216,35 @@ def test_the_controls_orbit_zoom_and_toggle_without_an_error(chrome, spot, tmp_p
         assert opts["fins"] is False and opts["lod"] is True
     finally:
         page.close()
+
+
+def test_the_page_and_the_window_share_their_controls(chrome, spot, tmp_path):
+    """A drag, a wheel notch and Up do in the page what furpipe.preview.controls does for the
+    window (the window's own handlers are checked against it in test_preview)."""
+    from furpipe.preview.camera import Camera
+    from furpipe.preview.controls import CONTROLS, drag, zoom
+    assert run("view", spot, "--web", tmp_path / "web").returncode == 0
+    page = browser.Page(chrome, tmp_path / "web" / "index.html", SIZE)
+    try:
+        pg = page.page
+        a = page.evaluate("FURPIPE_ASSET.camera")
+        first = Camera(np.array(a["eye"]), np.array(a["target"]), np.array(a["up"]), a["fov_y"], a["near"], a["far"])
+        assert page.evaluate("FURPIPE_ASSET.controls")["length_step"] == CONTROLS.length_step
+        pg.mouse.move(160, 128)
+        pg.mouse.down()
+        pg.mouse.move(190, 108)                           # one move: dx 30, dy -20 (up)
+        pg.mouse.up()
+        got = page.evaluate("furpipeViewer.state.camera")
+        want = drag(first, 30, -20)
+        np.testing.assert_allclose(got["eye"], want.eye, rtol=1e-9, atol=1e-9 * np.abs(want.eye).max())
+        pg.mouse.wheel(0, 100)                            # one notch towards the user: farther
+        pg.wait_for_function("() => true")
+        got = page.evaluate("furpipeViewer.state.camera")
+        want = zoom(want, first, -1)
+        np.testing.assert_allclose(got["eye"], want.eye, rtol=1e-9, atol=1e-9 * np.abs(want.eye).max())
+        np.testing.assert_allclose([got["near"], got["far"]], [want.near, want.far], rtol=1e-9)
+        pg.keyboard.press("ArrowUp")
+        assert page.evaluate("furpipeViewer.state.lengthScale") == pytest.approx(CONTROLS.length_step)
+        assert page.errors == []
+    finally:
+        page.close()

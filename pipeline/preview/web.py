@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..fsutil import check_output_dir, staged_dir
+from .controls import CONTROLS
 from .gl import ATTRIBUTES, INDEX_BUFFER, LIGHTING, PER_POINT, SAMPLERS, ModernGLRenderDelegate, RenderOptions
 from .index import FurMeshPrim
 from .programs import program_sources
@@ -240,6 +241,7 @@ def pack(view: SceneView, camera, params: WebParams = WebParams()) -> tuple[dict
         "background": list(BACKGROUND),
         "lut": {"size": params.lut_size, "log2": list(params.lut_log2), "data": blob.add("lut", display_lut(params))},
         "camera": _camera(camera),
+        "controls": asdict(CONTROLS),
         "time": float(view.scene.time_seconds()),
         "prims": out,
     }

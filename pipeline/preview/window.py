@@ -9,11 +9,8 @@ import os
 from dataclasses import replace
 
 from ..errors import InputError
+from .controls import drag, step_length, zoom
 from .render import BACKGROUND
-
-LENGTH_STEP = 1.15      # Up/Down multiply or divide the fur length by this
-ORBIT_DEG_PER_PX = 0.4
-DOLLY_PER_NOTCH = 0.9
 
 
 class Viewer:
@@ -23,7 +20,7 @@ class Viewer:
     def __init__(self, glfw, window, renderer, camera):
         from .gl import RenderOptions
         self.glfw, self.win, self.r = glfw, window, renderer
-        self.camera = camera
+        self.camera = self.first = camera
         self.opts = RenderOptions()
         self.prim = next(iter(renderer.index.prims.values()))
         self.length = self.prim.params.length
@@ -44,10 +41,8 @@ class Viewer:
             return
         if key == g.KEY_ESCAPE:
             g.set_window_should_close(win, True)
-        elif key == g.KEY_UP:
-            self.length *= LENGTH_STEP
-        elif key == g.KEY_DOWN:
-            self.length /= LENGTH_STEP
+        elif key in (g.KEY_UP, g.KEY_DOWN):
+            self.length = step_length(self.length, 1 if key == g.KEY_UP else -1)
         elif key in (g.KEY_EQUAL, g.KEY_KP_ADD):
             self.shells = min(self.shells + 1, self.prim.layers)
         elif key in (g.KEY_MINUS, g.KEY_KP_SUBTRACT):
@@ -63,11 +58,11 @@ class Viewer:
     def on_move(self, win, x, y) -> None:
         if self.drag is not None:
             x0, y0 = self.drag
-            self.camera = self.camera.orbit(-(x - x0) * ORBIT_DEG_PER_PX, (y - y0) * ORBIT_DEG_PER_PX)
+            self.camera = drag(self.camera, x - x0, y - y0)
             self.drag = (x, y)
 
     def on_scroll(self, win, dx, dy) -> None:
-        self.camera = self.camera.dolly(DOLLY_PER_NOTCH ** dy)
+        self.camera = zoom(self.camera, self.first, dy)       # glfw: dy > 0 scrolls away from the user
 
     # -- frames ---------------------------------------------------------------------------------
     def draw(self) -> None:

@@ -59,10 +59,13 @@
     if (Math.abs(dot(unit(moved), up)) < 0.995) off = moved;      // stop short of the poles
     return { ...c, eye: add(c.target, off) };
   }
-  // zoom, kept between 1/1000 and 100 times the first view's distance (never onto the target)
-  function dolly(c, k) {
+  // The controls of furpipe/preview/controls.py, with its constants (A.controls)
+  const C = A.controls;
+  function dragCamera(c, dx, dy) { return orbit(c, -dx * C.orbit_deg_per_px, dy * C.orbit_deg_per_px); }
+  // zoom by wheel notches away from the user, kept within C.min_zoom..C.max_zoom of the first view's distance
+  function zoomCamera(c, notches) {
     const d = norm(sub(c.eye, c.target)), d0 = norm(sub(A.camera.eye, A.camera.target));
-    const want = Math.min(Math.max(d * k, 1e-3 * d0), 100 * d0);
+    const want = Math.min(Math.max(d * Math.pow(C.zoom_per_notch, notches), C.min_zoom * d0), C.max_zoom * d0);
     // the clipping planes follow, so nothing is cut when near or far
     return { ...c, eye: add(c.target, mul(unit(sub(c.eye, c.target)), want)),
              near: A.camera.near * want / d0, far: A.camera.far + (want - d0) };
@@ -476,10 +479,10 @@
       if (!drag) return;
       const dx = e.clientX - drag.x, dy = e.clientY - drag.y;
       drag.x = e.clientX; drag.y = e.clientY;
-      state.camera = drag.pan ? pan(state.camera, dx, dy, canvas.clientHeight) : orbit(state.camera, -dx * 0.4, -dy * 0.4);
+      state.camera = drag.pan ? pan(state.camera, dx, dy, canvas.clientHeight) : dragCamera(state.camera, dx, dy);
       state.dirty = true;
     });
-    canvas.addEventListener("wheel", (e) => { e.preventDefault(); state.camera = dolly(state.camera, Math.exp(e.deltaY * 0.001)); state.dirty = true; }, { passive: false });
+    canvas.addEventListener("wheel", (e) => { e.preventDefault(); state.camera = zoomCamera(state.camera, -e.deltaY / C.page_pixels_per_notch); state.dirty = true; }, { passive: false });
     window.addEventListener("keydown", (e) => {
       const key = e.key.toLowerCase();
       if (key === "f") $("fins").click();
@@ -489,7 +492,7 @@
       else if (key === "h") $("toggle").click();
       else if (e.key === "ArrowUp" || e.key === "ArrowDown") {       // fur length, like furpipe view
         e.preventDefault();
-        length.value = String(parseFloat(length.value) * (e.key === "ArrowUp" ? 1.1 : 1 / 1.1));
+        length.value = String(parseFloat(length.value) * Math.pow(C.length_step, e.key === "ArrowUp" ? 1 : -1));
         length.oninput();
       } else if (e.key === "+" || e.key === "=" || e.key === "-") {  // shells
         shells.value = String(parseInt(shells.value, 10) + (e.key === "-" ? -1 : 1));
