@@ -121,3 +121,27 @@ def breathing_torus(path: Path) -> Path:
     stage.SetEndTimeCode(11)
     stage.Save()
     return path
+
+
+def furpipe_cli(*args, cwd=None, env=None, timeout=None):
+    """furpipe's command line run in-process by typer's runner, answering like subprocess.run
+    (returncode, stdout, stderr): no interpreter start per call. An exception the CLI lets
+    escape is written to stderr as the traceback a process would print, so tests that look for
+    one still see it. Tests that need a real process (killing it, a window) start one."""
+    import subprocess
+    import traceback
+
+    from typer.testing import CliRunner
+
+    from furpipe.cli import app
+    here = os.getcwd()
+    if cwd is not None:
+        os.chdir(cwd)
+    try:
+        r = CliRunner().invoke(app, [str(a) for a in args], env=env, catch_exceptions=True)
+    finally:
+        os.chdir(here)
+    stderr = r.stderr
+    if r.exception is not None and not isinstance(r.exception, SystemExit):
+        stderr += "Traceback (most recent call last):\n" + "".join(traceback.format_exception(r.exception))
+    return subprocess.CompletedProcess(list(args), r.exit_code, r.stdout, stderr)

@@ -1,17 +1,14 @@
 """Bad input: one clear line naming the file and the cause, exit 2, no traceback, nothing written."""
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
-from conftest import shared
+from conftest import furpipe_cli, shared
 
 
 def run(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "furpipe", *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd, timeout=120)
+    return furpipe_cli(*args, cwd=cwd)
 
 
 def bad_files(tmp: Path) -> dict:

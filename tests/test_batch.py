@@ -47,6 +47,7 @@ def cluster():
     c.close()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not SHARED_MESHES, reason="no ../shared meshes here")
 def test_batch_on_a_local_dask_cluster(tmp_path, cluster):
     from furpipe.validate.run import validate_asset
@@ -70,6 +71,7 @@ def test_batch_on_a_local_dask_cluster(tmp_path, cluster):
     assert summary(again) == {"done": 0, "skipped": len(good), "failed": len(BAD)}
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not (SHARED / "skull.obj").is_file(), reason="no ../shared meshes here")
 def test_killed_worker_is_retried(tmp_path, cluster):
     from distributed import Client

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import SHARED_MESHES, shared
+from conftest import furpipe_cli, SHARED_MESHES, shared
 
 import furpipe
 from furpipe.convert.run import ConvertOptions, convert
@@ -284,8 +284,7 @@ def test_usd_input_selected_prims(tmp_path):
 def test_convert_bad_input(tmp_path, args, msg):
     (tmp_path / "x.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     out = tmp_path / "out"
-    r = subprocess.run([sys.executable, "-m", "furpipe", "convert", *args, "-o", str(out)], cwd=tmp_path,
-                       capture_output=True, text=True)
+    r = furpipe_cli("convert", *args, "-o", out, cwd=tmp_path)
     assert r.returncode == 2, r.stderr
     assert msg in r.stderr and "Traceback" not in r.stderr
     assert not out.exists() or list(out.iterdir()) == []

@@ -3,13 +3,11 @@ exit 2, close-ups, texture roots, render views only where asked, welded st."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import grid, requires_gl
+from conftest import furpipe_cli, grid, requires_gl
 
 from furpipe.convert.run import ConvertOptions, convert
 from furpipe.fixtures.shapes import torus, write_obj
@@ -19,8 +17,7 @@ TINY = {"hairs": 400, "resolution": 32, "shells": 4, "fin_width": 32, "fin_heigh
 
 
 def run(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "furpipe", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, timeout=300)
+    return furpipe_cli(*args, cwd=cwd)
 
 
 def one_clear_line(r, *words):

@@ -3,11 +3,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import furpipe_cli
 
 from furpipe.errors import InputError
 from furpipe.furtex import FIN_CHANNELS, SHELL_CHANNELS, HairParams, preset, synthesize
@@ -217,17 +216,15 @@ def test_presets_and_user_presets(tmp_path, monkeypatch):
 ])
 def test_bad_parameters_exit_2_and_write_nothing(tmp_path, args, msg):
     out = tmp_path / "tex"
-    r = subprocess.run([sys.executable, "-m", "furpipe", "furtex", "-o", str(out), *args],
-                       capture_output=True, text=True)
+    r = furpipe_cli("furtex", "-o", out, *args)
     assert r.returncode == 2 and msg in r.stderr and "Traceback" not in r.stderr
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
 def test_cli_writes_textures_and_contact_sheet(tmp_path):
     out = tmp_path / "tex"
-    r = subprocess.run([sys.executable, "-m", "furpipe", "furtex", "--preset", "short", "-o", str(out),
-                        "--set", "hairs=2000", "--set", "resolution=64", "--set", "shells=4"],
-                       capture_output=True, text=True)
+    r = furpipe_cli("furtex", "--preset", "short", "-o", out, "--set", "hairs=2000", "--set", "resolution=64",
+                    "--set", "shells=4")
     assert r.returncode == 0, r.stderr
     assert {p.name for p in out.iterdir()} == {"shells.exr", "fins.exr", "contact_sheet.png", "hair_params.json"}
     assert json.loads((out / "hair_params.json").read_text())["hairs"] == 2000

@@ -3,14 +3,11 @@ bend follows the comb (transform feedback against the CPU mirror); bad maps are 
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import grid, requires_gl, shared, uv_sphere
+from conftest import furpipe_cli, grid, requires_gl, shared, uv_sphere
 
 from furpipe.convert.run import ConvertOptions, convert
 from furpipe.convert.groom import GuidedComb, comb_from_direction, comb_from_guides
@@ -404,8 +401,7 @@ def test_bad_groom_inputs_are_one_line_and_write_nothing(tmp_path, flag, content
                          "zero": json.dumps([{"point": [0, 0, 0], "direction": [0, 0, 0]}])}[content])
         arg = path
     out = tmp_path / "out"
-    r = subprocess.run([sys.executable, "-m", "furpipe", "convert", str(tmp_path / "b.obj"), "-o", str(out), flag,
-                        str(arg), "--set", "hairs=300"], capture_output=True, text=True)
+    r = furpipe_cli("convert", tmp_path / "b.obj", "-o", out, flag, arg, "--set", "hairs=300")
     lines = [ln for ln in r.stderr.strip().splitlines() if ln.strip()]
     assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
     assert cause.lower() in lines[0].lower(), lines[0]
@@ -425,9 +421,8 @@ def test_convert_reports_where_the_guided_comb_whorls(tmp_path):
     (tmp_path / "g.json").write_text(json.dumps([{"point": [1, 0, 0], "direction": [0, 0, 1]},
                                                  {"point": [-1, 0, 0], "direction": [0, 1, 0]},
                                                  {"point": [0, 0, 1], "direction": [1, 1, 0]}]))
-    r = subprocess.run([sys.executable, "-m", "furpipe", "convert", str(tmp_path / "b.obj"), "-o", str(tmp_path / "out"),
-                        "--comb-guides", str(tmp_path / "g.json"), "--set", "hairs=300", "--json", str(tmp_path / "r.json")],
-                       capture_output=True, text=True, env={**os.environ, "COLUMNS": "400"})
+    r = furpipe_cli("convert", tmp_path / "b.obj", "-o", tmp_path / "out", "--comb-guides", tmp_path / "g.json",
+                    "--set", "hairs=300", "--json", tmp_path / "r.json", env={"COLUMNS": "400"})
     assert r.returncode == 0, r.stderr
     c = json.loads((tmp_path / "r.json").read_text())["meshes"][0]["comb"]
     assert c["source"] == "guides" and c["singular_points"] == len(c["singular"]) >= 2

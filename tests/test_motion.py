@@ -2,13 +2,11 @@
 from __future__ import annotations
 
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import breathing_torus, requires_gl, shared
+from conftest import furpipe_cli, breathing_torus, requires_gl, shared
 
 from furpipe.convert.run import ConvertOptions, convert
 from furpipe.motion import MotionParams, fur_offset
@@ -233,8 +231,7 @@ def test_tweened_normals_follow_usd_interpolation(tmp_path):
 
 def test_preview_time_sequence_cli(tmp_path):
     rep = convert(shared("Fox.glb"), tmp_path, ConvertOptions(set=SMALL))
-    r = subprocess.run([sys.executable, "-m", "furpipe", "preview", str(rep.asset), "-o", str(tmp_path / "fox.gif"),
-                        "--time", "0:24", "--fps", "4", "--size", "64x64"], capture_output=True, text=True)
+    r = furpipe_cli("preview", rep.asset, "-o", tmp_path / "fox.gif", "--time", "0:24", "--fps", "4", "--size", "64x64")
     assert r.returncode == 0, r.stderr
     import OpenImageIO as oiio
     inp = oiio.ImageInput.open(str(tmp_path / "fox.gif"))

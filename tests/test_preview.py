@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import grid, requires_gl
+from conftest import furpipe_cli, grid, requires_gl
 
 from furpipe.convert.run import ConvertOptions, convert
 from furpipe.mesh.data import MeshData
@@ -255,18 +255,15 @@ def test_fins_write_no_depth_shells_do_and_fins_show(ctx, assets):
 
 
 def test_preview_cli_png_and_turntable(tmp_path, assets):
-    r = subprocess.run([sys.executable, "-m", "furpipe", "preview", str(assets / "torus"), "-o", str(tmp_path / "t.png"),
-                        "--size", "64x48", "--shells", "4"], capture_output=True, text=True)
+    r = furpipe_cli("preview", assets / "torus", "-o", tmp_path / "t.png", "--size", "64x48", "--shells", "4")
     assert r.returncode == 0, r.stderr
     import OpenImageIO as oiio
     spec = oiio.ImageInput.open(str(tmp_path / "t.png")).spec()
     assert (spec.width, spec.height) == (64, 48)
-    r = subprocess.run([sys.executable, "-m", "furpipe", "preview", str(assets / "torus"), "-o", str(tmp_path / "t.gif"),
-                        "--size", "48x48", "--turntable", "3"], capture_output=True, text=True)
+    r = furpipe_cli("preview", assets / "torus", "-o", tmp_path / "t.gif", "--size", "48x48", "--turntable", "3")
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "t.gif").is_file() or len(list(tmp_path.glob("t_*.png"))) == 3
-    bad = subprocess.run([sys.executable, "-m", "furpipe", "preview", str(assets / "torus"), "-o", str(tmp_path / "x.png"),
-                          "--size", "big"], capture_output=True, text=True)
+    bad = furpipe_cli("preview", assets / "torus", "-o", tmp_path / "x.png", "--size", "big")
     assert bad.returncode == 2 and "--size" in bad.stderr
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import pytest
+from conftest import furpipe_cli
 
 from furpipe.validate.run import validate_asset
 
@@ -19,8 +20,7 @@ EXPECTED = json.loads((BAD / "EXPECTED.json").read_text())
 
 
 def cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "furpipe", "validate", *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd)
+    return furpipe_cli("validate", *args, cwd=cwd)
 
 
 def failing_rules(rep, strict=True):
