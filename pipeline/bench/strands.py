@@ -243,7 +243,7 @@ class StrandRenderer:
         depth_writes(ctx, True)
         w, h = big
         vp = camera.projection(w / h) @ camera.view_rotation()
-        px = 2 * np.tan(np.radians(camera.fov_y) / 2) / h          # view-plane size of a pixel at distance 1
+        px = camera.pixel_size(1.0, h)          # view-plane size of a pixel at distance 1
         for prim, vao in self.vaos:
             model = prim.transform.copy()
             model[:3, 3] -= camera.eye

@@ -118,18 +118,18 @@ def _from_gltf(p: Path) -> list[MeshData]:
     from .gltf import read_gltf
     out = []
     for d in read_gltf(p):
-        st = d["st"]
+        st = d.st
         albedo = data = None
-        tex = d["texture"]
-        if tex and "uri" in tex:
-            albedo = tex["uri"] if Path(tex["uri"]).is_file() else None
+        tex = d.texture
+        if tex and tex.uri is not None:
+            albedo = tex.uri if Path(tex.uri).is_file() else None
         elif tex:
-            data = tex["data"]
-        out.append(MeshData(points=d["points"], faces=d["faces"].astype(np.int64),
-                            st=st, st_indices=None if st is None else d["faces"].astype(np.int64),
-                            normals=d["normals"], albedo=albedo, name=safe_name(d["name"]),
-                            source=f"{p}:{d['name']}", up_axis="Y", meters_per_unit=1.0, albedo_data=data,
-                            points_samples=d.get("samples")))
+            data = tex.data
+        out.append(MeshData(points=d.points, faces=d.faces.astype(np.int64),
+                            st=st, st_indices=None if st is None else d.faces.astype(np.int64),
+                            normals=d.normals, albedo=albedo, name=safe_name(d.name),
+                            source=f"{p}:{d.name}", up_axis="Y", meters_per_unit=1.0, albedo_data=data,
+                            points_samples=d.samples))
     return out
 
 

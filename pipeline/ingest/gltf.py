@@ -6,6 +6,8 @@ skin. The format is JSON plus typed buffers, so numpy reads it directly.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import base64
 import json
 import struct
@@ -197,7 +199,31 @@ def _bake_skin(gltf, buffers, path, node_index, prim, pts_bind, fps: float, anim
     return times - times[0], out
 
 
-def read_gltf(path: Path, fps: float = 24.0, animation: int = 0) -> list[dict]:
+@dataclass(frozen=True)
+class GltfTexture:
+    """A base-colour image: a file (uri, resolved) or embedded bytes with their MIME type."""
+
+    uri: str | None = None
+    data: bytes | None = None
+    mime: str | None = None
+
+
+@dataclass(frozen=True)
+class GltfMesh:
+    """One triangle primitive in world space: points (n, 3) float64, faces (m, 3) int64, st
+    (n, 2) float64 or None (flipped to USD's t-up convention), normals (n, 3) float64 or None,
+    samples (times (t,), points (t, n, 3)) of a skin's animation or None, its texture or None."""
+
+    name: str
+    points: np.ndarray
+    faces: np.ndarray
+    st: np.ndarray | None
+    normals: np.ndarray | None
+    samples: tuple | None
+    texture: GltfTexture | None
+
+
+def read_gltf(path: Path, fps: float = 24.0, animation: int = 0) -> list[GltfMesh]:
     """See _read_gltf; a file whose structure breaks the format's rules is bad input."""
     try:
         return _read_gltf(path, fps, animation)
@@ -207,19 +233,17 @@ def read_gltf(path: Path, fps: float = 24.0, animation: int = 0) -> list[dict]:
         raise InputError(path, f"malformed glTF ({type(e).__name__}: {str(e)[:120]})") from None
 
 
-def _read_gltf(path: Path, fps: float = 24.0, animation: int = 0) -> list[dict]:
+def _read_gltf(path: Path, fps: float = 24.0, animation: int = 0) -> list[GltfMesh]:
     """Each triangle primitive of each mesh node, in world space.
 
-    Returns a list of dicts: name, points (n, 3) float64, faces (m, 3) int64, st (n, 2) or None
-    (flipped to USD's t-up convention), normals (n, 3) or None, texture (dict with 'uri' or
-    'data' bytes and 'mime') or None.
+    Returns a GltfMesh per primitive.
     """
     gltf, buffers = _load(path)
     nodes = gltf.get("nodes", [])
     if not isinstance(nodes, list):
         raise InputError(path, "'nodes' must be a list")
     scene = gltf.get("scenes", [{}])[gltf.get("scene", 0)] if gltf.get("scenes") else {"nodes": list(range(len(nodes)))}
-    out: list[dict] = []
+    out: list[GltfMesh] = []
     stack = [(i, np.eye(4)) for i in scene.get("nodes", [])]
     seen = set()
     while stack:  # walks the node tree (a handful of nodes), not geometry
@@ -264,9 +288,8 @@ def _read_gltf(path: Path, fps: float = 24.0, animation: int = 0) -> list[dict]:
             normals = None
             if "NORMAL" in attrs:
                 normals = _accessor(gltf, buffers, attrs["NORMAL"], path).astype(np.float64)
-            out.append(dict(name=mesh.get("name") or node.get("name") or f"mesh{node['mesh']}",
-                            points=pts, faces=faces, st=st, normals=normals, samples=samples,
-                            texture=_base_colour(gltf, buffers, prim, path)))
+            out.append(GltfMesh(mesh.get("name") or node.get("name") or f"mesh{node['mesh']}", pts, faces, st,
+                                normals, samples, _base_colour(gltf, buffers, prim, path)))
     return out
 
 
@@ -281,9 +304,9 @@ def _base_colour(gltf, buffers, prim, path):
         uri = img["uri"]
         if uri.startswith("data:"):
             head, payload = uri.split(",", 1)
-            return dict(data=base64.b64decode(payload), mime=head[5:].split(";")[0])
-        return dict(uri=str((path.parent / uri).resolve()))
+            return GltfTexture(data=base64.b64decode(payload), mime=head[5:].split(";")[0])
+        return GltfTexture(uri=str((path.parent / uri).resolve()))
     view = gltf["bufferViews"][img["bufferView"]]
     b = buffers[view["buffer"]]
     o = view.get("byteOffset", 0)
-    return dict(data=bytes(b[o:o + view["byteLength"]]), mime=img.get("mimeType", "image/png"))
+    return GltfTexture(data=bytes(b[o:o + view["byteLength"]]), mime=img.get("mimeType", "image/png"))

@@ -47,6 +47,12 @@ class Camera:
         m[3, 2] = -1.0
         return m
 
+    def pixel_size(self, distance: float, height_px: float) -> float:
+        """World size of one pixel of an image height_px tall, on a plane `distance` in front of
+        the camera (the LOD measures, the strand reference and the close-up framing use it;
+        viewer.js mirrors it as pixelSize)."""
+        return 2.0 * distance * np.tan(np.radians(self.fov_y) / 2) / height_px
+
     def orbit(self, d_azimuth: float, d_elevation: float = 0.0) -> "Camera":
         """Rotate the eye about the target (degrees), around the up axis then the right axis."""
         off = self.eye - self.target

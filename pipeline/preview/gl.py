@@ -300,7 +300,7 @@ class ModernGLRenderDelegate:
         length = self.fur_length(prim, opts)
         centre = prim.transform[:3, :3] @ prim.centre + prim.transform[:3, 3]
         dist = max(float(np.linalg.norm(centre - camera.eye)), 1e-9)
-        px = abs(float(length)) / (2 * dist * np.tan(np.radians(camera.fov_y) / 2)) * size[1]
+        px = abs(float(length)) / camera.pixel_size(dist, size[1])
         return px if np.isfinite(px) else 0.0
 
     def shells_for(self, prim, camera, size, opts: RenderOptions) -> int:

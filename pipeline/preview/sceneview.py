@@ -78,7 +78,7 @@ class SceneView:
             tile = self.tile_size()
         lo, hi = self.bounds()
         framing = np.linalg.norm(far.eye - far.target)
-        want = tiles * tile / (2 * np.tan(np.radians(far.fov_y) / 2))
+        want = tiles * tile / far.pixel_size(1.0, 1.0)       # the distance at which the view is that tall
         return frame_bounds(lo, hi, self.up_axis, azimuth, elevation, fov_y=far.fov_y,
                             distance=float(np.clip(want / max(framing, 1e-12), 1e-4, 1.0)), target=best)
 

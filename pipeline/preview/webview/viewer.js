@@ -70,9 +70,11 @@
     return { ...c, eye: add(c.target, mul(unit(sub(c.eye, c.target)), want)),
              near: A.camera.near * want / d0, far: A.camera.far + (want - d0) };
   }
+  // world size of a pixel of an image h tall, `dist` in front of the camera (Camera.pixel_size)
+  function pixelSize(c, dist, h) { return 2 * dist * Math.tan(c.fov_y * Math.PI / 360) / h; }
   function pan(c, dx, dy, height) {
     const [r, u] = basis(c);
-    const s = 2 * norm(sub(c.eye, c.target)) * Math.tan(c.fov_y * Math.PI / 360) / Math.max(height, 1);
+    const s = pixelSize(c, norm(sub(c.eye, c.target)), Math.max(height, 1));
     const d = add(mul(r, -dx * s), mul(u, dy * s));
     return { ...c, eye: add(c.eye, d), target: add(c.target, d) };
   }
@@ -278,7 +280,7 @@
     const T = p.meta.transform, c = p.meta.centre;
     const centre = [0, 1, 2].map((i) => T[i][0] * c[0] + T[i][1] * c[1] + T[i][2] * c[2] + T[i][3]);
     const dist = Math.max(norm(sub(centre, cam.eye)), 1e-9);
-    const px = Math.abs(furLength(p, opts)) / (2 * dist * Math.tan(cam.fov_y * Math.PI / 360)) * size[1];
+    const px = Math.abs(furLength(p, opts)) / pixelSize(cam, dist, size[1]);
     return Number.isFinite(px) ? px : 0;
   }
   function shellsFor(p, cam, size, opts) {
