@@ -156,9 +156,8 @@ def _guide_taper(con: Connection, M, z: np.ndarray, q: np.ndarray, idx: np.ndarr
     """(n,) radians: a smooth turn of the settled field z that takes each guide's neighbourhood
     to the guide's direction, fading over a heat kernel of `time` squared mean edge lengths.
     Where a guide disagrees with the field its neighbours settle into, holding the guide at
-    its point alone leaves a one-point cowlick (over comb_from_guides' 26 guide sets, 51 edges
-    at guides turned more than 30 degrees beyond the singular faces' two rings; 15 with the
-    taper). A turn by a smooth angle moves no singular point."""
+    its point alone leaves a one-point cowlick (docs/benchmarks/groom.md measures it). A turn by
+    a smooth angle moves no singular point."""
     from scipy.sparse.linalg import splu
     u = z / np.maximum(np.abs(z), TOL.tiny)
     L = con.L.tocsr()
@@ -182,13 +181,8 @@ def _spread_turn(con: Connection, faces: np.ndarray, normals: np.ndarray, z: np.
     alike (the cotan weights vanish on spot's quad diagonals). Then, for `rounds`, each edge
     beyond the singular faces' first loop (beyond_first_loop) that still turns more than
     target_deg weighs (turn / target)^2 more, handing its turn on to its neighbours; the first
-    loop, where the turn is forced, keeps its weight.
-
-    Over comb_from_guides' 26 guide sets, edges over 30 degrees beyond the singular faces' first
-    loop: 269 without this pass, 74 with the uniform weights alone, 27 after 4 rounds (20 of
-    them where two of spot's random guides 5 edges apart differ by 143 degrees: at least 29 per
-    edge between them); furpipe.bench.groom --field gives them with the time for each count of
-    rounds."""
+    loop, where the turn is forced, keeps its weight. furpipe.bench.groom --field measures the
+    rounds against the time they take (docs/benchmarks/groom.md)."""
     from scipy.sparse import identity
     from scipy.sparse.linalg import LinearOperator, cg, splu
 
@@ -238,15 +232,8 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
     leaves their turn bunched where it settled; a turn by a smooth angle spreads it evenly over
     the surface without moving them (_spread_turn), and each guide's pull fades smoothly over its
     neighbourhood (_guide_taper). The lean is each guide's strength at its point, blended
-    harmonically between them.
-
-    Measured over 26 sets of three guides on five meshes (spot's test set and five seeded sets
-    each on spot, bunny, hand_lowres, Fox and fandisk; the grooming issue's notes), edges
-    turning more than 30 degrees beyond the singular points' first loops (beyond_first_loop):
-    269 after the flow and taper alone, 27 with the spread (0 on spot's test set; 20 of them
-    where two random guides on spot, 5 edges apart, differ by 143 degrees). The comb bench
-    draws the spread field as well as the one before: against the uncombed error, +9.0% and
-    +9.3% on two sets of four fur tiles (+9.0% and +9.5% before; bound +10%).
+    harmonically between them. docs/benchmarks/groom.md gives its smoothness on 26 guide sets
+    and its error against the strands.
 
     smoothing : diffusion time per step of the flow, in squared mean edge lengths; iterations :
     its steps (the flow's whole time, smoothing x iterations, stays 30); spread_rounds : the

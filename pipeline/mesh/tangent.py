@@ -50,10 +50,8 @@ def comb_index(faces: np.ndarray, normals: np.ndarray, comb: np.ndarray) -> np.n
     circles it, -1 at a saddle, 0 elsewhere; on a closed surface they sum to its Euler
     characteristic. Measured with the connection the field is solved and judged with: the turn
     between corners after the least rotation of their normals, less the face's holonomy (the
-    rotation that transport gathers around it). Projecting the corners onto the face's plane
-    instead, as before, missed some where the surface bends fast and reported others where there
-    are none (16 guided fields on five meshes: 14 missed in 8 of them, 5 false in 4; most on Fox
-    and hand_lowres)."""
+    rotation that transport gathers around it); docs/benchmarks/groom.md says why not the
+    face's plane."""
     T, B, z = frame_coords(normals, comb)
     turn = np.zeros(len(faces))
     hol = np.ones(len(faces), complex)
@@ -87,8 +85,8 @@ def beyond_first_loop(faces: np.ndarray, n_points: int, sing: np.ndarray, e: np.
     the singular faces sing: beyond each singular point's first loop (the ring through its
     corners' neighbours). Inside it the turn is forced: round a point of index k the first loop
     turns by 360 k degrees less the curvature it holds, over only 8-12 edges, so some edge there
-    turns by more than TOL.comb_turn_deg on any mesh (spot's test field: 24 to 40 degrees per
-    edge on average round each of its ten, at most 35 to 54). Beyond it a smooth comb need not."""
+    turns by more than TOL.comb_turn_deg on any mesh (docs/benchmarks/groom.md gives spot's).
+    Beyond it a smooth comb need not."""
     return singular_rings(faces, n_points, sing, e, 2) >= 2
 
 
