@@ -185,11 +185,13 @@ def test_usdz_opens_and_passes_validators(tmp_path):
 
 
 def test_same_input_gives_same_bytes(tmp_path):
+    import dataclasses
     import time
     src = shared("hand_lowres.obj")
-    a = convert(src, tmp_path / "a", FAST)
-    time.sleep(1.1)                     # a timestamp anywhere in a file would now differ
-    b = convert(src, tmp_path / "b", FAST)
+    opts = dataclasses.replace(FAST, usdz=True)     # the usdz too: a zip records its members' times
+    a = convert(src, tmp_path / "a", opts)
+    time.sleep(2.1)                     # a timestamp anywhere in a file would now differ (zip: 2 s steps)
+    b = convert(src, tmp_path / "b", opts)
     assert a.files == b.files
     for f in a.files:
         assert filecmp.cmp(a.asset / f, b.asset / f, shallow=False), f

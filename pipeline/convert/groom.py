@@ -8,8 +8,8 @@ shaders bend shells and fins along it; furpipe.motion mirrors them). Three sourc
 - a few guide strokes spread to a smooth field (a long diffusion of the guides with the
   connection Laplacian, as in the vector heat method of Sharp, Soliman and Crane 2019, then a
   heat flow of the unit field, its turn spread evenly by a smooth rotation, each guide's pull
-  tapered over its neighbourhood), with its singular points counted and placed
-  (`comb_from_guides`, `comb_index`, `comb_summary`).
+  tapered over its neighbourhood: `comb_from_guides`); mesh.tangent counts and places its
+  singular points.
 Lean then never depends on how the fur's coordinates are oriented.
 """
 from __future__ import annotations

@@ -176,8 +176,24 @@ def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextur
     return AssetInfo(root_path, files)
 
 
+USDZ_TIME = 946684800      # 2000-01-01: the members' time in a usdz (SOURCE_DATE_EPOCH overrides it)
+
+
 def package_usdz(root: Path, usdz: Path) -> None:
-    """Package the asset with UsdUtils (all dependencies, relative paths kept)."""
+    """Package the asset with UsdUtils (all dependencies, relative paths kept). The zip records
+    each member's file time, so the files are stamped with one fixed time while it packages
+    (then given theirs back): the same asset gives the same usdz bytes."""
+    import os
+
     from pxr import Sdf, UsdUtils
-    if not UsdUtils.CreateNewUsdzPackage(Sdf.AssetPath(str(root)), str(usdz)):
-        raise RuntimeError(f"UsdUtils could not package {root} into {usdz}")
+    stamp = int(os.environ.get("SOURCE_DATE_EPOCH") or USDZ_TIME)
+    files = [p for p in Path(root).parent.rglob("*") if p.is_file() and p != Path(usdz)]
+    times = [(p, p.stat()) for p in files]
+    try:
+        for p in files:
+            os.utime(p, (stamp, stamp))
+        if not UsdUtils.CreateNewUsdzPackage(Sdf.AssetPath(str(root)), str(usdz)):
+            raise RuntimeError(f"UsdUtils could not package {root} into {usdz}")
+    finally:
+        for p, st in times:
+            os.utime(p, ns=(st.st_atime_ns, st.st_mtime_ns))
