@@ -227,8 +227,9 @@ def fin_edges_valid(prim):
         out.append((f"{prim.GetPath()}.{fa.FIN_EDGES}: {int((~ok).sum())} fin(s) index past the last point or "
                     f"repeat a point (first: fin {i} = {tuple(e[i])}, {0 if pts is None else len(pts)} points)",
                     prim.GetPath().AppendProperty(fa.FIN_EDGES)))
-    key = np.sort(e, axis=1)
-    _, counts = np.unique(key, axis=0, return_counts=True)
+    from ..mesh.topology import edge_keys
+    lo = int(e.min())                    # keys over the indices' own range: out-of-range ones too
+    _, counts = np.unique(edge_keys(e[:, 0] - lo, e[:, 1] - lo, int(e.max()) - lo + 1), return_counts=True)
     if (counts > 1).any():
         out.append((f"{prim.GetPath()}.{fa.FIN_EDGES}: {int((counts > 1).sum())} edge(s) appear more than once",
                     prim.GetPath().AppendProperty(fa.FIN_EDGES)))
