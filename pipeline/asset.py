@@ -15,6 +15,7 @@ import numpy as np
 
 from . import furapi
 from .errors import InputError, oiio_error, safe_message
+from .fsutil import require_nameable
 
 
 def resolve_asset(path: str | Path) -> Path:
@@ -36,7 +37,7 @@ def resolve_asset(path: str | Path) -> Path:
 def open_stage(path: str | Path):
     """A Usd.Stage of the root layer; InputError where USD cannot read it."""
     from pxr import Sdf, Tf, Usd
-    path = Path(path)
+    path = require_nameable(path)
     if path.suffix.lower() == ".usdz":
         from .limits import check_usdz
         check_usdz(path)

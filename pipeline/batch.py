@@ -18,7 +18,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from . import __version__
+from . import __version__, encode
 from .errors import InputError
 from .ingest import MESH_EXTS, TEXTURE_EXTS, USD_EXTS
 from .convert.options import OPTIONS, PATH_OPTIONS, options_from_mapping, path_list
@@ -320,7 +320,7 @@ def summary(results: list[Result]) -> dict:
 
 def write_reports(results: list[Result], json_path: Path | None, junit_path: Path | None) -> None:
     if json_path:
-        Path(json_path).write_text(json.dumps({"summary": summary(results), "assets": [asdict(r) for r in results]},
+        Path(json_path).write_text(encode.json_text({"summary": summary(results), "assets": [asdict(r) for r in results]},
                                               indent=2, default=str) + "\n")
     if junit_path:
         from xml.etree import ElementTree as ET
@@ -328,9 +328,9 @@ def write_reports(results: list[Result], json_path: Path | None, junit_path: Pat
                        failures=str(sum(r.status == "failed" for r in results)),
                        skipped=str(sum(r.status == "skipped" for r in results)))
         for r in results:
-            c = ET.SubElement(s, "testcase", classname="furpipe.batch", name=r.name, time=f"{r.seconds:.3f}")
+            c = ET.SubElement(s, "testcase", classname="furpipe.batch", name=encode.xml(r.name), time=f"{r.seconds:.3f}")
             if r.status == "failed":
-                ET.SubElement(c, "failure", message=r.message[:500]).text = r.message
+                ET.SubElement(c, "failure", message=encode.xml(r.message[:500])).text = encode.xml(r.message)
             elif r.status == "skipped":
                 ET.SubElement(c, "skipped", message="inputs and options unchanged since the last success")
         ET.indent(s)

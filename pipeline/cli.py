@@ -12,9 +12,9 @@ from typing import List, Optional
 import numpy as np
 import typer
 from rich.console import Console
-from rich.markup import escape
 from rich.table import Table
 
+from .encode import json_text, terminal
 from .errors import InputError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
@@ -33,9 +33,9 @@ def fail(e: BaseException) -> None:
     if os.environ.get("FURPIPE_DEBUG"):
         raise e
     if isinstance(e, (InputError, OSError)):   # OSError: the user's disk, folder or permissions
-        err.print(f"[bold red]furpipe: error:[/] {escape(str(e))}", highlight=False, soft_wrap=True)
+        err.print(f"[bold red]furpipe: error:[/] {terminal(str(e))}", highlight=False, soft_wrap=True)
         raise typer.Exit(2)
-    err.print(f"[bold red]furpipe: internal error:[/] {type(e).__name__}: {escape(str(e))}", highlight=False,
+    err.print(f"[bold red]furpipe: internal error:[/] {type(e).__name__}: {terminal(str(e))}", highlight=False,
               soft_wrap=True)
     raise typer.Exit(1)
 
@@ -57,11 +57,11 @@ def _density_table(d: dict) -> Table:
 
 
 def _kv_table(title: str, rows) -> Table:
-    t = Table(title=escape(title), show_header=False, title_justify="left")
+    t = Table(title=terminal(title), show_header=False, title_justify="left")
     t.add_column("key", style="bold")
     t.add_column("value")
     for k, v in rows:
-        t.add_row(escape(str(k)), escape(str(v)))
+        t.add_row(terminal(str(k)), terminal(str(v)))
     return t
 
 
@@ -77,11 +77,11 @@ def inspect(mesh: Path = typer.Argument(..., help="mesh file or USD layer"),
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
     if json_out:
-        print(json.dumps(infos, indent=2, default=float))
+        print(json_text(infos, indent=2, default=float))
         return
     for info in infos:
         for w in info.get("warnings", []):
-            err.print(f"[bold yellow]furpipe: warning:[/] {escape(info['source'])}: {escape(w)}", highlight=False,
+            err.print(f"[bold yellow]furpipe: warning:[/] {terminal(info['source'])}: {terminal(w)}", highlight=False,
                       soft_wrap=True)
         rows = [(k, v) for k, v in info.items() if k not in ("uv", "cleaning", "density", "warnings")]
         out.print(_kv_table(f"{info['name']}  ({info['source']})", rows))
@@ -114,7 +114,7 @@ def furtex(output: Optional[Path] = typer.Option(None, "-o", "--output", help="f
             t.add_column("name")
             t.add_column("parameters")
             for name, table in sorted(load_presets(presets_file).items()):
-                t.add_row(name, ", ".join(f"{k}={v}" for k, v in table.items()) or "(defaults)")
+                t.add_row(terminal(name), terminal(", ".join(f"{k}={v}" for k, v in table.items())) or "(defaults)")
             out.print(t)
             return
         if output is None:
@@ -168,13 +168,13 @@ def _comb_line(name: str, c: dict) -> str:
     if c["bare_parts"]:
         why = " (no guide reaches them)" if c["source"] == "guides" else ""
         bare = f"; {c['bare_parts']} of its {c['parts']} parts lean nowhere{why}"
-    return (f"comb ({c['source']}) on {escape(name)}: {c['singular_points']} singular point(s){split}; "
+    return (f"comb ({c['source']}) on {terminal(name)}: {c['singular_points']} singular point(s){split}; "
             f"{c['sharp_turns']} of {c['edges']} edges beyond their first loops turn more than {TOL.comb_turn_deg:g} degrees; "
             f"lean up to {c['max_lean']:.2f} rad{bare}")
 
 
 def _convert_summary(rep) -> None:
-    t = Table(title=f"asset {rep.asset}", title_justify="left")
+    t = Table(title=f"asset {terminal(rep.asset)}", title_justify="left")
     for c in ("mesh", "points", "faces", "fins", "albedo st", "fur coordinates", "density p95/p5: st -> fur"):
         t.add_column(c)
     for m in rep.meshes:
@@ -182,7 +182,7 @@ def _convert_summary(rep) -> None:
         fur = d["fur_st"]
         coords = "the st" if fur["source"] == "st" else f"{fur['charts']} charts, {fur['seam_edges']} seam edges"
         before = f"{d['st']['spread']:.3g}" if d["st"] else "-"
-        t.add_row(escape(m["name"]), str(m["points"]), str(m["faces"]), str(m["fins"]), m["uv"]["source"],
+        t.add_row(terminal(m["name"]), str(m["points"]), str(m["faces"]), str(m["fins"]), m["uv"]["source"],
                   coords, f"{before} -> {fur['spread']:.3g}")
     out.print(t)
     for m in rep.meshes:
@@ -194,7 +194,8 @@ def _convert_summary(rep) -> None:
     for k, v in rep.timings.items():
         tt.add_row(k, f"{v:.3f}")
     out.print(tt)
-    out.print(f"root layer: {rep.root_layer}" + (f"\nusdz: {rep.usdz}" if rep.usdz else ""))
+    out.print(f"root layer: {terminal(rep.root_layer)}" + (f"\nusdz: {terminal(rep.usdz)}" if rep.usdz else ""),
+              highlight=False, soft_wrap=True)
 
 
 def _with_convert_options(fn):
@@ -241,7 +242,7 @@ def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OF
             rep = run_convert(input, output, opts, progress=tick)
             done()
         if json_out:
-            json_out.write_text(json.dumps(rep.as_dict(), indent=2, default=float) + "\n")
+            json_out.write_text(json_text(rep.as_dict(), indent=2, default=float) + "\n")
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
     _convert_summary(rep)
@@ -281,10 +282,10 @@ def demo(output: Path = typer.Option(Path("furpipe-demo"), "-o", "--output", hel
     out.print(f"validation: the asset {verdict}; {len(report.findings)} finding(s), {len(report.rules)} rules "
               "(USD's, furpipe's and the render checks)", soft_wrap=True)
     out.print("open:\n"
-              f"  {escape(str(page))}   the review page: findings, rendered views, fur textures\n"
-              f"  {escape(str(viewer_dir(page, 'spot') / 'index.html'))}   the fur in the browser (WebGL2, offline)\n"
-              f"  {escape(str(picture))}   the preview\n"
-              f"  {escape(str(rep.root_layer))}   the asset (usdview, or: furpipe view {escape(str(rep.asset))})",
+              f"  {terminal(str(page))}   the review page: findings, rendered views, fur textures\n"
+              f"  {terminal(str(viewer_dir(page, 'spot') / 'index.html'))}   the fur in the browser (WebGL2, offline)\n"
+              f"  {terminal(str(picture))}   the preview\n"
+              f"  {terminal(str(rep.root_layer))}   the asset (usdview, or: furpipe view {terminal(str(rep.asset))})",
               highlight=False, soft_wrap=True)
 
 
@@ -331,11 +332,11 @@ def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset roo
         bad = r.errors(strict)
         failed |= bool(bad)
         verdict = "[red]FAIL[/]" if bad else "[green]ok[/]"
-        out.print(f"{verdict} {escape(r.asset)}  ({len(r.findings)} finding(s), "
+        out.print(f"{verdict} {terminal(r.asset)}  ({len(r.findings)} finding(s), "
                   f"{sum(r.timings.values()):.2f} s)", highlight=False)
         for f in r.findings:
             colour = {"error": "red", "warning": "yellow"}.get(f.severity, "white")
-            out.print(f"  [{colour}]{f.severity}[/] {f.rule}  {escape(f.site)}: {escape(f.message)}", highlight=False,
+            out.print(f"  [{colour}]{f.severity}[/] {f.rule}  {terminal(f.site)}: {terminal(f.message)}", highlight=False,
                       soft_wrap=True)
     raise typer.Exit(1 if failed else 0)
 
@@ -523,7 +524,7 @@ def view(asset: Path = typer.Argument(..., help="asset root layer, usdz or folde
         fail(e)
     from .preview.web import FILES
     size_mb = sum((page.parent / f).stat().st_size for f in FILES) / 1e6
-    out.print(f"wrote {escape(str(page))} ({size_mb:.1f} MB, offline: open it in a browser)", highlight=False, soft_wrap=True)
+    out.print(f"wrote {terminal(str(page))} ({size_mb:.1f} MB, offline: open it in a browser)", highlight=False, soft_wrap=True)
 
 
 @app.command()
@@ -539,7 +540,7 @@ def bench(quick: bool = typer.Option(False, "--quick", help="fewer views, sizes 
         fail(InputError(None, f"furpipe bench needs the bench extra (pip install 'furpipe[bench]'): {e}"))
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
-    out.print(f"wrote {path} in {_time.perf_counter() - t0:.0f} s")
+    out.print(f"wrote {terminal(path)} in {_time.perf_counter() - t0:.0f} s", highlight=False)
 
 
 batch_app = typer.Typer(no_args_is_help=True, help="Convert or validate many assets (locally or on Dask).")
@@ -576,12 +577,12 @@ def _run_batch(kind, source, output, jobs, scheduler, json_out, junit, render=Fa
             write_batch_html(results, html, output, viewers)
     except Exception as e:  # noqa: BLE001 - the CLI boundary
         fail(e)
-    t = Table(title=f"batch {kind}: {source} -> {output}", title_justify="left")
+    t = Table(title=f"batch {kind}: {terminal(source)} -> {terminal(output)}", title_justify="left")
     for c in ("asset", "status", "seconds", "message"):
         t.add_column(c)
     for r in results:
         colour = {"done": "green", "skipped": "cyan", "failed": "red"}[r.status]
-        t.add_row(r.name, f"[{colour}]{r.status}[/]", f"{r.seconds:.2f}", escape(r.message[:120]))
+        t.add_row(terminal(r.name), f"[{colour}]{r.status}[/]", f"{r.seconds:.2f}", terminal(r.message[:120]))
     out.print(t)
     s = summary(results)
     out.print(f"done {s['done']}, skipped {s['skipped']}, failed {s['failed']}")

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import socket
 import tempfile
@@ -9,6 +10,23 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from .errors import InputError
+
+
+# what USD (Sdf refuses control characters in asset paths) and OpenImageIO (UTF-8 strings only)
+# cannot name: C0 controls, DEL, and lone surrogates (a file name's bytes that are not UTF-8)
+_UNNAMEABLE = re.compile("[\x00-\x1f\x7f\ud800-\udfff]")
+
+
+def require_nameable(path) -> Path:
+    """path, where USD and OpenImageIO can open it; else InputError naming it and the cause.
+    Any name a file system allows is written or read where only furpipe's own code touches it
+    (reports, pages); the libraries that hold assets and images need these."""
+    m = _UNNAMEABLE.search(str(Path(path).absolute()))
+    if m:
+        c = ord(m.group(0))
+        what = "bytes that are not UTF-8" if c >= 0xD800 else f"the control character 0x{c:02x}"
+        raise InputError(path, f"USD and OpenImageIO cannot open a path that holds {what}: rename the file or folder")
+    return Path(path)
 
 
 def check_output_dir(out: Path) -> Path:

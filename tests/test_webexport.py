@@ -95,7 +95,7 @@ def test_every_bad_sample_is_drawn_finite_or_refused_in_one_line(name, tmp_path)
         assert str(e) and "\n" not in str(e)
         assert not (tmp_path / "w").exists()
         return
-    text = (page.parent / "asset.js").read_text().split("\n")[1]
+    text = (page.parent / "asset.js").read_text().split("\n")[0]
     assert text.startswith("window.FURPIPE_ASSET = ")
     json.loads(text[len("window.FURPIPE_ASSET = "):-1], parse_constant=lambda c: pytest.fail(f"{name}: {c} in the page"))
 

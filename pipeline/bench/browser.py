@@ -59,7 +59,9 @@ class Page:
         context.setdefault("device_scale_factor", 1)
         self.context = browser.new_context(offline=True, **context)
         self.page = self.context.new_page()
-        self.errors, self.remote = [], []
+        self.errors, self.remote, self.dialogs = [], [], []
+        # a dialog (alert, confirm, prompt) is script the page did not mean to run: recorded, dismissed
+        self.page.on("dialog", lambda d: (self.dialogs.append(d.message), d.dismiss()))
         self.page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)
         self.page.on("pageerror", lambda e: self.errors.append(str(e)))
         self.page.route("**/*", lambda route: (self.remote.append(route.request.url), route.abort())

@@ -12,7 +12,7 @@ from .. import __version__
 from ..colour import load_albedo
 from ..errors import InputError
 from .fins import bald_fins
-from ..fsutil import staged_dir
+from ..fsutil import require_nameable, staged_dir
 from ..furapi import FurParams
 from ..furtex import preset, synthesize
 from ..mesh.topology import default_tile_size
@@ -51,6 +51,7 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
     t: dict = {}
     src = Path(src)
     name = safe_name(opts.name or src.stem)
+    require_nameable(out_dir)     # the asset's layers and textures are written by USD and OpenImageIO
     opts.check()              # every option, before the input is read
 
     def timed(stage, fn, *a, **k):

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..fsutil import require_nameable
 from ..mesh.data import MeshData
 
 MESH_EXTS = {".obj", ".ply", ".stl", ".off", ".gltf", ".glb"}
@@ -38,6 +39,7 @@ def load(path: str | Path, prims: str | None = None) -> list[MeshData]:
     p = Path(path)
     if not p.exists():
         raise InputError(p, "no such file")
+    require_nameable(p)           # its textures and companions open through OpenImageIO and USD
     if not p.is_file():
         raise InputError(p, "not a file")
     if p.is_symlink() and not p.resolve().is_file():

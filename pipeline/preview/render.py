@@ -173,6 +173,9 @@ def display_transform(img: np.ndarray, working: str = "ACEScg") -> np.ndarray:
 
 def write_png(path: Path, rgb01: np.ndarray) -> None:
     import OpenImageIO as oiio
+
+    from ..fsutil import require_nameable
+    require_nameable(path)
     img = (np.clip(rgb01, 0, 1) * 255 + 0.5).astype(np.uint8)
     spec = oiio.ImageSpec(img.shape[1], img.shape[0], img.shape[2], oiio.UINT8)
     spec.attribute("DateTime", "")      # no timestamp: the same render gives the same file

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import base64
 import gzip
-import json
 from dataclasses import asdict, dataclass
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from .. import encode
 from ..errors import InputError
 from ..fsutil import check_output_dir, staged_dir
 from .controls import CONTROLS
@@ -264,10 +264,10 @@ def write_web_viewer(asset, out_dir: Path, camera=None, params: WebParams = WebP
     cam = camera(view) if camera else view.default_camera()
     meta, data = pack(view, cam, params)
     title = Path(str(view.root)).stem
-    html = viewer_file("index.html").replace("{{title}}", _html_escape(title))
-    script = ("// furpipe web viewer data: " + _js_comment(str(view.root)) + "\n"
-              "window.FURPIPE_ASSET = " + json.dumps(meta, separators=(",", ":")) + ";\n"
-              "window.FURPIPE_DATA = \"" + data + "\";\n")
+    html = viewer_file("index.html").replace("{{title}}", encode.html(title))
+    # data only, each string JSON-encoded: no name reaches the script as code or in a comment
+    script = ("window.FURPIPE_ASSET = " + encode.json_script(meta, separators=(",", ":")) + ";\n"
+              "window.FURPIPE_DATA = " + encode.json_script(data) + ";\n")
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     with staged_dir(out_dir) as tmp:
         (tmp / "index.html").write_text(html)
@@ -276,9 +276,3 @@ def write_web_viewer(asset, out_dir: Path, camera=None, params: WebParams = WebP
     return out_dir / "index.html"
 
 
-def _html_escape(s: str) -> str:
-    return s.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;")
-
-
-def _js_comment(s: str) -> str:
-    return s.replace("\n", " ").replace("*/", "* /")

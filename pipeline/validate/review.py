@@ -7,10 +7,10 @@ and the JSON never disagree. Images are embedded as data: URIs; the only script 
 from __future__ import annotations
 
 import base64
-import html
-import json
 import tempfile
 from pathlib import Path
+
+from .. import encode
 
 CSS = """
 :root { color-scheme: light dark; --bg:#fbfbfa; --fg:#1d1f21; --muted:#5f6368; --line:#d9d9d6;
@@ -60,7 +60,7 @@ document.querySelectorAll('table.sortable').forEach(function (table) {
 });
 """
 
-e = html.escape
+e = encode.html
 
 
 def _img(path_or_bytes, alt: str, caption: str) -> str:
@@ -108,7 +108,7 @@ def _asset_section(a: dict, anchor: str) -> str:
              f'<span class="verdict {"ok" if ok else "failed"}">{verdict}</span></h2>',
              f'<p class="muted">{e(a["asset"])}</p>']
     if a.get("viewer"):
-        parts.append(f'<p><a class="viewer" href="{e(a["viewer"])}">Open the fur in the browser viewer</a> '
+        parts.append(f'<p><a class="viewer" href="{e(encode.url(a["viewer"]))}">Open the fur in the browser viewer</a> '
                      '(WebGL2: orbit, fur length, shells, fins, level of detail)</p>')
     elif a.get("viewer_note"):
         parts.append(f'<p class="muted">No browser viewer: {e(a["viewer_note"])}</p>')
@@ -141,8 +141,7 @@ def _asset_section(a: dict, anchor: str) -> str:
 
 
 def _page(title: str, body: str, data: dict) -> str:
-    # script content is not entity-decoded: keep the JSON raw, only break "</" so it cannot close the tag
-    blob = json.dumps(data, default=str).replace("</", "<\\/")
+    blob = encode.json_script(data, default=str)     # script content is not entity-decoded
     return (f'<!doctype html>\n<html lang="en"><head><meta charset="utf-8">'
             f'<meta name="viewport" content="width=device-width, initial-scale=1">'
             f'<title>{e(title)}</title><style>{CSS}</style></head><body><main>'

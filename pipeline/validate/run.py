@@ -1,13 +1,13 @@
 """Run USD's validators and furpipe's together on an asset; findings as data; JSON and JUnit."""
 from __future__ import annotations
 
-import json
 import time
 import traceback
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+from .. import encode
 from .. import furapi as fa
 from ..asset import asset_root, fur_prims, open_asset
 from .findings import Finding
@@ -197,7 +197,7 @@ def _run_guarded(vals, stage, rep: AssetReport) -> list:
 def write_json(reports: list[AssetReport], path: Path, strict: bool) -> None:
     data = {"strict": strict, "ok": all(not r.errors(strict) for r in reports),
             "assets": [r.as_dict() for r in reports]}
-    Path(path).write_text(json.dumps(data, indent=2, default=str) + "\n")
+    Path(path).write_text(encode.json_text(data, indent=2, default=str) + "\n")
 
 
 def junit_xml(reports: list[AssetReport], strict: bool) -> str:
@@ -208,16 +208,17 @@ def junit_xml(reports: list[AssetReport], strict: bool) -> str:
         for f in r.findings:
             if f.severity == "error" or (strict and f.severity == "warning"):
                 failing.setdefault(f.rule, []).append(f)
-        s = ET.SubElement(suites, "testsuite", name=r.asset, tests=str(len(r.rules)), failures=str(len(failing)),
+        x = encode.xml
+        s = ET.SubElement(suites, "testsuite", name=x(r.asset), tests=str(len(r.rules)), failures=str(len(failing)),
                           errors="0", time=f"{sum(r.timings.values()):.3f}")
         for rid in r.rules:
-            c = ET.SubElement(s, "testcase", classname=f"furpipe.validate.{Path(r.asset).stem}", name=rid)
+            c = ET.SubElement(s, "testcase", classname=x(f"furpipe.validate.{Path(r.asset).stem}"), name=x(rid))
             if rid in failing:
                 fs = failing[rid]
-                el = ET.SubElement(c, "failure", message=fs[0].message[:500], type=fs[0].severity)
-                el.text = "\n".join(f"{f.site}: {f.message}" for f in fs)
+                el = ET.SubElement(c, "failure", message=x(fs[0].message[:500]), type=x(fs[0].severity))
+                el.text = "\n".join(x(f"{f.site}: {f.message}") for f in fs)
             warns = [f for f in r.findings if f.rule == rid and f.severity == "warning" and rid not in failing]
             if warns:
-                ET.SubElement(c, "system-out").text = "\n".join(f"warning: {f.site}: {f.message}" for f in warns)
+                ET.SubElement(c, "system-out").text = "\n".join(x(f"warning: {f.site}: {f.message}") for f in warns)
     ET.indent(suites)
     return ET.tostring(suites, encoding="unicode", xml_declaration=True) + "\n"
