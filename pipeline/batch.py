@@ -126,7 +126,7 @@ def tasks_from(source: str | Path, kind: str, confine_textures: bool = True) -> 
 def _hash_files(paths) -> str:
     h = hashlib.sha256()
     for p in sorted(set(paths)):
-        h.update(str(Path(p).name).encode())
+        h.update(os.fsencode(Path(p).name))        # a name's own bytes, UTF-8 or not
         try:
             with open(p, "rb") as f:
                 for chunk in iter(lambda: f.read(1 << 20), b""):
@@ -153,7 +153,7 @@ def _inputs_of(task: Task) -> list[str]:
 
 def task_key(task: Task) -> str:
     opts = json.dumps(task.options, sort_keys=True, default=str)
-    return hashlib.sha256(f"{__version__}|{task.kind}|{opts}|{_hash_files(_inputs_of(task))}".encode()).hexdigest()
+    return hashlib.sha256(f"{__version__}|{task.kind}|{opts}|{_hash_files(_inputs_of(task))}".encode("ascii")).hexdigest()
 
 
 def _stamp(out: Path, task: Task) -> Path:

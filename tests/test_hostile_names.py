@@ -86,6 +86,20 @@ def test_hostile_names_stay_inert(chrome, tmp_path, key):
         lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
         assert r.returncode == 2 and len(lines) == 1 and "cannot open a path that holds" in lines[0], r.stderr
         assert not out.exists() or not any(out.iterdir())
+        # in a batch it is one failed task, named in reports that still parse and a page that draws
+        rep = tmp_path / "rep"
+        rep.mkdir()
+        r = furpipe_cli("batch", "convert", src, "-o", tmp_path / "b", "--jobs", "1",
+                        "--json", rep / "b.json", "--junit", rep / "b.xml", "--html", rep / "b.html")
+        _terminal_safe(r)
+        assert r.returncode == 1 and json.loads((rep / "b.json").read_text())["summary"]["failed"] == 1
+        assert "cannot open a path that holds" in (rep / "b.xml").read_text()
+        _reports_parse(rep)
+        p = _open(chrome, rep / "b.html", False)
+        try:
+            assert p.dialogs == [] and p.errors == [] and "cannot open a path" in p.evaluate("document.body.innerText")
+        finally:
+            p.close()
         return
     assert r.returncode == 0, r.stderr
     asset = next(p for p in out.iterdir() if p.is_dir())
