@@ -248,6 +248,14 @@ def convert(input: Path = typer.Argument(..., help="mesh file (OBJ, PLY, STL, OF
     _convert_summary(rep)
 
 
+@app.command("plugin-path")
+def plugin_path_cmd():
+    """Print the folder to put on PXR_PLUGINPATH_NAME: any USD validation checker then runs
+    furpipe's rules (usd-core 26.05 and later), and any USD tool knows FurAPI."""
+    import furpipe
+    print(furpipe.plugin_path())
+
+
 @app.command()
 def demo(output: Path = typer.Option(Path("furpipe-demo"), "-o", "--output", help="output folder")):
     """The whole job on the bundled sample (spot, public domain): convert, validate with the render

@@ -112,7 +112,7 @@ TOP = {"furpipe.cli", "furpipe.batch", "furpipe.__main__"}
 
 def stage_of(module: str) -> str:
     parts = module.split(".")
-    if module in TOP:
+    if module in TOP or module == "furpipe":      # the package's __init__ is an entry point too
         return "top"
     if len(parts) == 1 or (parts[1] == "mesh") or (len(parts) == 2 and not (PKG / parts[1]).is_dir()):
         return "base"

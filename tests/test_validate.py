@@ -85,9 +85,9 @@ def test_list_rules_matches_baseline():
 def test_rules_registered_with_keyword():
     from pxr import UsdValidation
 
+    from furpipe.validate.plugin import register
     from furpipe.validate.rules import RULES
-    from furpipe.validate.run import register_rules
-    register_rules()
+    assert register() == "plugin"           # declared by schemas/usdplugin/plugInfo.json
     names = {m.name for m in UsdValidation.ValidationRegistry().GetValidatorMetadataForKeyword("furpipe")}
     assert names == {r.name for r in RULES} and len(names) == 21 and "furpipe:MotionParams" in names
 
@@ -146,3 +146,67 @@ def test_pre_commit_hook_blocks_a_bad_asset(tmp_path):
     run("git", "add", "-A")
     r = run("bash", str(hook))
     assert r.returncode == 1 and "AttributeRanges" in r.stdout
+
+
+def test_rules_run_directly_give_the_same_findings(monkeypatch):
+    """Where usd-core cannot register Python validators (before 26.05), furpipe validate runs
+    the same rule functions itself: on every sample it finds exactly what the registry finds,
+    and the report says how they ran."""
+    from furpipe.validate import plugin
+    samples = [p for p in sorted([*BAD.iterdir(), *GOOD.iterdir()]) if p.is_dir() or p.suffix == ".usdz"]
+    via_registry = {p.name: validate_asset(p) for p in samples}
+    monkeypatch.setattr(plugin, "can_register", lambda: False)
+    for p in samples:
+        direct = validate_asset(p)
+        key = lambda r: sorted((f.rule, f.severity, f.site, f.message) for f in r.findings)  # noqa: E731
+        assert key(direct) == key(via_registry[p.name]), p.name
+        assert sorted(direct.rules) == sorted(via_registry[p.name].rules)
+        assert "ran directly" in direct.extra.get("notes", [""])[0] or p.name == "broken_layer"
+
+
+def test_plugin_info_is_current_and_a_pxr_only_program_finds_the_rules():
+    """schemas/usdplugin/plugInfo.json is what RULES declare; with PXR_PLUGINPATH_NAME set to
+    `furpipe plugin-path`, a program importing only pxr lists the rules, finds each bad
+    sample's rule and nothing on the good ones."""
+    import os
+
+    from furpipe.validate.plugin import plugin_info, plugin_path
+    assert json.loads((plugin_path() / "plugInfo.json").read_text()) == plugin_info()
+    path = subprocess.run([sys.executable, "-m", "furpipe", "plugin-path"], capture_output=True, text=True).stdout.strip()
+    assert Path(path) == plugin_path()
+    code = f"""
+import json, sys
+from pathlib import Path
+from pxr import Usd, UsdValidation as V
+reg = V.ValidationRegistry()
+names = sorted(m.name for m in reg.GetValidatorMetadataForKeyword("furpipe"))
+assert "furpipe" not in sys.modules
+vals = reg.GetOrLoadAllValidators()          # USD's and, loaded from the plugin, furpipe's
+out = {{"names": names}}
+for p in sorted(Path({str(BAD)!r}).iterdir()) + sorted(Path({str(GOOD)!r}).iterdir()):
+    if not (p.is_dir() or p.suffix == ".usdz") or p.name == "broken_layer":
+        continue
+    root = p / (p.name + ".usda") if p.is_dir() else p
+    errs = V.ValidationContext(vals).Validate(Usd.Stage.Open(str(root)))
+    out[p.name] = sorted({{e.GetValidator().GetMetadata().name for e in errs
+                          if e.GetType() == V.ValidationErrorType.Error or p.parent.name == "bad"}})
+print(json.dumps(out))
+"""
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd="/",
+                       env={**os.environ, "PXR_PLUGINPATH_NAME": path})
+    assert r.returncode == 0, r.stderr[-2000:]
+    got = json.loads(r.stdout.strip().splitlines()[-1])
+    from furpipe.validate.rules import RULES
+    assert got.pop("names") == sorted(x.name for x in RULES)
+    for name, rule in EXPECTED.items():
+        if name != "broken_layer":                  # LayersParse: furpipe validate's own, before USD's
+            assert rule in got[name], (name, got[name])
+    assert got["torus"] == [] and got["torus_usdz.usdz"] == []
+    # ci/studio_checker.py, the example a studio copies: exit 1 with furpipe's finding, 0 when clean
+    checker = [sys.executable, str(ROOT / "ci" / "studio_checker.py")]
+    env = {**os.environ, "PXR_PLUGINPATH_NAME": path}
+    bad = subprocess.run([*checker, str(BAD / "negative_length" / "negative_length.usda")], capture_output=True,
+                         text=True, env=env, cwd="/")
+    assert bad.returncode == 1 and "furpipe:AttributeRanges" in bad.stdout, bad.stdout + bad.stderr
+    good = subprocess.run([*checker, str(GOOD / "torus" / "torus.usda")], capture_output=True, text=True, env=env, cwd="/")
+    assert good.returncode == 0 and good.stdout == "", good.stdout + good.stderr

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import time
-import traceback
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -11,7 +10,8 @@ from .. import encode
 from .. import furapi as fa
 from ..asset import asset_root, fur_prims, open_asset
 from .findings import Finding
-from .rules import CACHE, KEYWORD, RULES, RUN, Rule, broken_layers
+from . import plugin
+from .rules import CACHE, KEYWORD, RULES, RUN, broken_layers
 
 LAYERS_RULE = f"{KEYWORD}:LayersParse"     # checked before the registered validators run
 
@@ -35,63 +35,33 @@ class AssetReport:
                 "timings": self.timings, "rules": self.rules, **self.extra}
 
 
-def _wrap(r: Rule):
-    from pxr import Sdf, UsdValidation as V
-    etype = V.ValidationErrorType.Error if r.severity == "error" else V.ValidationErrorType.Warn
-    short = r.name.split(":", 1)[1]
-
-    def prim_task(prim, time_range=None):
-        try:
-            found = r.fn(prim)
-        except Exception as e:  # noqa: BLE001 - a broken rule is a finding, never a crash
-            found = [(f"rule failed on {prim.GetPath()}: {type(e).__name__}: {e} "
-                      f"({traceback.extract_tb(e.__traceback__)[-1].lineno})", prim.GetPath())]
-        return [V.ValidationError(short, etype, [V.ValidationErrorSite(prim.GetStage(), Sdf.Path(site))], msg)
-                for msg, site in found]
-
-    def layer_task(layer):
-        try:
-            found = r.fn(layer)
-        except Exception as e:  # noqa: BLE001
-            found = [(f"rule failed on {layer.identifier}: {type(e).__name__}: {e}", Sdf.Path.absoluteRootPath)]
-        return [V.ValidationError(short, etype, [V.ValidationErrorSite(layer, Sdf.Path(site))], msg)
-                for msg, site in found]
-    return prim_task if r.kind == "prim" else layer_task
-
-
-def register_rules() -> None:
-    """Register furpipe's rules with USD's validation registry (once per process)."""
-    from pxr import UsdValidation as V
-
-    from ..schema import TYPE_NAME, require_schema
-    require_schema()
-    reg = V.ValidationRegistry()
-    for r in RULES:
-        if reg.HasValidator(r.name):
-            continue
-        md = V.ValidatorMetadata(name=r.name, doc=r.doc, keywords=[KEYWORD],
-                                 schemaTypes=[TYPE_NAME] if r.kind == "prim" else [])
-        if r.kind == "prim":
-            reg.RegisterPrimValidator(md, _wrap(r))
-        else:
-            reg.RegisterLayerValidator(md, _wrap(r))
-
-
 def all_validators():
-    """(USD's built-in validators, furpipe's), each sorted by name."""
-    from pxr import UsdValidation as V
-    register_rules()
-    vals = V.ValidationRegistry().GetOrLoadAllValidators()
+    """(USD's built-in validators, furpipe's, how furpipe's run): each list sorted by name;
+    how is plugin.register's answer ('direct': furpipe's are not in the registry, the list is
+    empty and validate_asset runs them with plugin.direct_findings)."""
+    how = plugin.register()
+    V = plugin.usd_validation()
+    if V is None:
+        return [], [], how
+    reg = V.ValidationRegistry()
     ours = {r.name for r in RULES}
-    usd = sorted((v for v in vals if v.GetMetadata().name not in ours), key=lambda v: v.GetMetadata().name)
-    fur = sorted((v for v in vals if v.GetMetadata().name in ours), key=lambda v: v.GetMetadata().name)
-    return usd, fur
+    names = sorted(m.name for m in reg.GetAllValidatorMetadata() if not m.isSuite)
+    usd = reg.GetOrLoadValidatorsByName([n for n in names if n not in ours and not n.startswith(KEYWORD + ":")])
+    fur = [] if how == "direct" else reg.GetOrLoadValidatorsByName(sorted(ours))
+    key = lambda v: v.GetMetadata().name  # noqa: E731
+    return sorted(usd, key=key), sorted(fur, key=key), how
+
+
+DIRECT_NOTE = ("usd-core {version} cannot register validators written in Python (26.05 and later can): "
+               "furpipe's rules ran directly, through the same functions")
 
 
 def list_rules(render: bool = False) -> list[dict]:
-    usd, fur = all_validators()
-    rows = [{"rule": v.GetMetadata().name, "doc": (v.GetMetadata().doc or "").strip().splitlines()[0]
-             if v.GetMetadata().doc else "", "from": "furpipe" if v in fur else "usd"} for v in usd + fur]
+    usd, fur, how = all_validators()
+    doc = lambda v: (v.GetMetadata().doc or "").strip().splitlines()[0] if v.GetMetadata().doc else ""  # noqa: E731
+    rows = [{"rule": v.GetMetadata().name, "doc": doc(v), "from": "usd"} for v in usd]
+    rows += ([{"rule": r.name, "doc": r.doc, "from": "furpipe"} for r in sorted(RULES, key=lambda r: r.name)]
+             if how == "direct" else [{"rule": v.GetMetadata().name, "doc": doc(v), "from": "furpipe"} for v in fur])
     rows.append({"rule": LAYERS_RULE, "doc": "Every layer the asset uses (sublayers, references, payloads) parses.",
                  "from": "furpipe"})
     if render:
@@ -117,10 +87,14 @@ def validate_asset(path: str | Path, render_dir: Path | None = None) -> AssetRep
     t0 = time.perf_counter()
     root, stage = open_asset(path)
     t_open = time.perf_counter() - t0
-    usd, fur = all_validators()
+    usd, fur, how = all_validators()
     CACHE.clear()
     RUN["root"] = asset_root(stage)
     rep = AssetReport(str(root), rules=[v.GetMetadata().name for v in usd + fur])
+    if how == "direct":
+        from pxr import Usd
+        rep.rules += sorted(r.name for r in RULES)
+        rep.extra["notes"] = [DIRECT_NOTE.format(version=".".join(map(str, Usd.GetVersion()[1:])))]
     rep.timings["open"] = t_open
     rep.rules.append(LAYERS_RULE)
     broken = broken_layers(stage.GetRootLayer())
@@ -132,7 +106,9 @@ def validate_asset(path: str | Path, render_dir: Path | None = None) -> AssetRep
         return rep
     for label, vals in (("usd validators", usd), ("furpipe rules", fur)):
         t0 = time.perf_counter()
-        errs = _run_guarded(vals, stage, rep)
+        errs = _run_guarded(vals, stage, rep) if vals else []
+        if label == "furpipe rules" and how == "direct":
+            rep.findings += plugin.direct_findings(stage)
         rep.timings[label] = time.perf_counter() - t0
         for e in errs:
             sev = SEVERITY.get(str(e.GetType()).split(".")[-1], "error")

@@ -2,6 +2,7 @@
 reader, through Ar, errors as data), however many rules look at it."""
 from __future__ import annotations
 
+import os
 import threading
 
 from ..asset import ImageRead, read_image
@@ -19,7 +20,14 @@ class TextureCache:
             self._data.clear()
 
     def get(self, resolved: str) -> ImageRead:
+        """The image read once per run; keyed by the file's size and time as well, since a
+        checker that loads furpipe's rules as a plugin never clears the cache between assets."""
+        try:
+            st = os.stat(resolved.split("[")[0])
+            key = (resolved, st.st_mtime_ns, st.st_size)
+        except OSError:
+            key = (resolved, None, None)
         with self._lock:
-            if resolved not in self._data:
-                self._data[resolved] = read_image(resolved)
-            return self._data[resolved]
+            if key not in self._data:
+                self._data[key] = read_image(resolved)
+            return self._data[key]
