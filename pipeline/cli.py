@@ -346,6 +346,8 @@ def validate(assets: Optional[List[Path]] = typer.Argument(None, help="asset roo
             colour = {"error": "red", "warning": "yellow"}.get(f.severity, "white")
             out.print(f"  [{colour}]{f.severity}[/] {f.rule}  {terminal(f.site)}: {terminal(f.message)}", highlight=False,
                       soft_wrap=True)
+    for note in dict.fromkeys(n for r in reports for n in r.extra.get("notes", [])):   # once each, in order
+        err.print(f"[bold yellow]furpipe: note:[/] {terminal(note)}", highlight=False, soft_wrap=True)
     raise typer.Exit(1 if failed else 0)
 
 

@@ -35,21 +35,54 @@ class AssetReport:
                 "timings": self.timings, "rules": self.rules, **self.extra}
 
 
-def all_validators():
-    """(USD's built-in validators, furpipe's, how furpipe's run): each list sorted by name;
-    how is plugin.register's answer ('direct': furpipe's are not in the registry, the list is
-    empty and validate_asset runs them with plugin.direct_findings)."""
+@dataclass(frozen=True)
+class Validators:
+    """What validate runs: USD's validators and furpipe's (each sorted by name), how furpipe's
+    run (plugin.register's answer; 'direct': `fur` is empty and validate_asset runs them with
+    plugin.direct_findings), and notes on what this usd-core cannot do (reports carry them)."""
+
+    usd: list
+    fur: list
+    how: str
+    notes: tuple
+
+
+SDR_RULE = "usdShadeValidators:ShaderSdrCompliance"
+
+
+def all_validators() -> Validators:
+    from pxr import Usd
+    version = ".".join(map(str, Usd.GetVersion()[1:]))
     how = plugin.register()
+    notes = [DIRECT_NOTE.format(version=version)] if how == "direct" else []
     V = plugin.usd_validation()
     if V is None:
-        return [], [], how
+        notes.append(f"usd-core {version} has no pxr.UsdValidation (24.11 and later do): USD's own validators "
+                     "did not run (usdchecker runs its older checks)")
+        return Validators([], [], how, tuple(notes))
     reg = V.ValidationRegistry()
     ours = {r.name for r in RULES}
     names = sorted(m.name for m in reg.GetAllValidatorMetadata() if not m.isSuite)
-    usd = reg.GetOrLoadValidatorsByName([n for n in names if n not in ours and not n.startswith(KEYWORD + ":")])
+    names = [n for n in names if n not in ours and not n.startswith(KEYWORD + ":")]
+    if SDR_RULE in names and not _sdr_knows_preview_surface():
+        names.remove(SDR_RULE)
+        notes.append(f"usd-core {version} has no UsdPreviewSurface shader definition (its shaderDefs.usda is "
+                     f"missing), so {SDR_RULE} would fail every asset: it did not run")
+    usd = reg.GetOrLoadValidatorsByName(names)
     fur = [] if how == "direct" else reg.GetOrLoadValidatorsByName(sorted(ours))
     key = lambda v: v.GetMetadata().name  # noqa: E731
-    return sorted(usd, key=key), sorted(fur, key=key), how
+    return Validators(sorted(usd, key=key), sorted(fur, key=key), how, tuple(notes))
+
+
+def _sdr_knows_preview_surface() -> bool:
+    """Some usd-core wheels ship without usdShaders' shaderDefs.usda (25.11: Sdr then raises)."""
+    from pxr import Sdr, Tf
+    try:
+        reg = Sdr.Registry()
+        get = getattr(reg, "GetShaderNodeByIdentifier", None) or getattr(reg, "GetNodeByIdentifier")
+        return get("UsdPreviewSurface") is not None
+    except Tf.ErrorException:
+        return False
 
 
 DIRECT_NOTE = ("usd-core {version} cannot register validators written in Python (26.05 and later can): "
@@ -57,7 +90,8 @@ DIRECT_NOTE = ("usd-core {version} cannot register validators written in Python 
 
 
 def list_rules(render: bool = False) -> list[dict]:
-    usd, fur, how = all_validators()
+    vs = all_validators()
+    usd, fur, how = vs.usd, vs.fur, vs.how
     doc = lambda v: (v.GetMetadata().doc or "").strip().splitlines()[0] if v.GetMetadata().doc else ""  # noqa: E731
     rows = [{"rule": v.GetMetadata().name, "doc": doc(v), "from": "usd"} for v in usd]
     rows += ([{"rule": r.name, "doc": r.doc, "from": "furpipe"} for r in sorted(RULES, key=lambda r: r.name)]
@@ -87,14 +121,15 @@ def validate_asset(path: str | Path, render_dir: Path | None = None) -> AssetRep
     t0 = time.perf_counter()
     root, stage = open_asset(path)
     t_open = time.perf_counter() - t0
-    usd, fur, how = all_validators()
+    vs = all_validators()
+    usd, fur, how = vs.usd, vs.fur, vs.how
     CACHE.clear()
     RUN["root"] = asset_root(stage)
     rep = AssetReport(str(root), rules=[v.GetMetadata().name for v in usd + fur])
     if how == "direct":
-        from pxr import Usd
         rep.rules += sorted(r.name for r in RULES)
-        rep.extra["notes"] = [DIRECT_NOTE.format(version=".".join(map(str, Usd.GetVersion()[1:])))]
+    if vs.notes:
+        rep.extra["notes"] = list(vs.notes)
     rep.timings["open"] = t_open
     rep.rules.append(LAYERS_RULE)
     broken = broken_layers(stage.GetRootLayer())
