@@ -206,6 +206,7 @@ def _with_convert_options(fn):
 
     from .convert.options import OPTIONS, flag
     from .convert.options import _float as float_option
+    from .convert.options import _int as int_option
     kinds = {"path": Optional[Path], "paths": Optional[List[Path]], "list": Optional[List[str]],
              "triple": Optional[str]}
     params = [q for q in inspect.signature(fn).parameters.values() if q.kind is not q.VAR_KEYWORD]
@@ -218,7 +219,7 @@ def _with_convert_options(fn):
         elif kind in kinds:
             ann = kinds[kind]
         else:
-            t = float if f.metadata["parse"] is float_option else str
+            t = {float_option: float, int_option: int}.get(f.metadata["parse"], str)
             ann = t if default is not None else Optional[t]
         params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, annotation=ann,
                                         default=typer.Option(default, *decls, help=f.metadata["help"])))

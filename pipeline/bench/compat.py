@@ -29,6 +29,9 @@ def _venv(folder: Path, version: str) -> Path:
         subprocess.run([sys.executable, "-m", "venv", str(folder)], check=True)
     subprocess.run([str(py), "-m", "pip", "install", "-q", f"usd-core=={version}", str(ROOT)], check=True,
                    capture_output=True, text=True)
+    # a kept venv gets this tree's furpipe again (same version number, newer code)
+    subprocess.run([str(py), "-m", "pip", "install", "-q", "--no-deps", "--force-reinstall", str(ROOT)], check=True,
+                   capture_output=True, text=True)
     return py
 
 

@@ -62,6 +62,16 @@ def _bool(v, what: str) -> bool:
     raise InputError(None, f"{what} must be true or false, got {v!r}")
 
 
+def _int(v, what: str) -> int:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise InputError(None, f"{what} must be a whole number, got {v!r}") from None
+    if not (np.isfinite(f) and f == int(f)):
+        raise InputError(None, f"{what} must be a whole number, got {v!r}")
+    return int(f)
+
+
 def _float(v, what: str) -> float:
     try:
         return float(v)
@@ -141,6 +151,9 @@ class ConvertOptions:
     comb_strength: float = _option("the comb's lean at the tip, radians (0..1.5)", _float,
                                    default=0.6)
     length_map: str | None = _option("greyscale over albedo st: fur length scale 0 (bald) .. 1", kind="path")
+    # viewers without FurAPI (usdview, Blender, review tools): alpha-cutout shells (convert.fallback)
+    fallback_shells: int = _option("shell meshes any USD viewer draws, in the furFallback variant set (0: none)",
+                                   _int, default=4)
 
     def fur_values(self) -> dict:
         """The FurParams fields these options set (those left None take the schema's fallback)."""
@@ -161,6 +174,8 @@ class ConvertOptions:
             require_positive("--fur-length", self.fur_length)
         if self.tile_size is not None:
             require_positive("--tile-size", self.tile_size)
+        if not 0 <= self.fallback_shells <= 64:
+            raise InputError(None, f"--fallback-shells must be in 0..64, got {self.fallback_shells}")
         if self.meters_per_unit is not None:
             require_positive("--meters-per-unit", self.meters_per_unit)
         if self.fur_coords not in ("auto", "st"):

@@ -87,7 +87,7 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
     fur = FurParams.defaults(length=fur_length, shell_count=params.shells, hair_radius=params.area_radius * tile,
                              **opts.fur_values())
     with staged_dir(final, replace_whole=True) as tmp:
-        info = write_asset(tmp, name, items, tex, fur, up, mpu, provenance)
+        info = write_asset(tmp, name, items, tex, fur, up, mpu, provenance, opts.fallback_shells)
         usdz = None
         if opts.usdz:
             usdz = tmp / f"{name}.usdz"

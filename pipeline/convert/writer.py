@@ -12,6 +12,7 @@ from ..asset import PROVENANCE_KEY
 from ..colour import Albedo, write_albedo
 from ..furtex import FurTextures
 from ..furtex.io import write_fins, write_shells
+from .fallback import LAYER, layers_kept, write_cutouts, write_fallback
 from .stages import GeometryResult
 from ..mesh.topology import bbox_diagonal
 
@@ -117,8 +118,9 @@ def _author_fur(prim, am: AssetMesh, fur: fa.FurParams, albedo_file: str) -> Non
 
 
 def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextures, fur: fa.FurParams,
-                up_axis: str, meters_per_unit: float, provenance: dict) -> AssetInfo:
-    """Write the whole asset into `folder` (a fresh, empty folder: the caller stages it).
+                up_axis: str, meters_per_unit: float, provenance: dict, fallback_shells: int = 0) -> AssetInfo:
+    """Write the whole asset into `folder` (a fresh, empty folder: the caller stages it), with
+    `fallback_shells` shells for viewers without FurAPI (convert.fallback; 0: none).
 
     Returns the root layer path and the files written (relative to `folder`).
     """
@@ -160,6 +162,16 @@ def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextur
     for am, mesh, alb in zip(meshes, prims, albedo_files):
         _author_fur(stage.OverridePrim(mesh.GetPath()), am, fur, alb)
     furl.defaultPrim = name
+
+    kept = layers_kept(fur.shell_count, fallback_shells)
+    if kept:
+        fb = Sdf.Layer.CreateNew(str(folder / LAYER))
+        root.subLayerPaths.append("./" + LAYER)
+        stage.SetEditTarget(Usd.EditTarget(fb))
+        write_fallback(folder, stage, f"/{name}", [(am.name, str(m.GetPath()), am) for am, m in zip(meshes, prims)],
+                       fur, write_cutouts(folder, tex.shells, kept), kept, albedo_files)
+        fb.defaultPrim = name
+        fb.Save()
 
     stage.SetEditTarget(Usd.EditTarget(root))
     root.defaultPrim = name

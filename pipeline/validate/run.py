@@ -68,10 +68,30 @@ def all_validators() -> Validators:
         names.remove(SDR_RULE)
         notes.append(f"usd-core {version} has no UsdPreviewSurface shader definition (its shaderDefs.usda is "
                      f"missing), so {SDR_RULE} would fail every asset: it did not run")
-    usd = reg.GetOrLoadValidatorsByName(names)
+    usd, missing = _load(reg, names)
+    if missing:
+        notes.append(f"usd-core {version} could not load {len(missing)} of USD's validators (their plugin "
+                     f"libraries are missing from it; first: {missing[0]}): they did not run")
     fur = [] if how == "direct" else reg.GetOrLoadValidatorsByName(sorted(ours))
     key = lambda v: v.GetMetadata().name  # noqa: E731
     return Validators(sorted(usd, key=key), sorted(fur, key=key), how, tuple(notes))
+
+
+def _load(reg, names: list[str]) -> tuple[list, list[str]]:
+    """(the validators that load, the names of those whose plugin fails to load): some
+    usd-core wheels (25.2, 25.5) ship validator plugins whose libraries are missing."""
+    from pxr import Tf
+    try:
+        return list(reg.GetOrLoadValidatorsByName(names)), []
+    except Tf.ErrorException:
+        pass
+    got, missing = [], []
+    for n in names:
+        try:
+            got += list(reg.GetOrLoadValidatorsByName([n]))
+        except Tf.ErrorException:
+            missing.append(n)
+    return got, missing
 
 
 def _sdr_knows_preview_surface() -> bool:

@@ -1,0 +1,144 @@
+"""A fallback for viewers without FurAPI (FUR-SCHEMA.md v3): alpha-cutout shell meshes that any USD
+consumer draws with UsdPreviewSurface alone, so usdview, Blender or a review tool shows fur and
+not a bald mesh.
+
+`fallback.usdc` (sublayered by the root layer) holds a variant set `furFallback` on the model
+prim. Its `shells` selection, the default, holds `FurFallback`: N meshes, one per kept shell
+layer, each its fur mesh's points pushed out along the extrusion normals to that layer's
+height. The `none` selection holds nothing: a FurAPI-aware consumer selects it to skip the
+fallback. furpipe's renderers draw only FurAPI meshes and its rules judge only FurAPI prims,
+and these carry no FurAPI.
+- The meshes share their topology and coordinates through one class prim, so each extra shell
+  costs its points.
+- Their material takes the albedo through `st` as the skin does. It takes the cutout from
+  the layer's opacity through `fur:st` (or st) times fur:tiling, with opacityThreshold 0.5.
+  Inner layers are darkened as the preview darkens them.
+
+Left out: the comb's lean and gravity (the shells are pushed along the normals only), and the
+density map (a preview surface multiplies no two textures). The measured look is in
+docs/benchmarks/fallback.md.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .. import furapi as fa
+
+VARIANT_SET = "furFallback"
+SHELLS, NONE = "shells", "none"
+LAYER = "fallback.usdc"
+DARKEST = 0.6            # the innermost fallback shell's albedo scale (the preview's skin_darken)
+
+
+def layers_kept(shell_count: int, n: int) -> list[int]:
+    """The shell layers (0-based) the n fallback shells stand for: evenly up to the outermost."""
+    n = max(0, min(int(n), shell_count))
+    return [int(round((k + 1) * shell_count / n)) - 1 for k in range(n)] if n else []
+
+
+def write_cutouts(folder: Path, shells: np.ndarray, kept: list[int]) -> list[str]:
+    """One 8-bit grey PNG per kept layer: its opacity (picture order, as shells.exr). Returns
+    the paths, relative to the asset."""
+    import OpenImageIO as oiio
+
+    from ..furapi import SHELL_CHANNELS
+    op = SHELL_CHANNELS.index("opacity")
+    out = []
+    for k in kept:
+        rel = f"textures/fallback_shell_{k:02d}.png"
+        img = (np.clip(shells[k][..., op], 0, 1) * 255 + 0.5).astype(np.uint8)
+        spec = oiio.ImageSpec(img.shape[1], img.shape[0], 1, oiio.UINT8)
+        spec.attribute("DateTime", "")
+        buf = oiio.ImageBuf(spec)
+        buf.set_pixels(oiio.ROI(), np.ascontiguousarray(img[..., None]))
+        if not buf.write(str(Path(folder) / rel)):
+            raise OSError(f"{folder / rel}: cannot write ({buf.geterror()})")
+        out.append("./" + rel)
+    return out
+
+
+def _material(stage, path: str, albedo_file: str, cutout: str, coords: str, tiling: float, darken: float):
+    from pxr import Sdf, UsdShade
+    mat = UsdShade.Material.Define(stage, path)
+    surf = UsdShade.Shader.Define(stage, f"{path}/PreviewSurface")
+    surf.CreateIdAttr("UsdPreviewSurface")
+    surf.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(0.9)
+    surf.CreateInput("opacityThreshold", Sdf.ValueTypeNames.Float).Set(0.5)
+
+    def reader(name: str, varname: str):
+        r = UsdShade.Shader.Define(stage, f"{path}/{name}")
+        r.CreateIdAttr("UsdPrimvarReader_float2")
+        r.CreateInput("varname", Sdf.ValueTypeNames.String).Set(varname)
+        return r.CreateOutput("result", Sdf.ValueTypeNames.Float2)
+
+    def texture(name: str, file: str, st, space: str):
+        t = UsdShade.Shader.Define(stage, f"{path}/{name}")
+        t.CreateIdAttr("UsdUVTexture")
+        t.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(file))
+        t.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set(space)
+        t.CreateInput("wrapS", Sdf.ValueTypeNames.Token).Set("repeat")
+        t.CreateInput("wrapT", Sdf.ValueTypeNames.Token).Set("repeat")
+        t.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(st)
+        return t
+
+    alb = texture("Albedo", albedo_file, reader("StReader", fa.ST), "raw")
+    alb.CreateInput("scale", Sdf.ValueTypeNames.Float4).Set((darken, darken, darken, 1.0))
+    surf.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(
+        alb.CreateOutput("rgb", Sdf.ValueTypeNames.Float3))
+    tile = UsdShade.Shader.Define(stage, f"{path}/FurTile")
+    tile.CreateIdAttr("UsdTransform2d")
+    tile.CreateInput("in", Sdf.ValueTypeNames.Float2).ConnectToSource(reader("FurStReader", coords))
+    tile.CreateInput("scale", Sdf.ValueTypeNames.Float2).Set((tiling, tiling))
+    cut = texture("Cutout", cutout, tile.CreateOutput("result", Sdf.ValueTypeNames.Float2), "raw")
+    surf.CreateInput("opacity", Sdf.ValueTypeNames.Float).ConnectToSource(cut.CreateOutput("r", Sdf.ValueTypeNames.Float))
+    mat.CreateSurfaceOutput().ConnectToSource(surf.ConnectableAPI(), "surface")
+    return mat
+
+
+def write_fallback(folder: Path, stage, model: str, meshes: list, fur: "fa.FurParams", cutouts: list[str],
+                   kept: list[int], albedo_files: list[str]) -> None:
+    """Author the fallback into the stage's edit target (fallback.usdc): meshes is a list of
+    (name, mesh path, AssetMesh) of the fur meshes."""
+    from pxr import Sdf, UsdGeom, UsdShade, Vt
+    prim = stage.OverridePrim(model)
+    vs = prim.GetVariantSets().AddVariantSet(VARIANT_SET)
+    vs.AddVariant(NONE)
+    vs.AddVariant(SHELLS)
+    vs.SetVariantSelection(SHELLS)
+    with vs.GetVariantEditContext():
+        UsdGeom.Scope.Define(stage, f"{model}/FurFallback")
+        for (name, mesh_path, am), albedo in zip(meshes, albedo_files):
+            g = am.geometry
+            src = UsdGeom.Mesh(stage.GetPrimAtPath(mesh_path))
+            base = stage.CreateClassPrim(f"{model}/FurFallback/_{name}_topology")    # abstract: never drawn
+            base.SetTypeName("Mesh")
+            topo = UsdGeom.Mesh(base)
+            for attr in ("faceVertexCounts", "faceVertexIndices", "subdivisionScheme"):
+                a = src.GetPrim().GetAttribute(attr)
+                topo.GetPrim().CreateAttribute(attr, a.GetTypeName()).Set(a.Get())
+            coords = fa.FUR_ST if g.fur_st is not None else fa.ST
+            for pv in UsdGeom.PrimvarsAPI(src).GetPrimvars():
+                if pv.GetPrimvarName() in (fa.ST, fa.FUR_ST):
+                    q = UsdGeom.PrimvarsAPI(topo).CreatePrimvar(pv.GetPrimvarName(), pv.GetTypeName(), pv.GetInterpolation())
+                    q.Set(pv.Get())
+                    if pv.IsIndexed():
+                        q.SetIndices(pv.GetIndices())
+            pts = np.asarray(src.GetPointsAttr().Get(), np.float64)
+            scale = am.length_scale if am.length_scale is not None else 1.0
+            n = g.normals
+            for i, k in enumerate(kept):
+                h = fur.length * (k + 1) / max(fur.shell_count, 1)
+                shell = UsdGeom.Mesh.Define(stage, f"{model}/FurFallback/{name}_shell_{k:02d}")
+                shell.GetPrim().GetInherits().AddInherit(base.GetPath())
+                p = (pts + n * (h * np.asarray(scale, np.float64))[..., None] if np.ndim(scale) else
+                     pts + n * h).astype(np.float32)
+                shell.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(p))
+                shell.CreateExtentAttr(Vt.Vec3fArray.FromNumpy(np.stack([p.min(axis=0), p.max(axis=0)])))
+                for op in UsdGeom.Xformable(src).GetOrderedXformOps():   # a far mesh's local origin
+                    shell.AddXformOp(op.GetOpType(), op.GetPrecision()).Set(op.Get())
+                darken = DARKEST + (1.0 - DARKEST) * (i + 1) / len(kept)
+                mat = _material(stage, f"{model}/FurFallback/Looks/{name}_shell_{k:02d}", albedo, cutouts[i],
+                                coords, float(g.tiling), darken)
+                UsdShade.MaterialBindingAPI.Apply(shell.GetPrim()).Bind(mat)
