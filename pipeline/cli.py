@@ -185,6 +185,10 @@ def _convert_summary(rep) -> None:
         t.add_row(terminal(m["name"]), str(m["points"]), str(m["faces"]), str(m["fins"]), m["uv"]["source"],
                   coords, f"{before} -> {fur['spread']:.3g}")
     out.print(t)
+    fb = rep.textures.get("fallback") or {}
+    if fb.get("shells"):
+        out.print(f"fallback for viewers without FurAPI: {fb['shells']} shell meshes, {fb['bytes'] / 1e6:.2f} MB of the "
+                  f"asset's {fb['asset_bytes'] / 1e6:.2f} MB (variant set furFallback; --fallback-shells 0 writes none)")
     for m in rep.meshes:
         if m["comb"] is not None:
             out.print(_comb_line(m["name"], m["comb"]), highlight=False)

@@ -79,7 +79,9 @@ def test_asset_bytes_are_unchanged(tmp_path):
     """spot at the default preset, and every validator sample as the sample builder makes it."""
     from furpipe.convert.run import ConvertOptions, convert
     from furpipe.fixtures.samples import build
-    convert(ROOT / "samples" / "spot" / "spot_triangulated.obj", tmp_path / "spot", ConvertOptions(name="spot"))
+    # recorded before the fallback for other viewers existed (fallback.usdc and its textures): without it
+    convert(ROOT / "samples" / "spot" / "spot_triangulated.obj", tmp_path / "spot",
+            ConvertOptions(name="spot", fallback_shells=0))
     build(tmp_path / "samples")
     got = {"spot/" + k: v for k, v in _tree_hashes(tmp_path / "spot").items()}
     got.update({"samples/" + k: v for k, v in _tree_hashes(tmp_path / "samples").items()})

@@ -30,12 +30,19 @@ VARIANT_SET = "furFallback"
 SHELLS, NONE = "shells", "none"
 LAYER = "fallback.usdc"
 DARKEST = 0.6            # the innermost fallback shell's albedo scale (the preview's skin_darken)
+CUTOUT = 0.2             # opacityThreshold: a texel of a hair's cross-section with this coverage is hair
+
+
+def fallback_file(relative: str) -> bool:
+    """Whether an asset's file (relative path) belongs to the fallback."""
+    return relative == LAYER or Path(relative).name.startswith("fallback_shell_")
 
 
 def layers_kept(shell_count: int, n: int) -> list[int]:
-    """The shell layers (0-based) the n fallback shells stand for: evenly up to the outermost."""
+    """The shell layers (0-based) the n fallback shells stand for: the middle of each of n even
+    slabs of the fur (the outermost layers hold only thin tips)."""
     n = max(0, min(int(n), shell_count))
-    return [int(round((k + 1) * shell_count / n)) - 1 for k in range(n)] if n else []
+    return [int((k + 0.5) * shell_count / n) for k in range(n)] if n else []
 
 
 def write_cutouts(folder: Path, shells: np.ndarray, kept: list[int]) -> list[str]:
@@ -65,7 +72,7 @@ def _material(stage, path: str, albedo_file: str, cutout: str, coords: str, tili
     surf = UsdShade.Shader.Define(stage, f"{path}/PreviewSurface")
     surf.CreateIdAttr("UsdPreviewSurface")
     surf.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(0.9)
-    surf.CreateInput("opacityThreshold", Sdf.ValueTypeNames.Float).Set(0.5)
+    surf.CreateInput("opacityThreshold", Sdf.ValueTypeNames.Float).Set(CUTOUT)
 
     def reader(name: str, varname: str):
         r = UsdShade.Shader.Define(stage, f"{path}/{name}")
@@ -101,7 +108,7 @@ def write_fallback(folder: Path, stage, model: str, meshes: list, fur: "fa.FurPa
                    kept: list[int], albedo_files: list[str]) -> None:
     """Author the fallback into the stage's edit target (fallback.usdc): meshes is a list of
     (name, mesh path, AssetMesh) of the fur meshes."""
-    from pxr import Sdf, UsdGeom, UsdShade, Vt
+    from pxr import UsdGeom, UsdShade, Vt
     prim = stage.OverridePrim(model)
     vs = prim.GetVariantSets().AddVariantSet(VARIANT_SET)
     vs.AddVariant(NONE)

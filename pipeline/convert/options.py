@@ -153,7 +153,7 @@ class ConvertOptions:
     length_map: str | None = _option("greyscale over albedo st: fur length scale 0 (bald) .. 1", kind="path")
     # viewers without FurAPI (usdview, Blender, review tools): alpha-cutout shells (convert.fallback)
     fallback_shells: int = _option("shell meshes any USD viewer draws, in the furFallback variant set (0: none)",
-                                   _int, default=4)
+                                   _int, default=8)      # docs/benchmarks/fallback.md
 
     def fur_values(self) -> dict:
         """The FurParams fields these options set (those left None take the schema's fallback)."""

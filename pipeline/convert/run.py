@@ -20,6 +20,7 @@ from .stages import build_geometry
 from ..ingest import load, safe_name
 from .options import ConvertOptions
 from ..params import GeometryParams
+from .fallback import fallback_file, layers_kept
 from .writer import AssetMesh, package_usdz, write_asset
 
 __all__ = ["ConvertOptions", "ConvertReport", "convert", "bundled_sample"]
@@ -93,10 +94,14 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
             usdz = tmp / f"{name}.usdz"
             package_usdz(info.root, usdz)
         files = sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())
+        fallback_bytes = sum((tmp / f).stat().st_size for f in files if fallback_file(f))
+        total_bytes = sum((tmp / f).stat().st_size for f in files)
     t["usd"] = time.perf_counter() - t0
     return ConvertReport(final, final / info.root.name, final / usdz.name if usdz else None, mesh_info,
                          {"shells": list(tex.shells.shape), "fins": list(tex.fins.shape),
-                          "fur_length": fur_length, "tile_size": tile, "preset": opts.preset},
+                          "fur_length": fur_length, "tile_size": tile, "preset": opts.preset,
+                          "fallback": {"shells": len(layers_kept(params.shells, opts.fallback_shells)),
+                                       "bytes": fallback_bytes, "asset_bytes": total_bytes}},
                          t, files)
 
 
