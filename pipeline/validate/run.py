@@ -57,7 +57,7 @@ def all_validators() -> Validators:
     notes = [DIRECT_NOTE.format(version=version)] if how == "direct" else []
     V = plugin.usd_validation()
     if V is None:
-        notes.append(f"usd-core {version} has no pxr.UsdValidation (24.11 and later do): USD's own validators "
+        notes.append(f"usd-core {version} has no pxr.UsdValidation (25.2 and later do): USD's own validators "
                      "did not run (usdchecker runs its older checks)")
         return Validators([], [], how, tuple(notes))
     reg = V.ValidationRegistry()
