@@ -71,7 +71,7 @@ VALIDATE = """
     ctx = UsdValidation.ValidationContext(UsdValidation.ValidationRegistry().GetOrLoadAllValidators())
     errs = [(str(e.GetName()), e.GetMessage()) for e in ctx.Validate(stage)
             if e.GetType() == UsdValidation.ValidationErrorType.Error]
-    mesh = [p for p in stage.Traverse() if p.GetTypeName() == "Mesh"][0]
+    mesh = [p for p in stage.Traverse() if p.GetTypeName() == "Mesh" and "/FurFallback" not in str(p.GetPath())][0]
     print(json.dumps(dict(errors=errs, api=list(mesh.GetMetadata("apiSchemas").GetAddedOrExplicitItems()),
                           has=mesh.HasAPI("FurAPI") if {imported} else None)))
 """
@@ -93,7 +93,7 @@ def test_asset_passes_usd_validators_with_and_without_furpipe(spot_asset, import
 def test_fallbacks_come_from_the_schema(spot_asset):
     from pxr import Usd
     stage = Usd.Stage.Open(str(spot_asset.root_layer))
-    mesh = [p for p in stage.Traverse() if p.GetTypeName() == "Mesh"][0]
+    mesh = [p for p in stage.Traverse() if p.GetTypeName() == "Mesh" and "/FurFallback" not in str(p.GetPath())][0]
     assert mesh.HasAPI("FurAPI")
     dens = mesh.GetAttribute("fur:density")
     assert not dens.HasAuthoredValue() and dens.Get() == 1.0          # not written: equals fallback
@@ -131,7 +131,9 @@ def check_asset(root_layer: Path):
     assert Usd.ModelAPI(stage.GetDefaultPrim()).GetKind() == "component"
     folder = root_layer.parent.resolve()
     meshes = [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)]
-    assert meshes
+    fallback = [p for p in meshes if "/FurFallback/" in str(p.GetPath())]    # for viewers without FurAPI
+    meshes = [p for p in meshes if p not in fallback]
+    assert meshes and not any(p.HasAPI("FurAPI") for p in fallback)
     for m in meshes:
         assert m.HasAPI("FurAPI")
         for a in ("fur:shellTexture", "fur:finTexture", "fur:albedoTexture"):

@@ -292,7 +292,7 @@ def test_convert_writes_comb_and_length_scale_and_they_validate(tmp_path):
     rep = convert(tmp_path / "plane.obj", tmp_path / "out", ConvertOptions(
         set=TINY, up_axis="Z", comb=(1.0, 0.0, 0.0), comb_strength=0.9, length_map=str(tmp_path / "len.exr")))
     stage = Usd.Stage.Open(str(rep.root_layer))
-    mesh = [q for q in stage.Traverse() if q.IsA(UsdGeom.Mesh)][0]
+    mesh = [q for q in stage.Traverse() if q.IsA(UsdGeom.Mesh) and "/FurFallback" not in str(q.GetPath())][0]
     api = UsdGeom.PrimvarsAPI(mesh)
     comb = np.array(api.GetPrimvar("fur:comb").Get())
     ls = np.array(api.GetPrimvar("fur:lengthScale").Get())

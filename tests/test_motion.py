@@ -119,7 +119,7 @@ def test_usd_input_with_time_samples_is_carried(deforming, tmp_path):
     _, src = deforming
     rep = convert(src, tmp_path, ConvertOptions(set=SMALL))
     stage = Usd.Stage.Open(str(rep.root_layer))
-    mesh = [p for p in stage.Traverse() if p.GetTypeName() == "Mesh"][0]
+    mesh = [p for p in stage.Traverse() if p.GetTypeName() == "Mesh" and "/FurFallback" not in str(p.GetPath())][0]
     assert len(mesh.GetAttribute("points").GetTimeSamples()) == 12
 
 
@@ -186,7 +186,7 @@ def test_gravity_bends_fur_but_never_past_its_length_in_a_render(ctx, tmp_path):
         cols = np.flatnonzero((img[..., 3] > 0.05).any(axis=0))
         return (cols.max() - 64) / px_per_unit + 0.65          # rightmost fur, in stage x
     still = fur_right_edge()
-    mesh = [q for q in r.stage.Traverse() if q.GetTypeName() == "Mesh"][0]
+    mesh = [q for q in r.stage.Traverse() if q.GetTypeName() == "Mesh" and "/FurFallback" not in str(q.GetPath())][0]
     mesh.GetAttribute("fur:gravity").Set(Gf.Vec3f(3.0, 0, 0))  # bends along +x, clamped to 1.5 rad
     bent = fur_right_edge()
     assert bent > still + 0.1                                   # the fur leans out past the edge ...
@@ -279,7 +279,7 @@ def test_usdskel_input_is_baked_to_time_samples(tmp_path):
     rep = convert(tmp_path / "rig.usda", tmp_path / "out", ConvertOptions(set=SMALL))
     assert (tmp_path / "rig.usda").read_text() == before            # the input is untouched
     out = Usd.Stage.Open(str(rep.root_layer))
-    m = [p for p in out.Traverse() if p.GetTypeName() == "Mesh"][0]
+    m = [p for p in out.Traverse() if p.GetTypeName() == "Mesh" and "/FurFallback" not in str(p.GetPath())][0]
     samples = m.GetAttribute("points").GetTimeSamples()
     assert len(samples) == 5
     p0 = np.array(m.GetAttribute("points").Get(samples[0]))

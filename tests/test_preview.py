@@ -136,7 +136,7 @@ def test_density_zero_is_bald_and_half_halves_the_hairs(ctx, plane):
     fur = np.abs(full[..., :3] - skin[..., :3]).sum(-1) > 0.01
     left, right = fur[24:104, 24:60], fur[24:104, 68:104]
     assert left.mean() < 0.002 and right.mean() > 0.15
-    prim = [p for p in r.stage.Traverse() if p.GetTypeName() == "Mesh"][0]
+    prim = [p for p in r.stage.Traverse() if p.GetTypeName() == "Mesh" and "/FurFallback" not in str(p.GetPath())][0]
     prim.GetAttribute("fur:density").Set(0.5)             # a uniform: re-synced by its dirty bit
     half = r.render(cam, (128, 128), one, background=None)
     fur_h = np.abs(half[..., :3] - skin[..., :3]).sum(-1) > 0.01
@@ -156,7 +156,7 @@ def test_zero_values_are_values_in_the_renderer(ctx, plane):
     cam = Camera(np.array([0.5, 0.5, 2.0]), np.array([0.5, 0.5, 0.0]), np.array([0.0, 1.0, 0.0]), 30.0, 0.1, 10)
     opts = RenderOptions(shells=4)
     skin = r.render(cam, (96, 96), RenderOptions(fur=False), background=None)
-    prim = [p for p in r.stage.Traverse() if p.GetTypeName() == "Mesh"][0]
+    prim = [p for p in r.stage.Traverse() if p.GetTypeName() == "Mesh" and "/FurFallback" not in str(p.GetPath())][0]
     prim.GetAttribute(fa.WIND).Set(Gf.Vec3f(1.2, 0.0, 0.0))
     prim.GetAttribute(fa.WIND_GUSTINESS).Set(1.0)
 

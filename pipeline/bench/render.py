@@ -114,7 +114,8 @@ def main(argv=None) -> None:
         r = Renderer(asset)
         cam = r.default_camera(azimuth=150.0)
         static = _median_frame(r, cam, size, RenderOptions(), a.frames)
-        mesh = [q for q in r.stage.Traverse() if q.GetTypeName() == "Mesh"][0]
+        from ..asset import fur_prims
+        mesh = fur_prims(r.stage)[0]
         mesh.GetAttribute(fa.WIND).Set(Gf.Vec3f(0.6, 0.0, 0.3))
         mesh.GetAttribute(fa.WIND_GUSTINESS).Set(0.8)
         windy = _median_frame(r, cam, size, RenderOptions(), a.frames)
