@@ -97,7 +97,8 @@ def test_validator_findings_are_unchanged():
             continue
         rep = validate_asset(p)
         got[p.relative_to(ROOT).as_posix()] = sorted(
-            [f.rule, f.severity, f.site, f.message.replace(str(ROOT), "<ROOT>")] for f in rep.findings)
+            [f.rule, f.severity, f.site.replace(str(ROOT), "<ROOT>"), f.message.replace(str(ROOT), "<ROOT>")]
+            for f in rep.findings)          # paths relative to the checkout, wherever it is
     _check("findings", got, _versions())
 
 
