@@ -105,11 +105,11 @@ def register() -> str:
     Plug.Registry().RegisterPlugins(str(plugin_path()))     # a no-op once on PXR_PLUGINPATH_NAME
     reg = V.ValidationRegistry()
     how = "plugin"
+    declared = {m.name for m in reg.GetValidatorMetadataForPlugin(PLUGIN)}
     for r in RULES:
         if reg.HasValidator(r.name):
             continue
-        declared = r.name in {m.name for m in reg.GetValidatorMetadataForPlugin(PLUGIN)}
-        if declared:
+        if r.name in declared:
             (reg.RegisterPluginPrimValidator if r.kind == "prim" else reg.RegisterPluginLayerValidator)(r.name, task(r))
         else:
             how = "explicit"
