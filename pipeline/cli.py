@@ -265,23 +265,24 @@ def plugin_path_cmd():
 def demo(output: Path = typer.Option(Path("furpipe-demo"), "-o", "--output", help="output folder")):
     """The whole job on the bundled sample (spot, public domain): convert, validate with the render
     checks, a preview picture and the HTML review page; then say what to open."""
-    from .convert.run import ConvertOptions, bundled_sample
+    from .convert.run import bundled_sample
     from .convert.run import convert as run_convert
+    from .fixtures.demo import DEMO
     from .fsutil import check_output_dir
-    from .preview.render import Renderer, display_transform, write_png
+    from .preview.render import Renderer, write_png
     from .validate.review import viewer_dir, write_validate_html, write_viewers
     from .validate.run import validate_asset
     try:
         check_output_dir(output)
         prog, tick, done = _stage_progress()
         with prog:
-            rep = run_convert(bundled_sample(), output, ConvertOptions(name="spot", preset="short"), progress=tick)
+            rep = run_convert(bundled_sample(), output, DEMO.options(), progress=tick)
             tick("validate + render checks")
             report = validate_asset(rep.asset, render_dir=output / "render")
             tick("preview")
             r = Renderer(rep.asset)
             picture = output / "spot_preview.png"
-            write_png(picture, display_transform(r.render(r.default_camera(150.0, 20.0), (640, 640))))
+            write_png(picture, DEMO.picture(r))
             r.release()
             tick("browser viewer + review page")
             page = output / "review.html"

@@ -3,6 +3,7 @@ exit 2, close-ups, texture roots, render views only where asked, welded st."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +51,36 @@ def test_demo_walks_the_whole_path(tmp_path):
     viewer = d / "review_web" / "spot" / "index.html"
     assert 'href="review_web/spot/index.html"' in page and viewer.is_file() and str(viewer) in r.stdout
     assert run("validate", d / "spot").returncode == 0
+    # the first look reads as fur: the demo's picture grows well past the bald skin's silhouette
+    from furpipe.bench.metrics import silhouette_growth
+    from furpipe.fixtures.demo import DEMO
+    from furpipe.preview.gl import RenderOptions
+    from furpipe.preview.render import Renderer
+    rd = Renderer(d / "spot" / "spot.usda")
+    shown = oiio_rgb(d / "spot_preview.png")
+    assert np.abs(shown - DEMO.picture(rd)).max() <= 1.5 / 255      # the picture is the demo's look
+    assert silhouette_growth(shown, DEMO.picture(rd, RenderOptions(fur=False))) >= 0.4
+    rd.release()
+
+
+def oiio_rgb(path: Path) -> np.ndarray:
+    import OpenImageIO as oiio
+    return oiio.ImageBuf(str(path)).get_pixels(oiio.FLOAT)[..., :3]
+
+
+def test_every_picture_in_docs_has_a_caption_saying_what_it_shows():
+    pics = sorted(p.name for p in (ROOT / "docs" / "images").glob("*.png"))
+    text = (ROOT / "docs" / "images" / "README.md").read_text()
+    assert pics
+    for name in pics:
+        caption = [ln for ln in text.splitlines() if ln.startswith(f"**{name}**:")]
+        assert len(caption) == 1, name
+        assert ("Before" in caption[0] or "After" in caption[0]) and re.search(r"presets?\b[^`]*`\w+`", caption[0]), caption
+    readme = (ROOT / "README.md").read_text()
+    shown = [ln for ln in readme.splitlines() if ln.startswith("![")]
+    assert shown and all("docs/images/" in ln for ln in shown)
+    for ln in shown:
+        assert (ROOT / ln.split("(", 1)[1].split(")", 1)[0]).is_file(), ln
 
 
 @requires_gl

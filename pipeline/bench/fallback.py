@@ -40,10 +40,9 @@ def blender_coverage(python: str, asset: Path, out: Path, size: int = 256) -> tu
 
 def preview_growth(asset: Path, size: int = 256) -> float:
     """furpipe preview's silhouette growth over the skin alone, at its default view."""
-    import numpy as np
-
     from ..preview.gl import RenderOptions
     from ..preview.render import Renderer, headless_context
+    from .metrics import silhouette_growth
     ctx = headless_context()
     try:
         r = Renderer(asset, ctx=ctx)
@@ -52,9 +51,7 @@ def preview_growth(asset: Path, size: int = 256) -> float:
         r.release()
     finally:
         ctx.release()
-    bg = full[0, 0, :3]
-    cov = [(np.abs(img[..., :3] - bg).max(-1) > 0.02).mean() for img in (full, skin)]
-    return float(cov[0] / max(cov[1], 1e-12) - 1)
+    return silhouette_growth(full, skin)
 
 
 def measure(python: str, counts=COUNTS) -> list[dict]:

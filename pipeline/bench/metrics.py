@@ -31,6 +31,14 @@ def dssim(a_disp: np.ndarray, b_disp: np.ndarray, sigma: float = 1.5) -> float:
     return float(np.clip((1.0 - ssim.mean()) / 2.0, 0.0, 1.0))
 
 
+def silhouette_growth(full: np.ndarray, skin: np.ndarray, threshold: float = 0.02) -> float:
+    """How far the fur's silhouette grows past the bald skin's: coverage(full) / coverage(skin) - 1,
+    of two (H, W, >=3) renders of one view over the same plain background (their corner pixel)."""
+    bg = np.asarray(full)[0, 0, :3]
+    cov = [(np.abs(np.asarray(img)[..., :3] - bg).max(-1) > threshold).mean() for img in (full, skin)]
+    return float(cov[0] / max(cov[1], 1e-12) - 1)
+
+
 def median_time(fn, runs: int):
     """(median seconds of `runs` calls after one warm-up, the last result)."""
     out = fn()
