@@ -207,12 +207,11 @@ def test_three_guides_on_spot_give_a_smooth_field():
     assert (a[ring >= 2] > 30).sum() > 10
     np.testing.assert_array_equal(singular_faces(m.faces, n, bunched.comb), sing)
     np.testing.assert_array_equal(comb_index(m.faces[sing], n, bunched.comb), comb_index(m.faces[sing], n, comb))
-    for g in guides:                                  # each guide's own point leans the guide's way
-        i = int(np.argmin(np.linalg.norm(m.points - g.point, axis=1)))
-        d = g.direction - n[i] * (n[i] @ g.direction)
+    for gp, gd in zip(guides.points, guides.directions):    # each guide's own point leans the guide's way
+        i = int(np.argmin(np.linalg.norm(m.points - gp, axis=1)))
+        d = gd - n[i] * (n[i] @ gd)
         assert angle_deg(comb[i:i + 1], d[None])[0] < 5.0
-    s = {g.strength for g in guides}
-    assert np.linalg.norm(comb, axis=1).max() <= 0.7 + 1e-9 and None in s
+    assert np.linalg.norm(comb, axis=1).max() <= 0.7 + 1e-9 and np.isnan(guides.strengths).any()
     ms = pymeshlab.MeshSet()                           # where the mesh resolves the field
     ms.add_mesh(pymeshlab.Mesh(m.points, m.faces))
     ms.meshing_surface_subdivision_loop(iterations=1, threshold=pymeshlab.PercentageValue(0))
@@ -462,3 +461,52 @@ def test_flow_map_comb_follows_st():
     np.testing.assert_allclose(c, np.tile([0.0, -0.4, 0.0], (len(p), 1)), atol=1e-6)
     flow[..., 1] = 0.5                                  # no lean anywhere
     assert np.abs(comb_from_map(MeshData(p, f, st, f), n, flow, 0.8)).max() == 0.0
+
+
+def test_the_guide_taper_is_the_heat_kernel_blend_exact_at_the_guides():
+    """The taper as one sparse solve with the guided points held equals the blend of heat
+    kernels (one per guide, points x guides, fitted by least squares) it replaces, two guides
+    on one point included."""
+    from scipy.sparse import diags, identity
+    from scipy.sparse.linalg import splu
+
+    from furpipe.convert.groom import _guide_taper, connection_laplacian
+    b = blob(3)
+    n = vertex_normals(b.points, b.faces)
+    con = connection_laplacian(b.points, b.faces, n)
+    rng = np.random.default_rng(7)
+    npts = len(b.points)
+    z = rng.normal(size=npts) + 1j * rng.normal(size=npts)
+    q = np.zeros(npts, complex)
+    idx = np.array([3, 40, 40, 200, 511])
+    np.add.at(q, idx, np.exp(1j * rng.uniform(-3, 3, len(idx))))
+    M = diags(con.area) + 1e-12 * identity(npts)
+    u = z / np.abs(z)
+    L = con.L.tocsr()
+    heard = L.diagonal()[idx] * u[idx] - L[idx] @ u
+    delta = np.angle(q[idx] * np.conj(heard))
+    rhs = np.zeros((npts, len(idx)))
+    rhs[idx, np.arange(len(idx))] = con.area[idx]
+    kern = splu((M + 16.0 * con.h2 * con.Ls).tocsc()).solve(rhs)
+    dense = kern @ np.linalg.lstsq(kern[idx], delta, rcond=None)[0]
+    sparse = _guide_taper(con, M, z, q, idx)
+    assert np.abs(sparse - dense).max() < 1e-9 and np.abs(sparse[idx] - delta).max() < 1e-9
+    assert np.ptp(sparse) > 0.5                         # a real turn, not zeros on both sides
+
+
+def test_a_groom_of_guides_many_per_point_gives_a_finite_tangent_comb():
+    """3,000 guides on a 642-point blob (many share a point, some point along the normal):
+    a finite tangent field at most the strength long, each lone guide holding its direction."""
+    from furpipe.convert.guides import GuideArrays
+    b = blob(3)
+    n = vertex_normals(b.points, b.faces)
+    rng = np.random.default_rng(3)
+    pick = rng.integers(0, len(b.points), 3000)
+    d = np.cross(n[pick], rng.normal(size=(3000, 3)))          # tangent at their points
+    d[:50] = n[pick[:50]]                                       # along the normal: no lean to give
+    g = GuideArrays(b.points[pick] + 1e-4 * rng.normal(size=(3000, 3)), d, np.full(3000, np.nan))
+    comb = comb_from_guides(b.points, b.faces, n, g, 0.5).comb
+    assert np.isfinite(comb).all() and np.abs(np.einsum("ij,ij->i", comb, n)).max() < 1e-6
+    assert np.linalg.norm(comb, axis=1).max() <= 0.5 + 1e-9
+    lone = 50 + np.flatnonzero((np.bincount(pick[50:], minlength=len(b.points)) == 1)[pick[50:]])
+    assert len(lone) > 5 and angle_deg(comb[pick[lone]], d[lone]).max() < 1e-3

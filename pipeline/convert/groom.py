@@ -22,7 +22,7 @@ from ..errors import InputError
 from ..mesh.tangent import beyond_first_loop, frame_rotations, singular_faces, turns
 from ..motion import MAX_BEND
 from ..params import TOL
-from .guides import Guide
+from .guides import Guide, GuideArrays, guide_arrays
 
 
 def _tangential(v: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -157,17 +157,24 @@ def _guide_taper(con: Connection, M, z: np.ndarray, q: np.ndarray, idx: np.ndarr
     to the guide's direction, fading over a heat kernel of `time` squared mean edge lengths.
     Where a guide disagrees with the field its neighbours settle into, holding the guide at
     its point alone leaves a one-point cowlick (docs/benchmarks/groom.md measures it). A turn by
-    a smooth angle moves no singular point."""
-    from scipy.sparse.linalg import splu
+    a smooth angle moves no singular point.
+
+    The turn is the blend of heat kernels, one per guided point, that is exact at each: so
+    (M + time h2 Ls) turn vanishes off the guided points, and the turn is one sparse solve over
+    the free points with the guided ones held, never a points-by-guides kernel matrix (10,000
+    guides on spot took 239 s and 2.4 GB that way)."""
+    from scipy.sparse.linalg import spsolve
     u = z / np.maximum(np.abs(z), TOL.tiny)
     L = con.L.tocsr()
-    heard = L.diagonal()[idx] * u[idx] - L[idx] @ u          # sum over j of w_ij r_ij u_j: the neighbours' say
-    delta = np.angle(q[idx] * np.conj(heard))                # 0 where a guide has no neighbours
-    rhs = np.zeros((len(z), len(idx)))
-    rhs[idx, np.arange(len(idx))] = con.area[idx]
-    kern = splu((M + time * con.h2 * con.Ls).tocsc()).solve(rhs)          # (n, g) heat kernels
-    c = np.linalg.lstsq(kern[idx], delta, rcond=None)[0]     # exact at every guide (two on one point: their mean)
-    turn = kern @ c
+    held = np.unique(idx)                                    # guides on one point share q: one value
+    heard = L.diagonal()[held] * u[held] - L[held] @ u       # sum over j of w_ij r_ij u_j: the neighbours' say
+    turn = np.zeros(len(z))
+    turn[held] = np.angle(q[held] * np.conj(heard))          # 0 where a guide has no neighbours
+    free = np.setdiff1d(np.arange(len(z)), held, assume_unique=True)
+    if len(free):
+        A = (M + time * con.h2 * con.Ls).tocsr()
+        Af = A[free]
+        turn[free] = spsolve(Af[:, free].tocsc(), -(Af[:, held] @ turn[held]))
     return np.where(np.isfinite(turn), turn, 0.0)
 
 
@@ -221,7 +228,7 @@ def _spread_turn(con: Connection, faces: np.ndarray, normals: np.ndarray, z: np.
     return z * np.exp(1j * psi)
 
 
-def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, guides: list[Guide],
+def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray, guides: list[Guide] | GuideArrays,
                      strength: float, smoothing: float = 0.5, iterations: int = 60,
                      spread_rounds: int | None = 4) -> GuidedComb:
     """The guides spread to a smooth tangent field. First the smoothest field that leans the
@@ -242,23 +249,24 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
     """
     from scipy.sparse import diags, identity
     from scipy.sparse.linalg import splu
+    from scipy.spatial import cKDTree
 
     con = connection_laplacian(points, faces, normals)
     L, area, bx, by, h2 = con.L, con.area, con.T, con.B, con.h2
+    g = guide_arrays(guides)
     used = np.unique(faces)
-    q = np.zeros(len(points), complex)
-    idx, amp = [], []
-    for g in guides:             # a few strokes: a loop over guides, not over points
-        i = used[int(np.argmin(np.linalg.norm(points[used] - g.point, axis=1)))]
-        d = g.direction - normals[i] * float(normals[i] @ g.direction)
-        if not np.linalg.norm(d) > 1e-9 * np.linalg.norm(g.direction):
-            continue             # along the normal there: no lean to give
-        d = d / np.linalg.norm(d)
-        q[i] += float(d @ bx[i]) + 1j * float(d @ by[i])
-        idx.append(int(i))
-        amp.append(strength if g.strength is None else g.strength)
-    if not idx:
+    # each guide on its nearest used point: a k-d tree, never a guides-by-points distance matrix
+    i = used[cKDTree(points[used]).query(g.points)[1]]
+    d = g.directions - normals[i] * np.einsum("ij,ij->i", normals[i], g.directions)[:, None]
+    dn = np.linalg.norm(d, axis=1)
+    keep = dn > 1e-9 * np.linalg.norm(g.directions, axis=1)   # along the normal there: no lean to give
+    if not keep.any():
         raise InputError(None, "--comb-guides: every guide points along the surface normal where it sits")
+    i, d = i[keep], d[keep] / dn[keep, None]
+    q = np.zeros(len(points), complex)
+    np.add.at(q, i, np.einsum("ij,ij->i", d, bx[i]) + 1j * np.einsum("ij,ij->i", d, by[i]))
+    idx = i
+    amp = np.where(np.isnan(g.strengths[keep]), strength, g.strengths[keep])
     M = diags(area) + max(1e-12 * float(area.mean()), TOL.tiny) * identity(len(points))   # points of no face
     far = splu((M + 100.0 * h2 * L).tocsc())
     z = far.solve(area * q)
@@ -269,11 +277,11 @@ def comb_from_guides(points: np.ndarray, faces: np.ndarray, normals: np.ndarray,
         z = lu.solve(area * u)
     z = np.where(np.isfinite(z), z, 0)
     if spread_rounds is not None:
-        z = _spread_turn(con, faces, normals, z, q, np.asarray(idx), spread_rounds)
-    z = z * np.exp(1j * _guide_taper(con, M, z, q, np.asarray(idx)))
+        z = _spread_turn(con, faces, normals, z, q, idx, spread_rounds)
+    z = z * np.exp(1j * _guide_taper(con, M, z, q, idx))
     z[idx] = q[idx] / np.maximum(np.abs(q[idx]), TOL.tiny) * np.maximum(np.abs(z[idx]), TOL.tiny)   # the guides hold
     world = bx * z.real[:, None] + by * z.imag[:, None]
-    if len(set(amp)) > 1:
+    if np.ptp(amp) > 0:
         s = _harmonic(con, idx, amp)
     else:
         s = np.full(len(points), amp[0])

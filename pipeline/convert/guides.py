@@ -18,7 +18,28 @@ class Guide:
     strength: float | None   # radians; None: the option's
 
 
-def read_guides(path: str | Path) -> list[Guide]:
+@dataclass(frozen=True)
+class GuideArrays:
+    """Guides as arrays, for thousands to a groom's hundreds of thousands."""
+    points: np.ndarray       # (G, 3) float64 world
+    directions: np.ndarray   # (G, 3) float64 world
+    strengths: np.ndarray    # (G,) float64 radians; NaN: the option's
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+
+def guide_arrays(guides: list[Guide] | GuideArrays) -> GuideArrays:
+    if isinstance(guides, GuideArrays):
+        return guides
+    if not guides:
+        return GuideArrays(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
+    return GuideArrays(np.array([g.point for g in guides], np.float64).reshape(-1, 3),
+                       np.array([g.direction for g in guides], np.float64).reshape(-1, 3),
+                       np.array([np.nan if g.strength is None else g.strength for g in guides], np.float64))
+
+
+def read_guides(path: str | Path) -> GuideArrays:
     """Guide strokes from JSON ({"guides": [{"point": [x, y, z], "direction": [dx, dy, dz],
     "strength": radians?}, ...]}, or a bare list of those) or USD BasisCurves (each curve's first
     two points: where it starts and where it heads)."""
@@ -34,29 +55,45 @@ def read_guides(path: str | Path) -> list[Guide]:
     rows = data.get("guides") if isinstance(data, dict) else data
     if not isinstance(rows, list) or not rows:
         raise InputError(path, 'guides must be a list of {"point": [x, y, z], "direction": [dx, dy, dz]}')
-    out = []
+    try:
+        p = np.array([g["point"] for g in rows], np.float64)
+        d = np.array([g["direction"] for g in rows], np.float64)
+        s = np.array([np.nan if g.get("strength") is None else g["strength"] for g in rows], np.float64)
+        if p.shape != (len(rows), 3) or d.shape != (len(rows), 3):
+            raise ValueError
+    except (KeyError, TypeError, ValueError, AttributeError):
+        raise InputError(path, f"guide {_first_malformed(rows)}: needs a point and a direction of three numbers "
+                               "each") from None
+    bad = ~(np.isfinite(p).all(1) & np.isfinite(d).all(1) & (np.linalg.norm(d, axis=1) > 0)) | \
+        ~(np.isnan(s) | ((s >= 0) & (s <= MAX_BEND)))
+    bad |= np.isinf(s)
+    if bad.any():
+        raise InputError(path, f"guide {int(np.argmax(bad))}: point and direction must be finite, the direction "
+                               f"non-zero, the strength in 0..{MAX_BEND}")
+    return GuideArrays(p, d, s)
+
+
+def _first_malformed(rows: list) -> int:
+    """The index of the first row that is not a guide (the error path only)."""
     for i, g in enumerate(rows):
         try:
-            p = np.asarray(g["point"], np.float64).reshape(3)
-            d = np.asarray(g["direction"], np.float64).reshape(3)
-            s = None if g.get("strength") is None else float(g["strength"])
+            ok = np.asarray(g["point"], np.float64).shape == (3,) and np.asarray(g["direction"], np.float64).shape == (3,)
+            if g.get("strength") is not None:
+                float(g["strength"])
         except (KeyError, TypeError, ValueError, AttributeError):
-            raise InputError(path, f"guide {i}: needs a point and a direction of three numbers each") from None
-        if not (np.isfinite(p).all() and np.isfinite(d).all() and np.linalg.norm(d) > 0) or \
-                (s is not None and not (np.isfinite(s) and 0 <= s <= MAX_BEND)):
-            raise InputError(path, f"guide {i}: point and direction must be finite, the direction non-zero, "
-                                   f"the strength in 0..{MAX_BEND}")
-        out.append(Guide(p, d, s))
-    return out
+            ok = False
+        if not ok:
+            return i
+    return 0
 
 
-def _guides_from_usd(path: Path) -> list[Guide]:
+def _guides_from_usd(path: Path) -> GuideArrays:
     from pxr import Usd, UsdGeom
 
     from ..asset import open_stage
     stage = open_stage(path)
-    out = []
-    for prim in Usd.PrimRange(stage.GetPseudoRoot()):
+    ps, ds = [], []
+    for prim in Usd.PrimRange(stage.GetPseudoRoot()):      # a loop over curve prims; their curves in numpy
         if not prim.IsA(UsdGeom.BasisCurves):
             continue
         c = UsdGeom.BasisCurves(prim)
@@ -65,10 +102,13 @@ def _guides_from_usd(path: Path) -> list[Guide]:
         m = np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.Default()), np.float64)
         pts = pts @ m[:3, :3] + m[3, :3]
         start = np.concatenate([[0], np.cumsum(counts)[:-1]]) if len(counts) else np.zeros(0, np.int64)
-        for s0, n in zip(start, counts):
-            if n >= 2 and s0 + 1 < len(pts) and np.isfinite(pts[s0:s0 + 2]).all() and \
-                    np.linalg.norm(pts[s0 + 1] - pts[s0]) > 0:
-                out.append(Guide(pts[s0], pts[s0 + 1] - pts[s0], None))
-    if not out:
+        ok = (counts >= 2) & (start + 1 < len(pts))
+        s0 = start[ok]
+        a, b = pts[s0], pts[s0 + 1]
+        ok = np.isfinite(a).all(1) & np.isfinite(b).all(1) & (np.linalg.norm(b - a, axis=1) > 0)
+        ps.append(a[ok])
+        ds.append((b - a)[ok])
+    p = np.concatenate(ps) if ps else np.zeros((0, 3))
+    if not len(p):
         raise InputError(path, "holds no BasisCurves with two distinct points to guide the comb")
-    return out
+    return GuideArrays(p, np.concatenate(ds), np.full(len(p), np.nan))

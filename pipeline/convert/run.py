@@ -173,7 +173,7 @@ def _asset_mesh(m, g, a, opts: ConvertOptions, maps: dict, used: set, timed):
 
 def _read_groom_maps(opts: ConvertOptions) -> dict:
     """The grooming inputs, read and checked before any mesh is: {'comb': flow map, 'length':
-    map, 'guides': [Guide]} (only those given)."""
+    map, 'guides': GuideArrays} (only those given)."""
     from .guides import read_guides
     from .maps import check_map, read_map
     out = {}
