@@ -2,7 +2,9 @@
 
 tests/data/fingerprints.json was recorded on main at 39417c1, before the package was regrouped
 into stage folders (issue 29), with `FURPIPE_RECORD_FINGERPRINTS=1 python -m pytest
-tests/test_fingerprints.py`. Bytes depend on the writers' versions (usd-core, OIIO, numpy) and
+tests/test_fingerprints.py`. Its `assets` section was recorded again (`-k asset_bytes`) when the
+fin arrays moved into fins.usdc (issue 30): the bytes change by design there, while the findings
+and the pixels, still those of 39417c1, show the composed stage did not. Bytes depend on the writers' versions (usd-core, OIIO, numpy) and
 pixels on the GL renderer, so each check skips, saying why, where they differ from the recording.
 """
 from __future__ import annotations

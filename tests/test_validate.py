@@ -122,7 +122,7 @@ def test_corrupt_variants_are_findings_not_crashes(tmp_path):
     asset = tmp_path / "torus"
     shutil.copytree(GOOD / "torus", asset)
     (asset / "textures" / "albedo.exr").write_bytes(b"\x76\x2f\x31\x01garbage")
-    layer = Sdf.Layer.FindOrOpen(str(asset / "fur.usda"))
+    layer = Sdf.Layer.FindOrOpen(str(asset / "fins.usdc"))        # the fin arrays' layer
     prim = layer.rootPrims[0].nameChildren[0]
     prim.attributes["fur:finEdges"].default = Vt.Vec2iArray.FromNumpy(np.full((3, 2), -7, np.int32))
     layer.Save()

@@ -1,4 +1,5 @@
-"""Write the fur asset of FUR-SCHEMA.md: root layer, geometry.usdc, fur.usda, textures/."""
+"""Write the fur asset of FUR-SCHEMA.md: root layer, geometry.usdc, fur.usda (the FurAPI
+opinions, small and diffable) over fins.usdc (the fin arrays, in crate: FUR-SCHEMA v3), textures/."""
 from __future__ import annotations
 
 import json
@@ -16,6 +17,7 @@ from .fallback import LAYER, layers_kept, write_cutouts, write_fallback
 from .stages import GeometryResult
 from ..mesh.topology import bbox_diagonal
 
+FINS_LAYER = "fins.usdc"   # the fin arrays: bulk data, in crate (sublayered by fur.usda)
 FAR_ORIGIN = 100.0      # recentre a mesh whose centre is farther than this x its diagonal from the origin
 
 
@@ -107,13 +109,17 @@ def _define_mesh(stage, path: str, am: AssetMesh, albedo_file: str, looks: str):
 
 
 def _author_fur(prim, am: AssetMesh, fur: fa.FurParams, albedo_file: str) -> None:
-    """FurAPI, its attributes (values equal to the schema's fallback are not written), the
-    texture paths and the fin arrays."""
+    """FurAPI, its attributes (values equal to the schema's fallback are not written) and the
+    texture paths."""
     prim.AddAppliedSchema(fa.API)
     g = am.geometry
     replace(fur, tiling=float(g.tiling), fin_tiling=float(g.fin_tiling)).write(prim)
     fa.write_textures(prim, "./textures/shells.exr", "./textures/fins.exr", albedo_file, am.albedo.colour_space)
-    f = g.fins
+
+
+def _author_fins(prim, am: AssetMesh) -> None:
+    """The fin arrays (the edit target: fins.usdc)."""
+    f = am.geometry.fins
     fa.FinArrays(f.edges, f.faces, f.st, f.albedo_dudv).write(prim)
 
 
@@ -139,6 +145,8 @@ def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextur
     root_path = folder / f"{name}.usda"
     geo = Sdf.Layer.CreateNew(str(folder / "geometry.usdc"))
     furl = Sdf.Layer.CreateNew(str(folder / "fur.usda"))
+    fins = Sdf.Layer.CreateNew(str(folder / FINS_LAYER))
+    furl.subLayerPaths.append("./" + FINS_LAYER)
     root = Sdf.Layer.CreateNew(str(root_path))
     root.subLayerPaths.append("./fur.usda")
     root.subLayerPaths.append("./geometry.usdc")
@@ -162,6 +170,10 @@ def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextur
     for am, mesh, alb in zip(meshes, prims, albedo_files):
         _author_fur(stage.OverridePrim(mesh.GetPath()), am, fur, alb)
     furl.defaultPrim = name
+    stage.SetEditTarget(Usd.EditTarget(fins))
+    for am, mesh in zip(meshes, prims):
+        _author_fins(stage.OverridePrim(mesh.GetPath()), am)
+    fins.defaultPrim = name
 
     kept = layers_kept(fur.shell_count, fallback_shells)
     if kept:
@@ -182,7 +194,7 @@ def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextur
         stage.SetEndTimeCode(round(max(float(t[-1]) for t in anim) * FPS, 6))
     Usd.ModelAPI(stage.DefinePrim(f"/{name}", "Xform")).SetKind(Kind.Tokens.component)
     del top
-    for layer in (geo, furl, root):
+    for layer in (geo, fins, furl, root):
         layer.Save()
     files = sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
     return AssetInfo(root_path, files)
