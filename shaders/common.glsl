@@ -20,6 +20,10 @@ vec2 strand_lighting(vec3 t, vec3 l, vec3 v, float exponent) {
     return vec2(sl, spec);
 }
 
+// The albedo (scene-linear rgb, a = density) of an asset whose albedo does not vary: programs
+// compiled without FUR_ALBEDO_MAP read this in place of every albedo fetch.
+uniform vec4 u_albedo_value;
+
 uniform vec3 u_key_dir;     // unit, towards the key light, world space
 uniform vec3 u_key_color;   // scene-linear
 uniform vec3 u_fill_dir;
@@ -71,6 +75,14 @@ vec3 fur_offset(vec3 n, float h, float len, vec3 bp) {
     float c = k < 1e-3 ? 0.5 * k * h * h : (1.0 - cos(kh)) / k;
     return len * (n * a + t * c);
 }
+
+// The bend a program without FUR_BEND gives (no comb, gravity or wind): none, and the inputs
+// (stiffness, comb, the motion uniforms) are dropped with fur_bend.
+#ifdef FUR_BEND
+#define FUR_BEND_AT(n, object_pos, stiffness, model, comb) fur_bend(n, object_pos, stiffness, world_comb(model, comb))
+#else
+#define FUR_BEND_AT(n, object_pos, stiffness, model, comb) vec3(0.0)
+#endif
 
 // The hair's direction at height h on that arc (for the tangent frame of bent shells).
 vec3 fur_bend_dir(vec3 n, float h, vec3 bp) {

@@ -30,8 +30,13 @@ void main() {
     vec3 n = safe_normalize(mat3(u_model) * in_normal, vec3(0.0, 0.0, 1.0));
     vec4 world = u_model * vec4(in_position, 1.0);
     // the same bend as the shells, so the fin's top edge is the outermost shell's
-    vec3 bp = fur_bend(n, in_position, in_stiffness, world_comb(mat3(u_model), in_comb));
-    world.xyz += fur_offset(n, in_fin_uv.y, u_fur_length * clamp(in_length_scale, 0.0, 1.0), bp);
+    vec3 bp = FUR_BEND_AT(n, in_position, in_stiffness, mat3(u_model), in_comb);
+#ifdef FUR_LENGTH_SCALE
+    float scale = clamp(in_length_scale, 0.0, 1.0);
+#else
+    float scale = 1.0;
+#endif
+    world.xyz += fur_offset(n, in_fin_uv.y, u_fur_length * scale, bp);
     vec3 en = safe_normalize(mat3(u_model) * in_edge_normal, n);
     vec3 v = safe_normalize(u_eye - world.xyz, en);
     float s = abs(dot(en, v));
@@ -62,10 +67,20 @@ out vec4 f_color;
 void main() {
     if (v_fade < 0.004) discard;
     vec4 a = TEXEL_DIR(texture(u_fin_a, v_uv));
+#if defined FUR_ALBEDO_MAP || defined FUR_THINNING
     vec4 b = TEXEL_FIN_SRC(texture(u_fin_b, v_uv));
+#endif
+#ifdef FUR_ALBEDO_MAP
     // colour sourcing for fins: the hair's root is src.u away along the edge
     vec4 alb = texture(u_albedo, v_albedo_st + b.x * v_dudv);
+#else
+    vec4 alb = u_albedo_value;
+#endif
+#ifdef FUR_THINNING
     if (b.y > alb.a * u_density || a.w < 0.004) discard;
+#else
+    if (a.w < 0.004) discard;
+#endif
     vec3 y = safe_normalize(v_y, vec3(0.0, 0.0, 1.0));
     vec3 x = safe_normalize(v_x - y * dot(y, v_x), vec3(1.0, 0.0, 0.0));
     vec3 z = cross(x, y);

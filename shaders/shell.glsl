@@ -34,7 +34,7 @@ void main() {
     v_layer = clamp(floor(h * float(u_layers) + 0.5) - 1.0, 0.0, float(u_layers - 1));
     v_height = h;
     vec3 n0 = safe_normalize(mat3(u_model) * in_normal, vec3(0.0, 0.0, 1.0));
-    vec3 bp = fur_bend(n0, in_position, in_stiffness, world_comb(mat3(u_model), in_comb));
+    vec3 bp = FUR_BEND_AT(n0, in_position, in_stiffness, mat3(u_model), in_comb);
     // a bent hair's frame follows its arc: N becomes the bend direction at this height
     vec3 n = safe_normalize(fur_bend_dir(n0, h, bp), n0);
     vec3 t = safe_normalize(mat3(u_model) * in_tangent.xyz, vec3(1.0, 0.0, 0.0));
@@ -43,9 +43,17 @@ void main() {
     v_b = (in_tangent.w < 0.0 ? -1.0 : 1.0) * cross(n, safe_normalize(t - n * dot(n, t), t));
     v_st = in_texcoord_0;
     v_fur_st = in_texcoord_1;
+#ifdef FUR_ST_JACOBIAN
     v_jac = in_st_jacobian;
+#else
+    v_jac = vec4(1.0, 0.0, 0.0, 1.0);
+#endif
     vec4 world = u_model * vec4(in_position, 1.0);
+#ifdef FUR_LENGTH_SCALE
     float scale = clamp(in_length_scale, 0.0, 1.0);
+#else
+    float scale = 1.0;
+#endif
     v_length_scale = scale;
     world.xyz += fur_offset(n0, h, u_fur_length * scale, bp);
     v_world = world.xyz;
@@ -73,15 +81,27 @@ flat in float v_height;
 in float v_length_scale;
 out vec4 f_color;
 void main() {
+#ifdef FUR_LENGTH_SCALE
     if (v_length_scale <= 1e-3) discard;            // bald where the length map says so
+#endif
     vec3 tile = vec3(v_fur_st * u_tiling, v_layer);
     vec4 a = TEXEL_DIR(texture(u_shell_a, tile));
+#if defined FUR_ALBEDO_MAP || defined FUR_THINNING
     vec4 b = TEXEL_SHELL_SRC(texture(u_shell_b, tile));
+#endif
+#ifdef FUR_ALBEDO_MAP
     // colour sourcing: every hair takes its root's albedo over its whole length; the root is
     // src away in the fur's coordinates, mapped into the albedo's by their Jacobian
     vec4 alb = texture(u_albedo, v_st + mat2(v_jac.xy, v_jac.zw) * (b.xy / max(u_tiling, 1e-6)));
+#else
+    vec4 alb = u_albedo_value;
+#endif
+#ifdef FUR_THINNING
     float density = alb.a * u_density;
     if (b.z > density || a.w < 0.004) discard;
+#else
+    if (a.w < 0.004) discard;
+#endif
     vec3 n = safe_normalize(v_n, vec3(0.0, 0.0, 1.0));
     vec3 t = safe_normalize(v_t - n * dot(n, v_t), vec3(1.0, 0.0, 0.0));
     vec3 bb = safe_normalize(v_b, cross(n, t));

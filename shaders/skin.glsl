@@ -23,7 +23,11 @@ in vec2 v_st;
 out vec4 f_color;
 void main() {
     vec3 n = safe_normalize(v_normal, vec3(0.0, 0.0, 1.0));
+#ifdef FUR_ALBEDO_MAP
     vec3 a = texture(u_albedo, v_st).rgb * u_skin_darken;
+#else
+    vec3 a = u_albedo_value.rgb * u_skin_darken;
+#endif
     float k = max(dot(n, u_key_dir), 0.0);
     float f = max(dot(n, u_fill_dir), 0.0);
     f_color = vec4(a * (u_ambient + u_key_color * k + u_fill_color * f), 1.0);

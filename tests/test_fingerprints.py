@@ -21,6 +21,7 @@ from conftest import requires_gl
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "fingerprints.json"
 RECORD = bool(os.environ.get("FURPIPE_RECORD_FINGERPRINTS"))
+EVERYTHING = {"specialize": False}     # the general programs (issue 30's options that skip work, off)
 SMALL = {"hairs": 4000, "resolution": 64, "shells": 8, "fin_width": 64, "fin_height": 16}
 
 pytestmark = pytest.mark.slow
@@ -107,7 +108,9 @@ def test_validator_findings_are_unchanged():
 @requires_gl
 def test_rendered_pixels_are_unchanged(tmp_path):
     """The golden views (tests/ref) at full precision, and spot's default asset at two azimuths,
-    with and without --lod."""
+    with and without --lod. Drawn with the general programs and nothing culled, which draw what
+    39417c1 drew, bit for bit; test_preview holds the specialized programs and the culling to
+    these (issue 30)."""
     from furpipe.convert.run import ConvertOptions, convert
     from furpipe.preview.gl import RenderOptions
     from furpipe.preview.render import Renderer, display_transform, headless_context
@@ -127,7 +130,8 @@ def test_rendered_pixels_are_unchanged(tmp_path):
     try:
         for name, az, opts in views:
             r = Renderer(tmp_path / name, ctx=ctx)
-            img = r.render(r.default_camera(azimuth=az, elevation=20.0), (192, 192), RenderOptions(**opts))
+            img = r.render(r.default_camera(azimuth=az, elevation=20.0), (192, 192),
+                           RenderOptions(**opts, **EVERYTHING))
             q = (np.clip(display_transform(img), 0, 1) * 65535 + 0.5).astype(np.uint16)
             got[f"{name}@{az:g}{'+lod' if opts else ''}"] = hashlib.sha256(q.tobytes()).hexdigest()
             r.release()

@@ -339,3 +339,29 @@ def test_the_window_uses_the_shared_controls():
     assert d == pytest.approx(CONTROLS.min_zoom * d0) and 0 < v.camera.near < first.near
     v.on_key(None, glfw.KEY_UP, 0, glfw.PRESS, 0)
     assert v.length == pytest.approx(0.02 * CONTROLS.length_step)
+
+
+def test_programs_carry_only_what_the_asset_uses_and_draw_the_same(ctx, assets, tmp_path):
+    """A torus of one colour: programs with no albedo fetch and no colour-sourcing offsets (their
+    samplers compiled out), bending nothing; spot: the albedo map and the Jacobian. A comb and a
+    length map add their features. Each draws what the general programs draw."""
+    from furpipe.preview.gl import RenderOptions
+    from furpipe.preview.programs import ALL
+    cases = {"torus": [], "spot": ["FUR_ALBEDO_MAP", "FUR_ST_JACOBIAN"],
+             "torus_v1": [], "spot_v1": ["FUR_ALBEDO_MAP"]}
+    rep = convert(assets / "torus.obj", tmp_path, ConvertOptions(name="combed", set=SMALL, fur_color=(0.7, 0.5, 0.3),
+                                                                comb=(0.0, 0.0, -1.0)))
+    for name, want in [*cases.items(), ("combed", ["FUR_BEND"])]:
+        r = renderer(ctx, rep.asset if name == "combed" else assets / name / f"{name}.usda")
+        p = next(iter(r.index.prims.values()))
+        assert sorted(p.features()) == want, name
+        cam = r.default_camera(35.0)
+        own = r.render(cam, (128, 128))
+        general = r.render(cam, (128, 128), RenderOptions(specialize=False))
+        assert np.abs(own - general).max() < 2e-5 and own[..., 3].mean() > 0.05, name
+        shell = r.delegate.program("shell", p.features())
+        assert ("u_albedo" in shell) == ("FUR_ALBEDO_MAP" in want), name
+        assert ("u_shell_b" in shell) == ("FUR_ALBEDO_MAP" in want), name     # no sourcing, no thinning
+        assert ("u_gravity" in shell) == ("FUR_BEND" in want), name
+        assert all(k in r.delegate.program("shell", ALL) for k in ("u_albedo", "u_shell_b", "u_gravity"))
+        r.release()

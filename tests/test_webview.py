@@ -248,3 +248,31 @@ def test_the_page_and_the_window_share_their_controls(chrome, spot, tmp_path):
         assert page.errors == []
     finally:
         page.close()
+
+
+def test_the_page_compiles_the_features_the_preview_does_and_draws_the_same(chrome, tmp_path):
+    """One colour, no comb: the page's programs carry the features the preview's do (none here),
+    and drawing with the general programs changes no pixel."""
+    from furpipe.convert.run import ConvertOptions, convert
+    from furpipe.fixtures.shapes import torus, write_obj
+    from furpipe.preview.render import Renderer
+    write_obj(torus(32, 16, name="ring"), tmp_path / "ring.obj")
+    rep = convert(tmp_path / "ring.obj", tmp_path, ConvertOptions(set={"hairs": 2000, "resolution": 64, "shells": 8},
+                                                                 fur_color=(0.7, 0.5, 0.3)))
+    assert run("view", rep.asset, "--web", tmp_path / "web").returncode == 0
+    ren = Renderer(rep.asset)
+    want = sorted(ren.delegate.prims[0].features())
+    ren.release()
+    page = browser.Page(chrome, tmp_path / "web" / "index.html", SIZE)
+    try:
+        assert page.errors == []
+        got = page.evaluate("window.FURPIPE_ASSET.prims[0].features")
+        own = page.capture()
+        page.set(specialize=False)
+        general = page.capture()
+        assert page.errors == []
+    finally:
+        page.close()
+    assert got == want == []
+    assert np.abs(own.astype(int) - general.astype(int)).max() <= 1
+    assert silhouette(own, background_display()).mean() > 0.05

@@ -15,7 +15,7 @@ import numpy as np
 
 from .geometry import silhouette_fins
 from .index import FurMeshPrim
-from .programs import program_sources
+from .programs import ALL, program_sources
 
 
 @dataclass(frozen=True)
@@ -32,6 +32,7 @@ class RenderOptions:
     lod_fin_pixels: float = 4.0      # LOD draws no fins where the fur projects shorter than this
     oblique: bool = True             # shells' opacity follows the slab's projected hair area
     fin_cull: bool = True            # draw only the fins near the silhouette (same image, less work)
+    specialize: bool = True          # programs with only the features each asset uses (False: the general ones)
 
 
 class Unit(IntEnum):
@@ -141,6 +142,7 @@ class GLFurMesh(FurMeshPrim):
         self.vao = {}
         self.layers = 1
         self.fins_drawn = 0
+        self.drawn_features = ALL
 
     def _buffer(self, key, data):
         data = np.ascontiguousarray(data)
@@ -235,8 +237,21 @@ class GLFurMesh(FurMeshPrim):
             index = INDEX_BUFFER[name]
             if name == "fin" and not ("fin_index" in b and self.n_fin_index):
                 continue
-            self.vao[name] = self._vertex_array(self.d.prog[name], [(b[k], f, a) for k, f, a in attrs], b[index])
+            self.vao[name] = self._vertex_array(self.d.program(name, self.drawn_features),
+                                                [(b[k], f, a) for k, f, a in attrs], b[index])
         return self.vao
+
+    def use_features(self, features: frozenset) -> None:
+        """Draw with the programs of these features (new vertex arrays where they change)."""
+        if features != getattr(self, "drawn_features", None):
+            self._drop_vaos()
+            self.drawn_features = features
+
+    def albedo_uniform(self) -> np.ndarray:
+        """u_albedo_value: the constant albedo as the half-float texture holds it (zeros where the
+        albedo varies: the programs then fetch it)."""
+        v = self.albedo_value if self.albedo_value is not None else np.zeros(4, np.float32)
+        return np.asarray(v, np.float16).astype(np.float32)
 
     def select_fins(self, keep: np.ndarray) -> int:
         """Write the index list of the fins `keep` (k,) to the front of the full-size index
@@ -272,10 +287,18 @@ class ModernGLRenderDelegate:
         self.ctx = ctx
         self.lighting = lighting
         self.prims: list[GLFurMesh] = []
-        self.prog = {}
-        for name in self.PROGRAMS:
-            vs, fs = (sources or {}).get(name) or program_sources(f"{name}.glsl")
-            self.prog[name] = ctx.program(vertex_shader=vs, fragment_shader=fs)
+        self.sources = sources or {}
+        self.programs = {}               # (name, features): compiled on first use
+        self.prog = {name: self.program(name, ALL) for name in self.PROGRAMS}   # the general ones
+
+    def program(self, name: str, features: frozenset):
+        """The program `name` compiled with `features` (programs.FEATURES), cached. Programs
+        given as sources (the bench's) are used whatever the features."""
+        key = (name, frozenset(features) if name not in self.sources else ALL)
+        if key not in self.programs:
+            vs, fs = self.sources.get(name) or program_sources(f"{name}.glsl", features=key[1])
+            self.programs[key] = self.ctx.program(vertex_shader=vs, fragment_shader=fs)
+        return self.programs[key]
 
     def create_rprim(self, path):
         p = GLFurMesh(self, path)
@@ -284,7 +307,13 @@ class ModernGLRenderDelegate:
 
     def commit_resources(self):
         for p in self.prims:
+            p.use_features(p.features())
             p.vertex_arrays()
+
+    def prepare(self, opts: RenderOptions) -> None:
+        """Each prim's programs for this frame: its own features, or all where not specializing."""
+        for p in self.prims:
+            p.use_features(p.features() if opts.specialize else ALL)
 
     def lights(self, camera) -> dict:
         return self.lighting.uniforms(camera)
@@ -340,7 +369,7 @@ class ModernGLRenderDelegate:
     def fur_uniforms(self, p, frame: Frame) -> dict:
         """Uniforms the shell and fin programs share: they must place hairs identically."""
         return {**frame.common, **self.motion_uniforms(p, frame.time),
-                "u_model": camera_relative_model(p.transform, frame.camera.eye),
+                "u_model": camera_relative_model(p.transform, frame.camera.eye), "u_albedo_value": p.albedo_uniform(),
                 "u_fur_length": float(self.fur_length(p, frame.opts)),
                 "u_density": float(p.params.density), "u_spec_exp": float(p.params.specular_exponent)}
 
@@ -352,6 +381,7 @@ class ModernGLRenderDelegate:
         vp = camera.projection(w / h) @ camera.view_rotation()
         frame = Frame(camera, tuple(size), opts, time,
                       {"u_view_proj": vp.T, "u_eye": np.zeros(3, np.float32), **self.lights(camera)})
+        self.prepare(opts)
         self.skin_pass(frame)
         drawn = {}
         if opts.fur:
@@ -372,10 +402,10 @@ class ModernGLRenderDelegate:
         ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
         depth_writes(ctx, True)
         ctx.disable(ctx.BLEND)
-        prog = self.prog["skin"]
         for p in self.prims:
+            prog = self.program("skin", p.drawn_features)
             set_uniforms(prog, {**frame.common, "u_model": camera_relative_model(p.transform, frame.camera.eye),
-                                "u_skin_darken": float(frame.opts.skin_darken)})
+                                "u_skin_darken": float(frame.opts.skin_darken), "u_albedo_value": p.albedo_uniform()})
             p.bind(prog, "albedo")
             p.vertex_arrays()["skin"].render()
 
@@ -384,9 +414,9 @@ class ModernGLRenderDelegate:
         culled. Returns {path: shells drawn}."""
         ctx, opts = self.ctx, frame.opts
         ctx.enable(ctx.CULL_FACE)
-        prog = self.prog["shell"]
         drawn = {}
         for p in self.prims:
+            prog = self.program("shell", p.drawn_features)
             n = self.shells_for(p, frame.camera, frame.size, opts)
             drawn[p.path] = n
             set_uniforms(prog, {**self.fur_uniforms(p, frame), "u_shells": n, "u_layers": p.layers,
@@ -401,8 +431,8 @@ class ModernGLRenderDelegate:
         where LOD finds the fur too short on screen."""
         ctx, opts = self.ctx, frame.opts
         ctx.disable(ctx.CULL_FACE)
-        prog = self.prog["fin"]
         for p in self.prims:
+            prog = self.program("fin", p.drawn_features)
             if "fin" not in p.vertex_arrays():
                 continue
             if opts.lod and self.projected_fur_pixels(p, frame.camera, frame.size, opts) < opts.lod_fin_pixels:
@@ -421,5 +451,5 @@ class ModernGLRenderDelegate:
     def release(self):
         for p in self.prims:
             p.release()
-        for pr in self.prog.values():
+        for pr in self.programs.values():
             pr.release()

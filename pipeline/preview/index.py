@@ -12,7 +12,19 @@ from .. import furapi as fa
 from ..motion import MAX_BEND
 from ..mesh.normals import vertex_normals
 from .geometry import fin_quads, gpu_vertices, st_jacobian, tangent_frames
+from .programs import FEATURES
 from .scene import DirtyBits
+
+IDENTITY_JACOBIAN = np.array([1.0, 0.0, 0.0, 1.0], np.float32)
+
+
+def uniform_albedo(albedo: np.ndarray) -> np.ndarray | None:
+    """(4,) float32, the albedo's one texel value where every texel holds it (a constant colour:
+    no fetch needed), else None. albedo: (H, W, 4) scene-linear rgb + density."""
+    a = np.asarray(albedo, np.float32).reshape(-1, 4)
+    if not len(a) or not np.isfinite(a).all() or (a != a[0]).any():
+        return None
+    return a[0].copy()
 
 
 def vertex_normals_offset(normals: np.ndarray, offset: np.ndarray) -> np.ndarray:
@@ -32,6 +44,10 @@ class FurMeshPrim:
         self.params = None
         self.points = None
         self.transform = np.eye(4)
+        self.albedo_value = None          # (4,) where the albedo is one colour (see uniform_albedo)
+        self.min_density = 0.0            # the albedo's least alpha (density)
+        self.jacobian_identity = False
+        self.combed = self.scaled = False
 
     def sync(self, scene, bits: DirtyBits) -> None:
         if bits & DirtyBits.TOPOLOGY:
@@ -41,6 +57,7 @@ class FurMeshPrim:
             self.vert_point, self.vert_st, self.tris = vp, vs, tris
             jac = (st_jacobian(t.st, t.st_indices, t.fur_st, t.fur_st_indices, tris, len(vp))
                    if t.has_fur_st else np.tile(np.array([1.0, 0.0, 0.0, 1.0], np.float32), (len(vp), 1)))
+            self.jacobian_identity = bool((np.asarray(jac, np.float32) == IDENTITY_JACOBIAN).all())
             self.upload_topology(t.st[vs].astype(np.float32), t.fur_st[vf].astype(np.float32), jac, tris)
             bits |= DirtyBits.POINTS | DirtyBits.FINS
         if bits & DirtyBits.FINS:
@@ -56,6 +73,8 @@ class FurMeshPrim:
             self.stiffness = self._per_point(scene, fa.STIFFNESS, 1, 0.0, (0.0, 1.0))
             self.comb = self._per_point(scene, fa.COMB, 3, 0.0, (-MAX_BEND, MAX_BEND))
             self.length_scale = self._per_point(scene, fa.LENGTH_SCALE, 1, 1.0, (0.0, 1.0))
+            self.combed = bool(np.any(self.comb != 0))
+            self.scaled = bool(np.any(self.length_scale < 1))
             lo, hi = self.points.min(axis=0), self.points.max(axis=0)
             self.centre = self.points.mean(axis=0)          # object space: where LOD measures from
             self.wind_scale = 2.0 / max(float(np.linalg.norm(hi - lo)), 1e-9)   # ~2 gusts across the object
@@ -83,10 +102,31 @@ class FurMeshPrim:
             self.params = scene.get_fur_params(self.path).finite()
             self.set_params(self.params)
         if bits & DirtyBits.TEXTURES:
-            self.upload_textures(scene.get_textures(self.path))
+            tex = scene.get_textures(self.path)
+            alb = np.asarray(tex["albedo"], np.float32)
+            self.albedo_value = uniform_albedo(alb)
+            self.min_density = float(np.nan_to_num(alb[..., 3], nan=0.0).min(initial=1.0))
+            self.upload_textures(tex)
         if bits & DirtyBits.TRANSFORM:
             self.transform = scene.get_transform(self.path)
             self.set_transform(self.transform)
+
+    def features(self) -> frozenset:
+        """The shader features (programs.FEATURES) this mesh uses: its programs carry only these."""
+        q = self.params
+        f = set()
+        if self.albedo_value is None:
+            f.add("FUR_ALBEDO_MAP")
+            if not self.jacobian_identity:
+                f.add("FUR_ST_JACOBIAN")
+        if q is None or self.min_density * float(q.density) < 1.0:
+            f.add("FUR_THINNING")
+        if self.combed or q is None or any(np.any(np.asarray(v) != 0) for v in (q.gravity, q.wind)):
+            f.add("FUR_BEND")
+        if self.scaled:
+            f.add("FUR_LENGTH_SCALE")
+        assert f <= set(FEATURES)
+        return frozenset(f)
 
     def _per_point(self, scene, name: str, width: int, default: float, bounds) -> np.ndarray:
         """A vertex primvar per point, its values the validator would flag made harmless

@@ -6,6 +6,11 @@ header per target, so the desktop renderer and the browser viewer compile the ve
 
 `#include "file"` lines are replaced by the file's text here (one level: common.glsl), the
 same way for both targets.
+
+Features: each program is compiled with a `#define` for each thing the asset uses (FEATURES);
+without one, its code is not compiled and its inputs are dropped: an asset with a uniform albedo
+fetches no albedo and no colour-sourcing offsets, one with no comb, gravity or wind bends
+nothing. ALL gives the general programs (every feature on), which draw any asset.
 """
 from __future__ import annotations
 
@@ -13,6 +18,14 @@ import re
 from importlib import resources
 
 TARGETS = {"gl330": "target_gl330.glsl", "es300": "target_es300.glsl"}
+FEATURES = {
+    "FUR_ALBEDO_MAP": "the albedo varies (else the constant u_albedo_value: no albedo fetch)",
+    "FUR_THINNING": "density thinning can remove hairs (albedo alpha x fur:density < 1 somewhere)",
+    "FUR_ST_JACOBIAN": "fur:st differs from st (colour sourcing maps offsets through d(st)/d(fur:st))",
+    "FUR_BEND": "hairs bend: a comb, gravity or wind",
+    "FUR_LENGTH_SCALE": "primvars:fur:lengthScale shortens fur somewhere",
+}
+ALL = frozenset(FEATURES)
 _INCLUDE = re.compile(r'^[ \t]*#include[ \t]+"([^"]+)"[ \t]*$', re.M)
 
 
@@ -26,10 +39,20 @@ def program_body(name: str) -> str:
     return _INCLUDE.sub(lambda m: shader_source(m.group(1)).rstrip("\n"), shader_source(name))
 
 
-def program_sources(name: str, target: str = "gl330") -> tuple[str, str]:
-    """(vertex, fragment) sources of one program file for a target (see TARGETS)."""
+def program_sources(name: str, target: str = "gl330", features: frozenset = ALL) -> tuple[str, str]:
+    """(vertex, fragment) sources of one program file for a target (see TARGETS), with the
+    features (see FEATURES) the asset uses defined."""
     if target not in TARGETS:
         raise ValueError(f"shader target must be one of {sorted(TARGETS)}, got {target!r}")
+    unknown = set(features) - set(FEATURES)
+    if unknown:
+        raise ValueError(f"unknown shader features {sorted(unknown)} (known: {sorted(FEATURES)})")
     version, _, header = shader_source(TARGETS[target]).partition("\n")
     body = program_body(name)
-    return tuple(f"{version}\n#define {stage}\n{header}{body}" for stage in ("VERTEX_SHADER", "FRAGMENT_SHADER"))
+    defines = "".join(f"#define {f}\n" for f in sorted(features))
+    return tuple(f"{version}\n#define {stage}\n{defines}{header}{body}" for stage in ("VERTEX_SHADER", "FRAGMENT_SHADER"))
+
+
+def program_key(name: str, features: frozenset) -> str:
+    """One name per program and feature set: 'shell' with every feature, else 'shell+A+B'."""
+    return name if frozenset(features) == ALL else "+".join([name, *sorted(features)])

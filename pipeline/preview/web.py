@@ -22,11 +22,12 @@ from ..fsutil import check_output_dir, staged_dir
 from .controls import CONTROLS
 from .gl import ATTRIBUTES, INDEX_BUFFER, LIGHTING, PER_POINT, SAMPLERS, ModernGLRenderDelegate, RenderOptions
 from .index import FurMeshPrim
-from .programs import program_sources
+from .programs import ALL, program_key, program_sources
 from .render import BACKGROUND, display_processor
 from .sceneview import SceneView
 
 PROGRAMS = ("skin", "shell", "fin", "display")
+FUR_PROGRAMS = ("skin", "shell", "fin")          # compiled per feature set
 FILES = ("index.html", "viewer.js", "asset.js")
 
 
@@ -98,6 +99,21 @@ def srgb_encode(x: np.ndarray) -> np.ndarray:
     """The sRGB transfer curve: texture storage only (the GPU decodes SRGB8_ALPHA8 on sampling)."""
     x = np.clip(np.nan_to_num(x), 0.0, 1.0)
     return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
+
+
+def srgb_decode(u8: np.ndarray) -> np.ndarray:
+    """What sampling an SRGB8_ALPHA8 texel gives: the sRGB curve's inverse of value / 255."""
+    x = np.asarray(u8, np.float64) / 255.0
+    return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4)
+
+
+def albedo_value(p, packed_albedo: np.ndarray) -> list:
+    """u_albedo_value for the page: the constant albedo as its 8-bit texture holds it (zeros where
+    the albedo varies: the programs then fetch it), as gl.py's albedo_uniform does for half floats."""
+    if p.albedo_value is None:
+        return [0.0, 0.0, 0.0, 0.0]
+    t = packed_albedo.reshape(-1, 4)[0]
+    return [*map(float, srgb_decode(t[:3])), float(t[3]) / 255.0]
 
 
 def pack_textures(t: dict) -> tuple[dict, float]:
@@ -204,12 +220,20 @@ def pack(view: SceneView, camera, params: WebParams = WebParams()) -> tuple[dict
         raise InputError(view.root, f"too big for the browser viewer: {raw / 2**20:.0f} MB of arrays and textures "
                                     f"({faces} triangles, {fins} fins; the page takes up to {params.max_bytes / 2**20:.0f} MB); "
                                     "furpipe preview and furpipe view draw it")
-    out = []
+    out, programs = [], {}
     for j, p in enumerate(prims):
         tex, src_range = pack_textures(p.textures)
         q = p.params
+        features = p.features()
+        for f in (features, ALL):            # its own programs, and the general ones (specialize off)
+            for name in FUR_PROGRAMS:
+                programs[program_key(name, f)] = dict(zip(("vertex", "fragment"),
+                                                          program_sources(f"{name}.glsl", "es300", f)))
         out.append({
             "path": p.path,
+            "features": sorted(features),
+            "programs": {name: program_key(name, features) for name in FUR_PROGRAMS},
+            "albedo_value": albedo_value(p, tex["albedo"]),
             "buffers": {k: blob.add(f"{j}/{k}", a) for k, a in p.arrays.items()},
             "textures": {k: blob.add(f"{j}/tex/{k}", a) for k, a in tex.items()},
             # what the page's fin cull reads (gl.py's silhouette_fins), object space
@@ -231,8 +255,7 @@ def pack(view: SceneView, camera, params: WebParams = WebParams()) -> tuple[dict
     meta = {
         "format": "furpipe-web 1",
         "asset": str(view.root),
-        "programs": {name: dict(zip(("vertex", "fragment"), program_sources(f"{name}.glsl", "es300")))
-                     for name in PROGRAMS},
+        "programs": {**programs, "display": dict(zip(("vertex", "fragment"), program_sources("display.glsl", "es300")))},
         "attributes": {k: [list(a) for a in v] for k, v in ATTRIBUTES.items()},
         "index_buffer": INDEX_BUFFER,
         "samplers": {k: [n, int(u)] for k, (n, u) in SAMPLERS.items()},

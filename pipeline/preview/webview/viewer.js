@@ -160,6 +160,30 @@
     return t;
   }
 
+  // The program a prim draws `name` with: its own features' (programs.py's program_key), or the
+  // general one where the options say not to specialize.
+  function progKey(p, name) { return state.opts.specialize ? p.meta.programs[name] : name; }
+  function progOf(p, name) { return progs[progKey(p, name)]; }
+  // Its vertex array over that program's attributes (made on first use: attribute locations are
+  // the program's).
+  function vaoOf(p, name) {
+    const key = progKey(p, name);
+    if (p.vao[key]) return p.vao[key];
+    const prog = progs[key], vao = gl.createVertexArray();
+    gl.bindVertexArray(vao);
+    for (const [bkey, fmt, attr] of A.attributes[name]) {
+      const loc = gl.getAttribLocation(prog.p, attr);
+      if (loc < 0 || !p.buf[bkey]) continue;          // unused by this program
+      gl.bindBuffer(gl.ARRAY_BUFFER, p.buf[bkey]);
+      gl.enableVertexAttribArray(loc);
+      gl.vertexAttribPointer(loc, parseInt(fmt, 10), gl.FLOAT, false, 0, 0);
+    }
+    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, p.buf[A.index_buffer[name]]);
+    gl.bindVertexArray(null);
+    p.vao[key] = vao;
+    return vao;
+  }
+
   function buildPrim(data, m) {
     const p = { meta: m, buf: {}, tex: {}, vao: {}, motion: m.motion };
     for (const [k, name] of Object.entries(m.buffers)) {
@@ -178,22 +202,7 @@
       p.tex[k] = texture(gl.TEXTURE_2D_ARRAY, array(data, m.textures[k]), shp(k), { ...rgba8, repeat: [true, true] });
     for (const k of ["fin_a", "fin_b"])
       p.tex[k] = texture(gl.TEXTURE_2D, array(data, m.textures[k]), shp(k), { ...rgba8, repeat: [true, false] });
-    for (const [name, attrs] of Object.entries(A.attributes)) {
-      const index = A.index_buffer[name];
-      if (!p.buf[index] || !m.counts[index]) continue;
-      const prog = progs[name], vao = gl.createVertexArray();
-      gl.bindVertexArray(vao);
-      for (const [key, fmt, attr] of attrs) {
-        const loc = gl.getAttribLocation(prog.p, attr);
-        if (loc < 0 || !p.buf[key]) continue;          // unused by this program
-        gl.bindBuffer(gl.ARRAY_BUFFER, p.buf[key]);
-        gl.enableVertexAttribArray(loc);
-        gl.vertexAttribPointer(loc, parseInt(fmt, 10), gl.FLOAT, false, 0, 0);
-      }
-      gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, p.buf[index]);
-      gl.bindVertexArray(null);
-      p.vao[name] = vao;
-    }
+    p.hasFins = !!(p.buf.fin_index && m.counts.fin_index);
     if (m.fin_select) p.sel = Object.fromEntries(Object.entries(m.fin_select).map(([k, n]) => [k, array(data, n)]));
     return p;
   }
@@ -221,7 +230,7 @@
         k += 6;
       }
     }
-    gl.bindVertexArray(p.vao.fin);
+    gl.bindVertexArray(vaoOf(p, "fin"));
     gl.bufferSubData(gl.ELEMENT_ARRAY_BUFFER, 0, idx.subarray(0, k));
     gl.bindVertexArray(null);
     p.finsDrawn = k / 6;
@@ -302,17 +311,17 @@
     const cam = state.camera, opts = state.opts;
     const common = { u_view_proj: transpose(viewProj(cam, size[0] / size[1])), u_eye: [0, 0, 0], ...lights(cam) };
     return prims.map((p) => {
-      const fur = { ...common, ...p.motion, u_time: state.time,
+      const fur = { ...common, ...p.motion, u_time: state.time, u_albedo_value: p.meta.albedo_value,
                     u_model: modelMatrix(p, cam.eye), u_fur_length: furLength(p, opts),
                     u_density: p.meta.fur.density, u_spec_exp: p.meta.fur.specular_exponent,
                     u_src_range: p.meta.src_range };
       const n = shellsFor(p, cam, size, opts);
       return {
-        skin: { ...common, u_model: fur.u_model, u_skin_darken: opts.skin_darken },
+        skin: { ...common, u_model: fur.u_model, u_skin_darken: opts.skin_darken, u_albedo_value: p.meta.albedo_value },
         shell: { ...fur, u_shells: n, u_layers: p.meta.layers, u_tiling: p.meta.fur.tiling,
                  u_slab: opts.oblique ? slabRatio(p, n, opts) : 0 },
         fin: { ...fur, u_fade: opts.fin_fade },
-        fins_drawn: opts.fins && p.vao.fin && !(opts.lod && projectedFurPixels(p, cam, size, opts) < opts.lod_fin_pixels),
+        fins_drawn: opts.fins && p.hasFins && !(opts.lod && projectedFurPixels(p, cam, size, opts) < opts.lod_fin_pixels),
       };
     });
   }
@@ -345,11 +354,12 @@
   // The opaque bald skin, depth written: the fur is tested against it.
   function skinPass(U) {
     gl.enable(gl.DEPTH_TEST); gl.enable(gl.CULL_FACE); gl.disable(gl.BLEND);
-    gl.useProgram(progs.skin.p);
     prims.forEach((p, i) => {
-      setUniforms(progs.skin, U[i].skin);
-      bind(progs.skin, p, "albedo");
-      gl.bindVertexArray(p.vao.skin);
+      const prog = progOf(p, "skin");
+      gl.useProgram(prog.p);
+      setUniforms(prog, U[i].skin);
+      bind(prog, p, "albedo");
+      gl.bindVertexArray(vaoOf(p, "skin"));
       gl.drawElements(gl.TRIANGLES, p.meta.counts.index, gl.UNSIGNED_INT, 0);
     });
   }
@@ -357,11 +367,12 @@
   // All shells of each mesh in one instanced draw (gl_InstanceID = layer), back faces culled.
   function shellPass(U) {
     gl.enable(gl.CULL_FACE);
-    gl.useProgram(progs.shell.p);
     prims.forEach((p, i) => {
-      setUniforms(progs.shell, U[i].shell);
-      bind(progs.shell, p, "albedo", "shell_a", "shell_b");
-      gl.bindVertexArray(p.vao.shell);
+      const prog = progOf(p, "shell");
+      gl.useProgram(prog.p);
+      setUniforms(prog, U[i].shell);
+      bind(prog, p, "albedo", "shell_a", "shell_b");
+      gl.bindVertexArray(vaoOf(p, "shell"));
       gl.drawElementsInstanced(gl.TRIANGLES, p.meta.counts.index, gl.UNSIGNED_INT, 0, U[i].shell.u_shells);
     });
   }
@@ -370,16 +381,17 @@
   // the first frame's edges).
   function finPass(U) {
     gl.disable(gl.CULL_FACE);
-    gl.useProgram(progs.fin.p);
     const opts = state.opts;
     prims.forEach((p, i) => {
       if (!U[i].fins_drawn) return;
       const count = opts.fin_cull && p.sel && !A.animation
         ? selectFins(p, state.camera, Math.abs(furLength(p, opts)), opts.fin_fade[1]) : p.meta.counts.fin_index;
       if (!count) return;
-      setUniforms(progs.fin, U[i].fin);
-      bind(progs.fin, p, "albedo", "fin_a", "fin_b");
-      gl.bindVertexArray(p.vao.fin);
+      const prog = progOf(p, "fin");
+      gl.useProgram(prog.p);
+      setUniforms(prog, U[i].fin);
+      bind(prog, p, "albedo", "fin_a", "fin_b");
+      gl.bindVertexArray(vaoOf(p, "fin"));
       gl.drawElements(gl.TRIANGLES, count, gl.UNSIGNED_INT, 0);
     });
   }
@@ -447,7 +459,7 @@
   };
   // Changes what is drawn (the page's controls use it; tests too): fur, fins, lod, shells, fur_length.
   viewer.set = (o) => {
-    for (const k of ["fur", "fins", "lod", "oblique"]) if (k in o) state.opts[k] = !!o[k];
+    for (const k of ["fur", "fins", "lod", "oblique", "specialize"]) if (k in o) state.opts[k] = !!o[k];
     if ("shells" in o) state.opts.shells = o.shells;
     if ("fur_length" in o) state.opts.fur_length = o.fur_length;
     if ("camera" in o) state.camera = { ...state.camera, ...o.camera };
