@@ -91,11 +91,13 @@ def gl_context():
 
 @pytest.fixture
 def ctx(gl_context):
-    """The module's GL context, checked for errors before and after each test (as moderngl's own
-    tests do)."""
-    assert gl_context.error == "GL_NO_ERROR"
-    yield gl_context
-    assert gl_context.error == "GL_NO_ERROR"
+    """The module's GL context, made current (a CLI run in this process made its own current, and
+    vertex arrays are not shared between contexts) and checked for errors before and after each
+    test (as moderngl's own tests do)."""
+    with gl_context:
+        assert gl_context.error == "GL_NO_ERROR"
+        yield gl_context
+        assert gl_context.error == "GL_NO_ERROR"
 
 
 def breathing_torus(path: Path) -> Path:

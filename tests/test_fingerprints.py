@@ -21,7 +21,7 @@ from conftest import requires_gl
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "fingerprints.json"
 RECORD = bool(os.environ.get("FURPIPE_RECORD_FINGERPRINTS"))
-EVERYTHING = {"specialize": False}     # the general programs (issue 30's options that skip work, off)
+EVERYTHING = {"specialize": False, "cull": False}     # issue 30's options that skip work, off
 SMALL = {"hairs": 4000, "resolution": 64, "shells": 8, "fin_width": 64, "fin_height": 16}
 
 pytestmark = pytest.mark.slow

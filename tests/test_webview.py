@@ -276,3 +276,34 @@ def test_the_page_compiles_the_features_the_preview_does_and_draws_the_same(chro
     assert got == want == []
     assert np.abs(own.astype(int) - general.astype(int)).max() <= 1
     assert silhouette(own, background_display()).mean() > 0.05
+
+
+def test_the_page_culls_the_clusters_the_preview_does(chrome, spot, tmp_path):
+    """At a close-up and two far views, the page keeps exactly the clusters gl.py keeps; a
+    close-up culls some (off screen), and culling changes no pixel of the page's frame."""
+    from furpipe.preview.render import Renderer
+    views = [("--azimuth", "150", "--distance", "0.3"), ("--azimuth", "35"), ("--azimuth", "270", "--elevation", "60")]
+    culled_any = False
+    for k, view in enumerate(views):
+        d = tmp_path / f"w{k}"
+        assert run("view", spot, "--web", d, *view).returncode == 0
+        page = browser.Page(chrome, d / "index.html", SIZE)
+        try:
+            kept = page.evaluate("furpipeViewer.clustersDrawn()")[0]
+            cam = page.evaluate("furpipeViewer.state.camera")
+            on = page.capture()
+            page.set(cull=False)
+            off = page.capture()
+            assert page.errors == []
+        finally:
+            page.close()
+        ren = Renderer(spot)
+        from furpipe.preview.camera import Camera
+        c = Camera(np.array(cam["eye"]), np.array(cam["target"]), np.array(cam["up"]), cam["fov_y"], cam["near"], cam["far"])
+        ren.draw(c, SIZE)
+        p = ren.delegate.prims[0]
+        assert kept == p.clusters_drawn, (view, kept, p.clusters_drawn)
+        culled_any |= kept < len(p.clusters)
+        ren.release()
+        assert np.array_equal(on, off), view
+    assert culled_any

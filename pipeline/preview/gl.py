@@ -13,6 +13,7 @@ from enum import IntEnum
 
 import numpy as np
 
+from .clusters import cluster_triangles, visible_clusters
 from .geometry import silhouette_fins
 from .index import FurMeshPrim
 from .programs import ALL, program_sources
@@ -33,6 +34,7 @@ class RenderOptions:
     oblique: bool = True             # shells' opacity follows the slab's projected hair area
     fin_cull: bool = True            # draw only the fins near the silhouette (same image, less work)
     specialize: bool = True          # programs with only the features each asset uses (False: the general ones)
+    cull: bool = True                # skip the shells of clusters facing away or off screen (same picture)
 
 
 class Unit(IntEnum):
@@ -165,6 +167,7 @@ class GLFurMesh(FurMeshPrim):
         self._buffer("fur_st", fur_st.astype(np.float32))
         self._buffer("jacobian", jacobian.astype(np.float32))
         self._buffer("index", tris.astype(np.uint32))
+        self._buffer("shell_index", tris.astype(np.uint32))     # the culled shells' list, rewritten per frame
         self.n_index = tris.size
 
     def upload_points(self, positions, normals, tangents, per_point):
@@ -239,7 +242,18 @@ class GLFurMesh(FurMeshPrim):
                 continue
             self.vao[name] = self._vertex_array(self.d.program(name, self.drawn_features),
                                                 [(b[k], f, a) for k, f, a in attrs], b[index])
+        self.vao["shell_culled"] = self._vertex_array(self.d.program("shell", self.drawn_features),
+                                                      [(b[k], f, a) for k, f, a in ATTRIBUTES["shell"]], b["shell_index"])
         return self.vao
+
+    def select_clusters(self, keep: np.ndarray) -> int:
+        """Write the kept clusters' triangles (keep: (k,) bool) to the front of the shell index
+        buffer; returns the index count to draw."""
+        idx = cluster_triangles(self.clusters, self.tris, keep)
+        self.buf["shell_index"].write(idx.tobytes())
+        self.clusters_drawn = int(np.count_nonzero(keep))
+        self.shell_triangles_drawn = idx.size // 3
+        return idx.size
 
     def use_features(self, features: frozenset) -> None:
         """Draw with the programs of these features (new vertex arrays where they change)."""
@@ -423,7 +437,15 @@ class ModernGLRenderDelegate:
                                 "u_tiling": float(p.params.tiling),
                                 "u_slab": self.slab_ratio(p, n, opts) if opts.oblique else 0.0})
             p.bind(prog, "albedo", "shell_a", "shell_b")
-            p.vertex_arrays()["shell"].render(instances=n)
+            if opts.cull:
+                keep = visible_clusters(p.clusters, p.transform, frame.camera.eye, frame.common["u_view_proj"].T,
+                                        abs(float(self.fur_length(p, opts))), facing="FUR_BEND" not in p.features())
+                count = p.select_clusters(keep)
+                if count:
+                    p.vertex_arrays()["shell_culled"].render(vertices=count, instances=n)
+            else:
+                p.clusters_drawn, p.shell_triangles_drawn = len(p.clusters), len(p.tris)
+                p.vertex_arrays()["shell"].render(instances=n)
         return drawn
 
     def fin_pass(self, frame: Frame) -> None:

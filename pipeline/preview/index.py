@@ -11,6 +11,7 @@ import numpy as np
 from .. import furapi as fa
 from ..motion import MAX_BEND
 from ..mesh.normals import vertex_normals
+from .clusters import build_clusters
 from .geometry import fin_quads, gpu_vertices, st_jacobian, tangent_frames
 from .programs import FEATURES
 from .scene import DirtyBits
@@ -48,6 +49,7 @@ class FurMeshPrim:
         self.min_density = 0.0            # the albedo's least alpha (density)
         self.jacobian_identity = False
         self.combed = self.scaled = False
+        self._clusters = None
 
     def sync(self, scene, bits: DirtyBits) -> None:
         if bits & DirtyBits.TOPOLOGY:
@@ -81,6 +83,7 @@ class FurMeshPrim:
             tan = tangent_frames(self.points, t.faces, t.fur_st, t.fur_st_indices, self.normals,
                                  self.vert_point, self.tris)
             vp = self.vert_point
+            self._clusters = None             # built on first use: the cones need the fur's length
             self.upload_points(self.points[vp].astype(np.float32), self.normals[vp].astype(np.float32), tan,
                                {"stiffness": self.stiffness[vp].astype(np.float32), "comb": self.comb[vp].astype(np.float32),
                                 "length_scale": self.length_scale[vp].astype(np.float32)})
@@ -110,6 +113,18 @@ class FurMeshPrim:
         if bits & DirtyBits.TRANSFORM:
             self.transform = scene.get_transform(self.path)
             self.set_transform(self.transform)
+
+    @property
+    def clusters(self):
+        """The shells' clusters (preview.clusters), their cones for this mesh's fur:length, made
+        once per points and length."""
+        scale = float(np.linalg.norm(np.asarray(self.transform, np.float64)[:3, :3], axis=0).max())
+        length = float(self.params.length) / scale if scale > 0 and self.params is not None else 0.0
+        if self._clusters is None or self._clusters_for != length:
+            vp = self.vert_point
+            self._clusters = build_clusters(self.points[vp], self.normals[vp], self.tris, length)
+            self._clusters_for = length
+        return self._clusters
 
     def features(self) -> frozenset:
         """The shader features (programs.FEATURES) this mesh uses: its programs carry only these."""

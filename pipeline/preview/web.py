@@ -202,6 +202,14 @@ def _animation(view: SceneView, prims: list[WebPrim], blob: Blob, params: WebPar
             "of": int(end - start) + 1}
 
 
+def _clusters(p, j: int, blob) -> dict:
+    cl = p.clusters
+    return {"tri_cluster": blob.add(f"{j}/cl/tri_cluster", cl.tri_cluster.astype(np.uint32)),
+            **{k: blob.add(f"{j}/cl/{k}", np.asarray(getattr(cl, k), np.float32))
+               for k in ("centre", "radius", "axis", "half_angle")},
+            "count": len(cl), "length": cl.length}
+
+
 def _motion(p) -> dict:
     m = ModernGLRenderDelegate.motion_uniforms(p, 0.0)
     m.pop("u_time")
@@ -237,6 +245,8 @@ def pack(view: SceneView, camera, params: WebParams = WebParams()) -> tuple[dict
             "buffers": {k: blob.add(f"{j}/{k}", a) for k, a in p.arrays.items()},
             "textures": {k: blob.add(f"{j}/tex/{k}", a) for k, a in tex.items()},
             # what the page's fin cull reads (gl.py's silhouette_fins), object space
+            # what the page's shell cull reads (preview.clusters), float32 as built
+            "clusters": _clusters(p, j, blob),
             "fin_select": ({k: blob.add(f"{j}/sel/{k}", np.asarray(getattr(p, k), np.float32))
                             for k in ("fin_centre", "fin_normal", "fin_half")} if p.arrays.get("fin_index") is not None
                            and p.arrays["fin_index"].size else None),

@@ -165,11 +165,11 @@
   function progKey(p, name) { return state.opts.specialize ? p.meta.programs[name] : name; }
   function progOf(p, name) { return progs[progKey(p, name)]; }
   // Its vertex array over that program's attributes (made on first use: attribute locations are
-  // the program's).
-  function vaoOf(p, name) {
-    const key = progKey(p, name);
+  // the program's); culled: the shells' own index list (the kept clusters', rewritten per frame).
+  function vaoOf(p, name, culled) {
+    const key = progKey(p, name) + (culled ? "#culled" : "");
     if (p.vao[key]) return p.vao[key];
-    const prog = progs[key], vao = gl.createVertexArray();
+    const prog = progs[progKey(p, name)], vao = gl.createVertexArray();
     gl.bindVertexArray(vao);
     for (const [bkey, fmt, attr] of A.attributes[name]) {
       const loc = gl.getAttribLocation(prog.p, attr);
@@ -178,10 +178,59 @@
       gl.enableVertexAttribArray(loc);
       gl.vertexAttribPointer(loc, parseInt(fmt, 10), gl.FLOAT, false, 0, 0);
     }
-    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, p.buf[A.index_buffer[name]]);
+    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, culled ? p.buf.shell_index : p.buf[A.index_buffer[name]]);
     gl.bindVertexArray(null);
     p.vao[key] = vao;
     return vao;
+  }
+
+  // The clusters whose shells a frame may show: preview/clusters.py's visible_clusters, in
+  // double precision over the same float32 numbers. facing: the shells do not bend.
+  function cullClusters(p, cam, vp, reach, facing) {
+    const c = p.cl, k = c.count, T = p.meta.transform, keep = new Uint8Array(k);
+    const col = (j) => Math.hypot(T[0][j], T[1][j], T[2][j]);
+    const cols = [col(0), col(1), col(2)], scale = Math.max(...cols), lo = Math.min(...cols);
+    const det = T[0][0] * (T[1][1] * T[2][2] - T[1][2] * T[2][1]) - T[0][1] * (T[1][0] * T[2][2] - T[1][2] * T[2][0])
+      + T[0][2] * (T[1][0] * T[2][1] - T[1][1] * T[2][0]);
+    const similar = lo > 0 && scale / lo < 1 + 1e-6 && det > 0;
+    const useFacing = facing && similar && Math.abs(reach) <= c.length * scale * (1 + 1e-9);
+    const planes = [];
+    for (const [row, sgn] of [[0, 1], [0, -1], [1, 1], [1, -1], [2, 1], [2, -1]]) {
+      const q = [0, 1, 2, 3].map((j) => vp[12 + j] + sgn * vp[4 * row + j]);
+      const ln = Math.hypot(q[0], q[1], q[2]);
+      planes.push(ln > 1e-300 ? q.map((x) => x / ln) : [0, 0, 0, 0]);
+    }
+    for (let i = 0; i < k; i++) {
+      const x = c.centre[3 * i], y = c.centre[3 * i + 1], z = c.centre[3 * i + 2];
+      const rel = [0, 1, 2].map((a) => T[a][0] * x + T[a][1] * y + T[a][2] * z + T[a][3] - cam.eye[a]);
+      const r = c.radius[i] * scale + Math.abs(reach);
+      if (!Number.isFinite(r)) { keep[i] = 1; continue; }
+      let inside = true;
+      for (const pl of planes) if (pl[0] * rel[0] + pl[1] * rel[1] + pl[2] * rel[2] + pl[3] < -r) inside = false;
+      let away = false;
+      if (useFacing) {
+        const ax = c.axis[3 * i], ay = c.axis[3 * i + 1], az = c.axis[3 * i + 2];
+        const aw = unit([0, 1, 2].map((a) => T[a][0] * ax + T[a][1] * ay + T[a][2] * az));
+        const d = norm(rel);
+        const cosPhi = d > 1e-300 ? dot(rel, aw) / d : 1;
+        const phi = Math.acos(Math.min(Math.max(cosPhi, -1), 1));
+        const subtend = Math.asin(Math.min(Math.max(d > 1e-300 ? r / d : 1, 0), 1));
+        away = d > r && phi + subtend + c.half_angle[i] <= 0.5 * Math.PI;
+      }
+      keep[i] = inside && !away ? 1 : 0;
+    }
+    return keep;
+  }
+
+  // Write the kept clusters' triangles, in their own order, to the front of the shell index list.
+  function selectClusters(p, keep) {
+    const tc = p.cl.tri_cluster, src = p.index, out = p.shellScratch;
+    let k = 0;
+    for (let t = 0; t < tc.length; t++) {
+      if (keep[tc[t]]) { out[k] = src[3 * t]; out[k + 1] = src[3 * t + 1]; out[k + 2] = src[3 * t + 2]; k += 3; }
+    }
+    p.clustersDrawn = keep.reduce((s, x) => s + x, 0);
+    return k;
   }
 
   function buildPrim(data, m) {
@@ -203,6 +252,14 @@
     for (const k of ["fin_a", "fin_b"])
       p.tex[k] = texture(gl.TEXTURE_2D, array(data, m.textures[k]), shp(k), { ...rgba8, repeat: [true, false] });
     p.hasFins = !!(p.buf.fin_index && m.counts.fin_index);
+    p.index = array(data, m.buffers.index);
+    p.shellScratch = new Uint32Array(p.index.length);
+    p.buf.shell_index = gl.createBuffer();
+    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, p.buf.shell_index);
+    gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, p.index, gl.DYNAMIC_DRAW);
+    p.cl = { ...m.clusters, ...Object.fromEntries(["tri_cluster", "centre", "radius", "axis", "half_angle"]
+      .map((k) => [k, array(data, m.clusters[k])])) };
+    p.clustersDrawn = m.clusters.count;
     if (m.fin_select) p.sel = Object.fromEntries(Object.entries(m.fin_select).map(([k, n]) => [k, array(data, n)]));
     return p;
   }
@@ -327,6 +384,7 @@
   }
   viewer.uniforms = () => uniforms([canvas.width, canvas.height]);
   viewer.finsDrawn = () => prims.map((p) => p.finsDrawn);      // per prim, in the last frame
+  viewer.clustersDrawn = () => prims.map((p) => p.clustersDrawn);
 
   function draw() {
     const w = canvas.width, h = canvas.height;
@@ -372,6 +430,19 @@
       gl.useProgram(prog.p);
       setUniforms(prog, U[i].shell);
       bind(prog, p, "albedo", "shell_a", "shell_b");
+      const opts = state.opts;
+      // the cull reads the first frame's points: animated assets draw every cluster
+      if (opts.cull && !A.animation) {
+        const keep = cullClusters(p, state.camera, viewProj(state.camera, canvas.width / canvas.height),
+                                  Math.abs(furLength(p, opts)), !p.meta.features.includes("FUR_BEND"));
+        const count = selectClusters(p, keep);
+        if (!count) return;
+        gl.bindVertexArray(vaoOf(p, "shell", true));
+        gl.bufferSubData(gl.ELEMENT_ARRAY_BUFFER, 0, p.shellScratch.subarray(0, count));
+        gl.drawElementsInstanced(gl.TRIANGLES, count, gl.UNSIGNED_INT, 0, U[i].shell.u_shells);
+        return;
+      }
+      p.clustersDrawn = p.cl.count;
       gl.bindVertexArray(vaoOf(p, "shell"));
       gl.drawElementsInstanced(gl.TRIANGLES, p.meta.counts.index, gl.UNSIGNED_INT, 0, U[i].shell.u_shells);
     });
@@ -459,7 +530,7 @@
   };
   // Changes what is drawn (the page's controls use it; tests too): fur, fins, lod, shells, fur_length.
   viewer.set = (o) => {
-    for (const k of ["fur", "fins", "lod", "oblique", "specialize"]) if (k in o) state.opts[k] = !!o[k];
+    for (const k of ["fur", "fins", "lod", "oblique", "specialize", "cull"]) if (k in o) state.opts[k] = !!o[k];
     if ("shells" in o) state.opts.shells = o.shells;
     if ("fur_length" in o) state.opts.fur_length = o.fur_length;
     if ("camera" in o) state.camera = { ...state.camera, ...o.camera };
