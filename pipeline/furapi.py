@@ -208,6 +208,54 @@ class FinArrays:
                 vt.FromNumpy(np.ascontiguousarray(a, dt)))
 
 
+LOD_PREFIX = "fur:lod"      # levels of detail (schemas/README.md, v3): fur:lod1:corners, ...
+LOD_MAX = 8
+
+
+def lod_attr(level: int, name: str) -> str:
+    """The attribute `name` (corners, error, finEdges, ...) of level `level` (1 = the first coarser)."""
+    return f"{LOD_PREFIX}{int(level)}:{name}"
+
+
+@dataclass(frozen=True)
+class LodLevel:
+    """One coarser level of a fur mesh, over its own points: corners (3k,) int64, each a corner
+    of the mesh's triangles (an index into faceVertexIndices: its point, st and fur:st come with
+    it); error, how far (object space) its surface strays from the mesh's; fins, its fin arrays."""
+
+    corners: np.ndarray
+    error: float
+    fins: FinArrays
+
+    def write(self, prim, level: int) -> None:
+        from pxr import Sdf, Vt
+        prim.CreateAttribute(lod_attr(level, "corners"), Sdf.ValueTypeNames.IntArray).Set(
+            Vt.IntArray.FromNumpy(np.ascontiguousarray(self.corners, np.int32)))
+        prim.CreateAttribute(lod_attr(level, "error"), Sdf.ValueTypeNames.Float).Set(float(self.error))
+        f = self.fins
+        for name, a, vt, typ, dt in (("finEdges", f.edges, Vt.Vec2iArray, Sdf.ValueTypeNames.Int2Array, np.int32),
+                                     ("finFaces", f.faces, Vt.Vec2iArray, Sdf.ValueTypeNames.Int2Array, np.int32),
+                                     ("finSt", f.st, Vt.Vec2fArray, Sdf.ValueTypeNames.TexCoord2fArray, np.float32),
+                                     ("finAlbedoDuDv", f.dudv, Vt.Vec2fArray, Sdf.ValueTypeNames.Float2Array, np.float32)):
+            prim.CreateAttribute(lod_attr(level, name), typ).Set(vt.FromNumpy(np.ascontiguousarray(a, dt)))
+
+
+def read_lods(prim, time=None) -> list[LodLevel]:
+    """The levels authored on a prim, 1, 2, ... up to the first missing (raw: readers check them)."""
+    out = []
+    for k in range(1, LOD_MAX + 1):
+        corners = authored(prim, lod_attr(k, "corners"), time)
+        if corners is None:
+            break
+        get = lambda n: authored(prim, lod_attr(k, n), time)  # noqa: E731
+        arr = lambda n, dt: None if get(n) is None else np.asarray(get(n), dt).reshape(-1, 2)  # noqa: E731
+        err = get("error")
+        out.append(LodLevel(np.asarray(corners, np.int64).reshape(-1), float("nan") if err is None else float(err),
+                            FinArrays(arr("finEdges", np.int64), arr("finFaces", np.int64), arr("finSt", np.float64),
+                                      arr("finAlbedoDuDv", np.float64))))
+    return out
+
+
 def write_textures(prim, shells: str, fins: str, albedo: str, albedo_colour_space: str) -> None:
     """The three texture asset paths (relative to the layer), the albedo's colour space as metadata."""
     from pxr import Sdf

@@ -70,3 +70,4 @@ class GeometryParams:
     force_xatlas: bool = False            # ignore input st and unwrap anyway
     fur_coords: FurCoordParams = FurCoordParams()
     fur_on_st: bool = False               # the fur uses the albedo st (v1 assets), even where uneven
+    lod_levels: int = 2                   # coarser face sets written (convert.lod)

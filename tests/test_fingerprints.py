@@ -3,8 +3,9 @@
 tests/data/fingerprints.json was recorded on main at 39417c1, before the package was regrouped
 into stage folders (issue 29), with `FURPIPE_RECORD_FINGERPRINTS=1 python -m pytest
 tests/test_fingerprints.py`. Its `assets` section was recorded again (`-k asset_bytes`) when the
-fin arrays moved into fins.usdc (issue 30): the bytes change by design there, while the findings
-and the pixels, still those of 39417c1, show the composed stage did not. Bytes depend on the writers' versions (usd-core, OIIO, numpy) and
+fin arrays moved into fins.usdc and again when levels of detail joined them (issue 30): the bytes
+change by design there, while the findings and the pixels, still those of 39417c1, show that
+nothing else did. Bytes depend on the writers' versions (usd-core, OIIO, numpy) and
 pixels on the GL renderer, so each check skips, saying why, where they differ from the recording.
 """
 from __future__ import annotations
@@ -21,7 +22,9 @@ from conftest import requires_gl
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "fingerprints.json"
 RECORD = bool(os.environ.get("FURPIPE_RECORD_FINGERPRINTS"))
-EVERYTHING = {"specialize": False, "cull": False}     # issue 30's options that skip work, off
+# issue 30's options that skip work, off: the general programs, no culling, no coarser level
+EVERYTHING = {"specialize": False, "cull": False, "lod_error_pixels": -1.0}
+ADDED_SAMPLES = {"samples/bad/lod_past_the_end"}      # samples of rules added since the recording
 SMALL = {"hairs": 4000, "resolution": 64, "shells": 8, "fin_width": 64, "fin_height": 16}
 
 pytestmark = pytest.mark.slow
@@ -102,7 +105,8 @@ def test_validator_findings_are_unchanged():
         got[p.relative_to(ROOT).as_posix()] = sorted(
             [f.rule, f.severity, f.site.replace(str(ROOT), "<ROOT>"), f.message.replace(str(ROOT), "<ROOT>")]
             for f in rep.findings)          # paths relative to the checkout, wherever it is
-    _check("findings", got, _versions())
+    assert ADDED_SAMPLES <= set(got)
+    _check("findings", {k: v for k, v in got.items() if k not in ADDED_SAMPLES}, _versions())
 
 
 @requires_gl

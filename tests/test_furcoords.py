@@ -150,7 +150,8 @@ def test_coordinate_quality_sees_uneven_density():
 def test_each_hair_keeps_the_albedo_at_its_root_across_two_coordinate_sets():
     """fur:st and st differ by a rotation and a scale: the shader's lookup (its CPU mirror,
     st + J src / tiling with J from st_jacobian) lands on the albedo st of the hair's root."""
-    from furpipe.preview.geometry import gpu_vertices, st_jacobian
+    from furpipe.mesh.topology import gpu_vertices
+    from furpipe.preview.geometry import st_jacobian
     p, f, st = grid(8)
     ang, k = np.radians(35.0), 2.7
     R = np.array([[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]])

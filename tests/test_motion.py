@@ -138,7 +138,8 @@ def test_deforming_mesh_is_followed_without_rerunning_the_pipeline(ctx, deformin
     r.set_time(3)
     b = r.render(cam, (96, 96))
     assert np.isfinite(b).all() and np.abs(a - b).mean() > 1e-3
-    # the contract: a new time re-uploads the points (and the fins' point buffers) only
+    # the contract: a new time re-uploads the points (and the fins' point buffers, the mesh's and
+    # its levels of detail's) only
     from pxr import Usd
     scene = UsdSceneDelegate(Usd.Stage.Open(str(rep.root_layer)))
     d = NullRenderDelegate()
@@ -147,7 +148,7 @@ def test_deforming_mesh_is_followed_without_rerunning_the_pipeline(ctx, deformin
     d.log.clear()
     scene.set_time(5)
     idx.sync()
-    assert [w for _, w, _ in d.log if w != "commit_resources"] == ["upload_points", "upload_fin_points"]
+    assert [w for _, w, _ in d.log if w != "commit_resources"] == ["upload_points", "upload_fin_points", "upload_levels"]
 
 
 @gl

@@ -213,7 +213,7 @@ def test_dirty_bits_contract_with_the_null_delegate(tmp_path):
     assert step(lambda: mesh.GetAttribute("fur:length").Set(0.5)) == ["set_params"]
     pts = mesh.GetAttribute("points").Get()
     moved = [Gf.Vec3f(p[0], p[1], p[2] * 1.1) for p in pts]
-    assert step(lambda: mesh.GetAttribute("points").Set(moved)) == ["upload_points", "upload_fin_points"]
+    assert step(lambda: mesh.GetAttribute("points").Set(moved)) == ["upload_points", "upload_fin_points", "upload_levels"]
     assert step(lambda: mesh.GetAttribute("xformOpOrder").Set(["xformOp:translate"]) or
                 mesh.CreateAttribute("xformOp:translate", Sdf.ValueTypeNames.Double3).Set((1, 2, 3))) \
         .count("set_transform") >= 1

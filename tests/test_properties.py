@@ -75,7 +75,8 @@ def test_normals_unit_and_finite(mesh, up):
 @given(meshes())
 def test_tangent_frames_orthonormal(mesh):
     """Tangents are unit, orthogonal to the normal, with handedness +-1, for any st (even degenerate)."""
-    from furpipe.preview.geometry import gpu_vertices, tangent_frames
+    from furpipe.mesh.topology import gpu_vertices
+    from furpipe.preview.geometry import tangent_frames
     pts, faces, stv, sti = mesh
     n = vertex_normals(pts, faces)
     vp, vs, tris = gpu_vertices(faces, sti)

@@ -89,7 +89,7 @@ def test_rules_registered_with_keyword():
     from furpipe.validate.rules import RULES
     assert register() == "plugin"           # declared by schemas/usdplugin/plugInfo.json
     names = {m.name for m in UsdValidation.ValidationRegistry().GetValidatorMetadataForKeyword("furpipe")}
-    assert names == {r.name for r in RULES} and len(names) == 21 and "furpipe:MotionParams" in names
+    assert names == {r.name for r in RULES} and len(names) == 22 and "furpipe:LodValid" in names
 
 
 def test_absolute_texture_path_is_a_finding(tmp_path):

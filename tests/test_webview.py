@@ -307,3 +307,33 @@ def test_the_page_culls_the_clusters_the_preview_does(chrome, spot, tmp_path):
         ren.release()
         assert np.array_equal(on, off), view
     assert culled_any
+
+
+def test_the_page_draws_the_levels_the_preview_does(chrome, spot, tmp_path):
+    """With LOD, near to far: the page draws the level of detail, shell count and fin count the
+    preview's delegate draws at each view, coarser levels as the camera backs away."""
+    from furpipe.preview.camera import Camera
+    from furpipe.preview.gl import RenderOptions
+    from furpipe.preview.render import Renderer
+    assert run("view", spot, "--web", tmp_path / "web").returncode == 0
+    ren = Renderer(spot)
+    p = ren.delegate.prims[0]
+    assert len(p.levels) >= 1
+    got, want = [], []
+    page = browser.Page(chrome, tmp_path / "web" / "index.html", SIZE)
+    try:
+        for d in (0.5, 1.0, 2.0, 4.0):
+            cam = ren.default_camera(150.0, 15.0, distance=d)
+            page.set(lod=True, camera={"eye": cam.eye.tolist(), "target": cam.target.tolist(), "near": cam.near,
+                                       "far": cam.far})
+            got.append((page.evaluate("furpipeViewer.levelsDrawn()")[0], page.evaluate("furpipeViewer.finsDrawn()")[0],
+                        page.evaluate("furpipeViewer.uniforms()")[0]["shell"]["u_shells"]))
+            c = Camera(cam.eye, cam.target, cam.up, cam.fov_y, cam.near, cam.far)
+            drawn = ren.draw(c, SIZE, RenderOptions(lod=True))
+            want.append((p.level_drawn, p.fins_drawn, drawn[p.path]))
+        assert page.errors == []
+    finally:
+        page.close()
+        ren.release()
+    assert got == want, (got, want)
+    assert want[0][0] == 0 and want[-1][0] >= 1          # the near view draws the mesh, the far one a level

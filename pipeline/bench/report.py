@@ -196,7 +196,9 @@ def lod_section(rs: dict, plan: Plan, out: Path, plt) -> dict:
     from .metrics import dssim, rmse_linear
 
     r, sr, size = rs["default"], rs["sr"], plan.size
-    path = [r.default_camera(azimuth=150.0).dolly(d) for d in np.geomspace(0.3, 4.0, plan.path_steps)]
+    # the framing camera at each distance: its clipping planes follow it (a dolly kept the framing
+    # distance's far plane, so the far steps were clipped away and drew nothing)
+    path = [r.default_camera(azimuth=150.0, distance=d) for d in np.geomspace(0.3, 4.0, plan.path_steps)]
     strands = [sr.render(c, size, SUPERSAMPLE, BG) for c in path]
     sdisp = [display_transform(s) for s in strands]
     prim = next(iter(r.index.prims.values()))
@@ -209,11 +211,13 @@ def lod_section(rs: dict, plan: Plan, out: Path, plt) -> dict:
     def measure(opts):
         """Error of each frame, and the speed-up over the fixed default timed in pairs (fixed,
         this, fixed, this, ...): the median of the per-pair ratios cancels the machine's drift."""
-        imgs, drawn, fins, px = [], [], [], []
+        imgs, drawn, fins, px, levels, clusters = [], [], [], [], [], []
         for c in path:
             imgs.append(r.render(c, size, opts))
             drawn.append(r.last_drawn[prim.path])
             fins.append(getattr(prim, "fins_drawn", 0) if opts.fins else 0)
+            levels.append(getattr(prim, "level_drawn", 0))
+            clusters.append((getattr(prim, "clusters_drawn", 0), len(prim.clusters)))
             px.append(r.delegate.projected_fur_pixels(prim, c, size, opts))
         frames(fixed_opts)
         ratios, ts = [], []
@@ -228,7 +232,9 @@ def lod_section(rs: dict, plan: Plan, out: Path, plt) -> dict:
         e = [rmse_linear(a, b) for a, b in zip(imgs, strands)]
         d = [dssim(display_transform(a), b) for a, b in zip(imgs, sdisp)]
         return dict(s=float(np.median(ts)), speedup=float(np.median(ratios)), rmse=float(np.mean(e)),
-                    dssim=float(np.mean(d)), frame_rmse=e, frame_dssim=d, drawn=drawn, fins=fins, px=px)
+                    dssim=float(np.mean(d)), frame_rmse=e, frame_dssim=d, drawn=drawn, fins=fins, px=px,
+                    levels=levels, clusters=clusters, faces=[len(prim.tris) if k == 0 else len(prim.levels[k - 1].tris)
+                                                             for k in levels])
 
     fixed = measure(fixed_opts)
     lod = measure(RenderOptions(lod=True))
@@ -456,9 +462,11 @@ def write_report(folder: Path, out: Path, quick: bool, plan: Plan, elapsed: floa
               "(always, LOD or not) only the fins whose edge is near the silhouette, selected on the CPU each frame with a "
               "margin for how far the view turns across a fin, so the image is the same as drawing them all. "
               f"Path: {len(ls['path'])} frames, camera distance x0.3 to x4 of the framing distance, spot's default asset.", ""]
-    lines += _table(["camera step", "fur px", "shells (fixed)", "shells (LOD)", "fins drawn (fixed, LOD)", "RMSE fixed",
-                     "RMSE LOD", "DSSIM fixed", "DSSIM LOD"],
-                    [[i, f"{lod['px'][i]:.1f}", fx["drawn"][i], lod["drawn"][i], f"{fx['fins'][i]}, {lod['fins'][i]}",
+    lines += _table(["camera step", "fur px", "shells (fixed)", "shells (LOD)", "level (LOD): faces",
+                     "clusters kept (fixed)", "fins drawn (fixed, LOD)", "RMSE fixed", "RMSE LOD", "DSSIM fixed", "DSSIM LOD"],
+                    [[i, f"{lod['px'][i]:.1f}", fx["drawn"][i], lod["drawn"][i],
+                      f"{lod['levels'][i]}: {lod['faces'][i]:,}", "{} / {}".format(*fx["clusters"][i]),
+                      f"{fx['fins'][i]}, {lod['fins'][i]}",
                       _f(fx["frame_rmse"][i], 4), _f(lod["frame_rmse"][i], 4),
                       _f(fx["frame_dssim"][i], 4), _f(lod["frame_dssim"][i], 4)] for i in range(len(ls["path"]))])
     lines += ["", f"Over the path: fixed {DEFAULT_SHELLS} shells {1000 * fx['s']:.0f} ms, LOD {1000 * lod['s']:.0f} ms: "

@@ -154,6 +154,9 @@ class ConvertOptions:
     # viewers without FurAPI (usdview, Blender, review tools): alpha-cutout shells (convert.fallback)
     fallback_shells: int = _option("shell meshes any USD viewer draws, in the furFallback variant set (0: none)",
                                    _int, default=8)      # docs/benchmarks/fallback.md
+    # levels of detail (convert.lod): coarser face sets over the same points, each with its fins
+    lod_levels: int = _option("levels of detail written: coarser face sets over the same points (0: none)",
+                              _int, default=2)       # docs/benchmarks/lod.md
 
     def fur_values(self) -> dict:
         """The FurParams fields these options set (those left None take the schema's fallback)."""
@@ -174,6 +177,8 @@ class ConvertOptions:
             require_positive("--fur-length", self.fur_length)
         if self.tile_size is not None:
             require_positive("--tile-size", self.tile_size)
+        if not 0 <= self.lod_levels <= 2:
+            raise InputError(None, f"--lod-levels must be in 0..2, got {self.lod_levels}")
         if not 0 <= self.fallback_shells <= 64:
             raise InputError(None, f"--fallback-shells must be in 0..64, got {self.fallback_shells}")
         if self.meters_per_unit is not None:

@@ -128,7 +128,7 @@ def _build_geometries(src: Path, meshes: list, opts: ConvertOptions, tick, t: di
     """(GeometryResult per mesh, the asset's one tile size): the geometry stages, their timings
     added to t."""
     gp = GeometryParams(clean=opts.clean, tile_size=opts.tile_size, force_xatlas=opts.xatlas,
-                        fur_on_st=opts.fur_coords == "st")
+                        fur_on_st=opts.fur_coords == "st", lod_levels=opts.lod_levels)
     # one tile size for the whole asset, so the fur has one world scale on every mesh
     if gp.tile_size is None:
         gp = dataclasses.replace(gp, tile_size=max(default_tile_size(m.points) for m in meshes))

@@ -10,6 +10,7 @@ import numpy as np
 from .clean import CleanReport, clean
 from ..errors import InputError
 from .fins import FinData, build_fins
+from .lod import LOD_RATIOS, build_levels
 from ..mesh.quality import coordinate_quality
 from .furcoords import FurCoords, fur_coordinates
 from ..mesh.data import MeshData
@@ -34,6 +35,7 @@ class GeometryResult:
     fur_st: FurCoords | None     # the fur's own coordinates; None: the input st already is even
     fur_report: dict = field(default_factory=dict)    # density of st and of the fur's coordinates
     timings: dict = field(default_factory=dict)
+    levels: list = field(default_factory=list)   # furapi.LodLevel, coarsest last (convert.lod)
 
 
 def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), progress=None) -> GeometryResult:
@@ -77,7 +79,9 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
         report["fur_st"] = {"source": "fur coordinates", **fc.report()}
     fin_tiling = 1.0 / tile
     fins = timed("fins", build_fins, mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling)
-    return GeometryResult(mesh, nrm, fins, tiling, fin_tiling, tile, rep, uvrep, fc, report, t)
+    levels = (timed("levels of detail", build_levels, mesh, fc.st_indices if fc is not None else None, fin_tiling,
+                    LOD_RATIOS[:params.lod_levels]) if params.lod_levels else [])
+    return GeometryResult(mesh, nrm, fins, tiling, fin_tiling, tile, rep, uvrep, fc, report, t, levels)
 
 
 def even_enough(q, p: FurCoordParams) -> bool:

@@ -118,9 +118,11 @@ def _author_fur(prim, am: AssetMesh, fur: fa.FurParams, albedo_file: str) -> Non
 
 
 def _author_fins(prim, am: AssetMesh) -> None:
-    """The fin arrays (the edit target: fins.usdc)."""
+    """The fin arrays and the levels of detail (the edit target: fins.usdc)."""
     f = am.geometry.fins
     fa.FinArrays(f.edges, f.faces, f.st, f.albedo_dudv).write(prim)
+    for k, level in enumerate(am.geometry.levels, 1):
+        level.write(prim, k)
 
 
 def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextures, fur: fa.FurParams,

@@ -202,3 +202,21 @@ def weld_st(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices: n
     new[o] = canon
     used, inv = np.unique(new, return_inverse=True)
     return np.asarray(st)[used], inv.reshape(np.shape(st_indices)), moved
+
+
+def gpu_vertices(faces: np.ndarray, *index_sets: np.ndarray):
+    """One GPU vertex per distinct (point, index, index, ...) corner, so every coordinate set's
+    seams split vertices but points do not.
+
+    faces, index_sets : (m, 3) int. Returns vert_point (v,) int64, the point of each GPU vertex;
+    one (v,) int64 array per index set, its index there; tris (m, 3) uint32 over GPU vertices.
+    """
+    inv = faces.astype(np.int64).reshape(-1)
+    for ix in index_sets:           # one set at a time, so no key overflows int64
+        ix = ix.astype(np.int64).reshape(-1)
+        _, inv = np.unique(inv * (int(ix.max()) + 1 if ix.size else 1) + ix, return_inverse=True)
+    corner = np.zeros(int(inv.max()) + 1 if inv.size else 0, np.int64)
+    corner[inv] = np.arange(len(inv))
+    vert_point = faces.reshape(-1)[corner].astype(np.int64)
+    return (vert_point, *[ix.reshape(-1)[corner].astype(np.int64) for ix in index_sets],
+            inv.reshape(-1, 3).astype(np.uint32))

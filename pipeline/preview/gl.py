@@ -33,6 +33,7 @@ class RenderOptions:
     lod_fin_pixels: float = 4.0      # LOD draws no fins where the fur projects shorter than this
     oblique: bool = True             # shells' opacity follows the slab's projected hair area
     fin_cull: bool = True            # draw only the fins near the silhouette (same image, less work)
+    lod_error_pixels: float = 1.0    # LOD draws the coarsest level of detail whose error is under this on screen
     specialize: bool = True          # programs with only the features each asset uses (False: the general ones)
     cull: bool = True                # skip the shells of clusters facing away or off screen (same picture)
 
@@ -187,6 +188,16 @@ class GLFurMesh(FurMeshPrim):
         for k in ("position", "normal", "edge_normal", "edge_dir", *PER_POINT):
             self._buffer("fin_" + k, arrays[k].astype(np.float32))
 
+    def upload_levels(self, levels):
+        """Each coarser level's index list and fin arrays (buffers KEY@k, k = 1, 2, ...)."""
+        for k, lv in enumerate(levels, 1):
+            self._buffer(f"index@{k}", lv.tris.astype(np.uint32))
+            for key in ("fin_uv", "albedo_st", "dudv"):
+                self._buffer(f"fin_{key}@{k}", lv.fin_static[key])
+            self._buffer(f"fin_index@{k}", lv.fin_static["index"])
+            for key in ("position", "normal", "edge_normal", "edge_dir", *PER_POINT):
+                self._buffer(f"fin_{key}@{k}", lv.fin_points[key].astype(np.float32))
+
     def _texture(self, key, pixels, repeat: tuple, array: bool = False):
         """A half-float RGBA texture (or 2D array: layers never mix in the mip chain), mipmapped."""
         ctx = self.ctx
@@ -244,6 +255,14 @@ class GLFurMesh(FurMeshPrim):
                                                 [(b[k], f, a) for k, f, a in attrs], b[index])
         self.vao["shell_culled"] = self._vertex_array(self.d.program("shell", self.drawn_features),
                                                       [(b[k], f, a) for k, f, a in ATTRIBUTES["shell"]], b["shell_index"])
+        for lv in range(1, len(self.levels) + 1):        # the levels: their own index lists and fins
+            at = lambda key: b.get(f"{key}@{lv}", b.get(key))  # noqa: E731
+            self.vao[f"shell@{lv}"] = self._vertex_array(self.d.program("shell", self.drawn_features),
+                                                         [(b[k], f, a) for k, f, a in ATTRIBUTES["shell"]], b[f"index@{lv}"])
+            if self.levels[lv - 1].fin_static["index"].size:
+                self.vao[f"fin@{lv}"] = self._vertex_array(self.d.program("fin", self.drawn_features),
+                                                           [(at(k), f, a) for k, f, a in ATTRIBUTES["fin"]],
+                                                           b[f"fin_index@{lv}"])
         return self.vao
 
     def select_clusters(self, keep: np.ndarray) -> int:
@@ -267,11 +286,11 @@ class GLFurMesh(FurMeshPrim):
         v = self.albedo_value if self.albedo_value is not None else np.zeros(4, np.float32)
         return np.asarray(v, np.float16).astype(np.float32)
 
-    def select_fins(self, keep: np.ndarray) -> int:
-        """Write the index list of the fins `keep` (k,) to the front of the full-size index
-        buffer; returns the index count to draw."""
+    def select_fins(self, keep: np.ndarray, level: int = 0) -> int:
+        """Write the index list of the fins `keep` (k,) (of a level, 0: the mesh's own) to the
+        front of its full-size index buffer; returns the index count to draw."""
         idx = ((keep * 4).astype(np.uint32)[:, None] + np.array([0, 1, 2, 0, 2, 3], np.uint32)).ravel()
-        self.buf["fin_index"].write(idx.tobytes())
+        self.buf["fin_index" if level == 0 else f"fin_index@{level}"].write(idx.tobytes())
         self.fins_drawn = len(keep)
         return idx.size
 
@@ -345,6 +364,21 @@ class ModernGLRenderDelegate:
         dist = max(float(np.linalg.norm(centre - camera.eye)), 1e-9)
         px = abs(float(length)) / camera.pixel_size(dist, size[1])
         return px if np.isfinite(px) else 0.0
+
+    def level_for(self, prim, camera, size, opts: RenderOptions) -> int:
+        """The level of detail drawn (0: the mesh's own faces): with LOD, the coarsest whose
+        error, projected at the prim's centre, is under opts.lod_error_pixels."""
+        if not (opts.lod and prim.levels):
+            return 0
+        centre = prim.transform[:3, :3] @ prim.centre + prim.transform[:3, 3]
+        dist = max(float(np.linalg.norm(centre - camera.eye)), 1e-9)
+        scale = float(np.linalg.norm(prim.transform[:3, :3], axis=0).max())
+        px = camera.pixel_size(dist, size[1])
+        best = 0
+        for k, lv in enumerate(prim.levels, 1):
+            if np.isfinite(px) and px > 0 and lv.error * scale / px <= opts.lod_error_pixels:
+                best = k
+        return best
 
     def shells_for(self, prim, camera, size, opts: RenderOptions) -> int:
         """Drawn shell count: the option, or LOD from the fur's projected length in pixels."""
@@ -437,7 +471,11 @@ class ModernGLRenderDelegate:
                                 "u_tiling": float(p.params.tiling),
                                 "u_slab": self.slab_ratio(p, n, opts) if opts.oblique else 0.0})
             p.bind(prog, "albedo", "shell_a", "shell_b")
-            if opts.cull:
+            level = p.level_drawn = self.level_for(p, frame.camera, frame.size, opts)
+            if level:                         # a coarser level: its own faces, all of them
+                p.clusters_drawn, p.shell_triangles_drawn = 0, len(p.levels[level - 1].tris)
+                p.vertex_arrays()[f"shell@{level}"].render(instances=n)
+            elif opts.cull:
                 keep = visible_clusters(p.clusters, p.transform, frame.camera.eye, frame.common["u_view_proj"].T,
                                         abs(float(self.fur_length(p, opts))), facing="FUR_BEND" not in p.features())
                 count = p.select_clusters(keep)
@@ -460,15 +498,21 @@ class ModernGLRenderDelegate:
             if opts.lod and self.projected_fur_pixels(p, frame.camera, frame.size, opts) < opts.lod_fin_pixels:
                 p.fins_drawn = 0
                 continue
-            keep = (silhouette_fins(p.fin_centre, p.fin_normal, p.fin_half, p.transform, frame.camera.eye,
+            level = self.level_for(p, frame.camera, frame.size, opts)
+            src = p if level == 0 else p.levels[level - 1]
+            vao = p.vertex_arrays().get("fin" if level == 0 else f"fin@{level}")
+            if vao is None:
+                p.fins_drawn = 0
+                continue
+            keep = (silhouette_fins(src.fin_centre, src.fin_normal, src.fin_half, p.transform, frame.camera.eye,
                                     abs(float(self.fur_length(p, opts))), float(opts.fin_fade[1]))
-                    if opts.fin_cull else np.arange(len(p.fin_centre)))
-            n_index = p.select_fins(keep)
+                    if opts.fin_cull else np.arange(len(src.fin_centre)))
+            n_index = p.select_fins(keep, level)
             if n_index == 0:
                 continue
             set_uniforms(prog, {**self.fur_uniforms(p, frame), "u_fade": np.array(opts.fin_fade, np.float32)})
             p.bind(prog, "albedo", "fin_a", "fin_b")
-            p.vertex_arrays()["fin"].render(vertices=n_index)
+            vao.render(vertices=n_index)
 
     def release(self):
         for p in self.prims:

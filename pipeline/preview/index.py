@@ -12,9 +12,18 @@ from .. import furapi as fa
 from ..motion import MAX_BEND
 from ..mesh.normals import vertex_normals
 from .clusters import build_clusters
-from .geometry import fin_quads, gpu_vertices, st_jacobian, tangent_frames
+from ..mesh.topology import gpu_vertices
+from .geometry import fin_quads, st_jacobian, tangent_frames
 from .programs import FEATURES
 from .scene import DirtyBits
+
+class Level:
+    """A coarser level as the renderers draw it: error (object space), tris (k, 3) over the same
+    GPU vertices, faces (k, 3) over the points, fins (scene.Fins); its fin quads once synced."""
+
+    def __init__(self, error: float, tris: np.ndarray, faces: np.ndarray, fins):
+        self.error, self.tris, self.faces, self.fins = float(error), tris, faces, fins
+
 
 IDENTITY_JACOBIAN = np.array([1.0, 0.0, 0.0, 1.0], np.float32)
 
@@ -50,6 +59,7 @@ class FurMeshPrim:
         self.jacobian_identity = False
         self.combed = self.scaled = False
         self._clusters = None
+        self.levels = []
 
     def sync(self, scene, bits: DirtyBits) -> None:
         if bits & DirtyBits.TOPOLOGY:
@@ -64,6 +74,10 @@ class FurMeshPrim:
             bits |= DirtyBits.POINTS | DirtyBits.FINS
         if bits & DirtyBits.FINS:
             self.fins = scene.get_fins(self.path)
+            t = self.topo
+            self.levels = [Level(lod.error, self.tris.reshape(-1)[lod.corners].reshape(-1, 3),
+                                 t.faces.reshape(-1)[lod.corners].reshape(-1, 3), lod.fins)
+                           for lod in scene.get_lods(self.path, self.fins)]
         if bits & DirtyBits.POINTS:
             self.points = scene.get_points(self.path)
             t = self.topo
@@ -96,11 +110,16 @@ class FurMeshPrim:
             self.fin_half = 0.5 * np.linalg.norm(self.points[e[:, 1]] - self.points[e[:, 0]], axis=1)
             if bits & DirtyBits.FINS:
                 self.upload_fins({k: q[k] for k in ("fin_uv", "albedo_st", "dudv", "index")})
-            self.upload_fin_points({"position": self.points[q["point"]].astype(np.float32),
-                                    "stiffness": self.stiffness[q["point"]].astype(np.float32),
-                                    "comb": self.comb[q["point"]].astype(np.float32),
-                                    "length_scale": self.length_scale[q["point"]].astype(np.float32),
-                                    **{k: q[k] for k in ("normal", "edge_normal", "edge_dir")}})
+            self.upload_fin_points(self._fin_points(q))
+            for lv in self.levels:            # each level's own fins, over the same points
+                g = lv.fins
+                lq = fin_quads(self.points, self.normals, lv.faces, g.edges, g.faces, g.st, g.dudv, g.tiling)
+                lv.fin_static = {k: lq[k] for k in ("fin_uv", "albedo_st", "dudv", "index")}
+                lv.fin_points = self._fin_points(lq)
+                lv.fin_centre = 0.5 * (self.points[g.edges[:, 0]] + self.points[g.edges[:, 1]])
+                lv.fin_normal = lq["edge_normal"][::4].astype(np.float64)
+                lv.fin_half = 0.5 * np.linalg.norm(self.points[g.edges[:, 1]] - self.points[g.edges[:, 0]], axis=1)
+            self.upload_levels(self.levels)
         if bits & DirtyBits.FUR_PARAMS:
             self.params = scene.get_fur_params(self.path).finite()
             self.set_params(self.params)
@@ -143,6 +162,14 @@ class FurMeshPrim:
         assert f <= set(FEATURES)
         return frozenset(f)
 
+    def _fin_points(self, q: dict) -> dict:
+        """The per-fin-vertex arrays of fin_quads' output q that move with the points."""
+        return {"position": self.points[q["point"]].astype(np.float32),
+                "stiffness": self.stiffness[q["point"]].astype(np.float32),
+                "comb": self.comb[q["point"]].astype(np.float32),
+                "length_scale": self.length_scale[q["point"]].astype(np.float32),
+                **{k: q[k] for k in ("normal", "edge_normal", "edge_dir")}}
+
     def _per_point(self, scene, name: str, width: int, default: float, bounds) -> np.ndarray:
         """A vertex primvar per point, its values the validator would flag made harmless
         (NaN/Inf to the default, clamped to bounds); the default where it is absent or the wrong size."""
@@ -158,6 +185,7 @@ class FurMeshPrim:
     def upload_fins(self, static): raise NotImplementedError
     def upload_fin_points(self, arrays): raise NotImplementedError
     def upload_textures(self, textures): raise NotImplementedError
+    def upload_levels(self, levels): raise NotImplementedError
     def set_params(self, params): raise NotImplementedError
     def set_transform(self, m): raise NotImplementedError
 

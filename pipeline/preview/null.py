@@ -19,6 +19,7 @@ class NullPrim(FurMeshPrim):
     def upload_fins(self, static): self._rec("upload_fins", vertices=len(static["fin_uv"]))
     def upload_fin_points(self, arrays): self._rec("upload_fin_points", vertices=len(arrays["position"]))
     def upload_textures(self, textures): self._rec("upload_textures", layers=len(textures["shells"]))
+    def upload_levels(self, levels): self._rec("upload_levels", levels=len(levels))
     def set_params(self, params): self._rec("set_params", **asdict(params))
     def set_transform(self, m): self._rec("set_transform")
 

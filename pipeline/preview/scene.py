@@ -45,6 +45,35 @@ class Fins:
     tiling: float | None
 
 
+@dataclass(frozen=True)
+class Lod:
+    """A coarser level of a fur mesh: corners (3k,) int64 into its triangles' corners, error
+    (object space), and its own fins."""
+
+    corners: np.ndarray
+    error: float
+    fins: Fins
+
+
+def fin_defect(f: Fins, n_points: int, n_faces: int) -> tuple[str, str] | None:
+    """(attribute, why) where fin arrays cannot be drawn over a mesh of n_points and n_faces,
+    else None."""
+    k = len(f.edges)
+    if k == 0:
+        return None
+    for name, got, want in ((fa.FIN_FACES, f.faces, k), (fa.FIN_ST, f.st, 2 * k), (fa.FIN_ALBEDO_DUDV, f.dudv, k)):
+        if len(got) != want:
+            return name, f"has {len(got)} entries for {k} fins (needs {want})"
+    if f.edges.min() < 0 or f.edges.max() >= n_points:
+        return fa.FIN_EDGES, f"names points outside the mesh's {n_points}"
+    if f.faces[:, 0].min() < 0 or f.faces.max() >= n_faces or f.faces[:, 1].min() < -1:
+        return fa.FIN_FACES, f"names faces outside the mesh's {n_faces}"
+    for name, got in ((fa.FIN_ST, f.st), (fa.FIN_ALBEDO_DUDV, f.dudv)):
+        if not np.isfinite(got).all():
+            return name, "holds NaN or Inf"
+    return None
+
+
 class DirtyBits(IntFlag):
     CLEAN = 0
     POINTS = 1
@@ -189,21 +218,33 @@ class UsdSceneDelegate:
             return out
         mesh = read_mesh(p, self.time)
         n_points, n_faces = mesh.n_points, 0 if mesh.counts is None else len(mesh.counts)
-        site = lambda name: f"{path}.{name}"  # noqa: E731
-        tip = " (furpipe validate names the defect)"
-        for name, got, want in ((fa.FIN_FACES, out.faces, k), (fa.FIN_ST, out.st, 2 * k), (fa.FIN_ALBEDO_DUDV, out.dudv, k)):
-            if len(got) != want:
-                raise InputError(site(name), f"has {len(got)} entries for {k} fins (needs {want}){tip}")
-        e, f = out.edges, out.faces
-        if e.min() < 0 or e.max() >= n_points:
-            raise InputError(site(fa.FIN_EDGES), f"names points outside the mesh's {n_points}{tip}")
-        if f[:, 0].min() < 0 or f.max() >= n_faces or f[:, 1].min() < -1:
-            raise InputError(site(fa.FIN_FACES), f"names faces outside the mesh's {n_faces}{tip}")
-        for name, got in ((fa.FIN_ST, out.st), (fa.FIN_ALBEDO_DUDV, out.dudv)):
-            if not np.isfinite(got).all():
-                raise InputError(site(name), f"holds NaN or Inf{tip}")
+        bad = fin_defect(out, n_points, n_faces)
+        if bad:
+            name, why = bad
+            raise InputError(f"{path}.{name}", f"{why} (furpipe validate names the defect)")
         if out.tiling is None or not np.isfinite(out.tiling):
-            raise InputError(site(fa.FIN_TILING), f"is not authored or not a number: the fins' texture needs it{tip}")
+            raise InputError(f"{path}.{fa.FIN_TILING}", "is not authored or not a number: the fins' texture needs it "
+                                                        "(furpipe validate names the defect)")
+        return out
+
+    def get_lods(self, path: str, fins: Fins) -> list[Lod]:
+        """The levels of detail a renderer can draw (FUR-SCHEMA v3, schemas/README.md), finest
+        first: up to the first that is broken (the validator names it), none where the mesh's
+        faces are not all triangles (a level's corners index its triangles)."""
+        p = self._prim(path)
+        mesh = read_mesh(p, self.time)
+        if mesh.counts is None or (np.asarray(mesh.counts) != 3).any():
+            return []
+        m, out = len(mesh.counts), []
+        for lv in fa.read_lods(p, self.time):
+            c, f = lv.corners, lv.fins
+            if not (c.size and c.size % 3 == 0 and c.min() >= 0 and c.max() < 3 * m and np.isfinite(lv.error)
+                    and lv.error >= 0) or any(a is None for a in (f.edges, f.faces, f.st, f.dudv)):
+                break
+            level = Fins(f.edges, f.faces, f.st, f.dudv, fins.tiling)
+            if fin_defect(level, mesh.n_points, c.size // 3):
+                break
+            out.append(Lod(c, float(lv.error), level))
         return out
 
     def get_textures(self, path: str) -> dict:

@@ -70,6 +70,9 @@ class WebPrim(FurMeshPrim):
     def upload_textures(self, textures):
         self.textures = textures
 
+    def upload_levels(self, levels):
+        pass                          # read from self.levels when packing
+
     def set_params(self, params):
         pass                          # read from self.params when packing
 
@@ -202,6 +205,22 @@ def _animation(view: SceneView, prims: list[WebPrim], blob: Blob, params: WebPar
             "of": int(end - start) + 1}
 
 
+def _level(lv, j: int, k: int, blob) -> dict:
+    """A level of detail as the page draws it: its index list, its fins' arrays and what its fin
+    cull reads (the same names as the mesh's own)."""
+    f32 = lambda a: np.ascontiguousarray(a, np.float32)  # noqa: E731
+    arrays = {"index": np.ascontiguousarray(lv.tris, np.uint32).reshape(-1),
+              "fin_index": np.ascontiguousarray(lv.fin_static["index"], np.uint32),
+              **{"fin_" + key: f32(lv.fin_static[key]) for key in ("fin_uv", "albedo_st", "dudv")},
+              **{"fin_" + key: f32(lv.fin_points[key]) for key in ("position", "normal", "edge_normal", "edge_dir",
+                                                                   *PER_POINT)}}
+    return {"error": float(lv.error),
+            "buffers": {key: blob.add(f"{j}/lod{k}/{key}", a) for key, a in arrays.items()},
+            "fin_select": ({key: blob.add(f"{j}/lod{k}/sel/{key}", f32(getattr(lv, key)))
+                            for key in ("fin_centre", "fin_normal", "fin_half")} if arrays["fin_index"].size else None),
+            "counts": {"index": int(arrays["index"].size), "fin_index": int(arrays["fin_index"].size)}}
+
+
 def _clusters(p, j: int, blob) -> dict:
     cl = p.clusters
     return {"tri_cluster": blob.add(f"{j}/cl/tri_cluster", cl.tri_cluster.astype(np.uint32)),
@@ -247,6 +266,7 @@ def pack(view: SceneView, camera, params: WebParams = WebParams()) -> tuple[dict
             # what the page's fin cull reads (gl.py's silhouette_fins), object space
             # what the page's shell cull reads (preview.clusters), float32 as built
             "clusters": _clusters(p, j, blob),
+            "levels": [_level(lv, j, k, blob) for k, lv in enumerate(p.levels, 1)],
             "fin_select": ({k: blob.add(f"{j}/sel/{k}", np.asarray(getattr(p, k), np.float32))
                             for k in ("fin_centre", "fin_normal", "fin_half")} if p.arrays.get("fin_index") is not None
                            and p.arrays["fin_index"].size else None),

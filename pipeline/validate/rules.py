@@ -287,6 +287,43 @@ def fin_data_finite(prim):
     return out
 
 
+@rule("LodValid")
+def lod_valid(prim):
+    """Levels of detail (fur:lodK:*) name whole triangles, a finite error >= 0 and fins that fit.
+
+    Each level (schemas/README.md) lists corners of the mesh's own triangles, so it reuses its
+    points, and carries fin arrays of its own over its faces."""
+    levels = fa.read_lods(prim)
+    if not levels:
+        return []
+    _, counts, indices, _ = _mesh_arrays(prim)
+    out = []
+    if counts is None or (np.asarray(counts) != 3).any():
+        return [_at(prim, fa.lod_attr(1, "corners"), ": levels of detail need a mesh of triangles")]
+    m, n_points = len(counts), int(np.asarray(indices).max(initial=-1)) + 1
+    for k, lv in enumerate(levels, 1):
+        c, f = lv.corners, lv.fins
+        if c.size == 0 or c.size % 3 or c.min() < 0 or c.max() >= 3 * m:
+            out.append(_at(prim, fa.lod_attr(k, "corners"), f": {c.size} corners, not whole triangles of the mesh's "
+                                                            f"{3 * m} corners"))
+            continue
+        if not (np.isfinite(lv.error) and lv.error >= 0):
+            out.append(_at(prim, fa.lod_attr(k, "error"), f" is {lv.error}: needs a finite value >= 0"))
+        if any(a is None for a in (f.edges, f.faces, f.st, f.dudv)):
+            out.append(_at(prim, fa.lod_attr(k, "finEdges"), ": the level's four fin arrays are not all authored"))
+            continue
+        e = len(f.edges)
+        if len(f.faces) != e or len(f.st) != 2 * e or len(f.dudv) != e:
+            out.append(_at(prim, fa.lod_attr(k, "finFaces"), f": fin arrays of {len(f.faces)}, {len(f.st)} and "
+                                                             f"{len(f.dudv)} entries for {e} fins"))
+        elif e and (f.edges.min() < 0 or f.edges.max() >= n_points or f.faces.max() >= c.size // 3
+                    or f.faces[:, 0].min() < 0 or f.faces[:, 1].min() < -1):
+            out.append(_at(prim, fa.lod_attr(k, "finEdges"), ": fins name points or faces outside the level"))
+        elif not (np.isfinite(f.st).all() and np.isfinite(f.dudv).all()):
+            out.append(_at(prim, fa.lod_attr(k, "finSt"), ": fin coordinates hold NaN or Inf"))
+    return out
+
+
 @rule("FinDuDvFormula")
 def fin_dudv_formula(prim):
     """finAlbedoDuDv = (finSt[2i+1] - finSt[2i]) / (edge length * fur:finTiling)."""

@@ -260,6 +260,22 @@
     p.cl = { ...m.clusters, ...Object.fromEntries(["tri_cluster", "centre", "radius", "axis", "half_angle"]
       .map((k) => [k, array(data, m.clusters[k])])) };
     p.clustersDrawn = m.clusters.count;
+    // the levels of detail: the same vertex buffers and textures, their own index lists and fins
+    p.levels = (A.animation ? [] : m.levels).map((L) => {
+      const q = { meta: { ...m, counts: L.counts }, buf: { ...p.buf }, tex: p.tex, vao: {}, error: L.error };
+      for (const [k, name] of Object.entries(L.buffers)) {
+        const isIndex = k === "index" || k === "fin_index";
+        const target = isIndex ? gl.ELEMENT_ARRAY_BUFFER : gl.ARRAY_BUFFER;
+        const b = gl.createBuffer();
+        gl.bindBuffer(target, b);
+        gl.bufferData(target, array(data, name), gl.DYNAMIC_DRAW);
+        q.buf[k] = b;
+      }
+      q.hasFins = !!L.counts.fin_index;
+      if (L.fin_select) q.sel = Object.fromEntries(Object.entries(L.fin_select).map(([k, n]) => [k, array(data, n)]));
+      return q;
+    });
+    p.levelDrawn = 0;
     if (m.fin_select) p.sel = Object.fromEntries(Object.entries(m.fin_select).map(([k, n]) => [k, array(data, n)]));
     return p;
   }
@@ -357,6 +373,19 @@
     const n = Math.ceil(projectedFurPixels(p, cam, size, opts) / Math.max(opts.lod_pixels_per_shell, 1e-6));
     return clip(n, Math.min(Math.max(opts.lod_min_shells, 1), full), full);
   }
+  // The level of detail drawn (gl.py's level_for): with LOD, the coarsest whose error, projected
+  // at the prim's centre, is under lod_error_pixels; 0 is the mesh's own faces.
+  function levelFor(p, cam, size, opts) {
+    if (!opts.lod || !p.levels.length) return 0;
+    const T = p.meta.transform, c = p.meta.centre;
+    const centre = [0, 1, 2].map((i) => T[i][0] * c[0] + T[i][1] * c[1] + T[i][2] * c[2] + T[i][3]);
+    const dist = Math.max(norm(sub(centre, cam.eye)), 1e-9);
+    const scale = Math.max(...[0, 1, 2].map((j) => Math.hypot(T[0][j], T[1][j], T[2][j])));
+    const px = pixelSize(cam, dist, size[1]);
+    let best = 0;
+    p.levels.forEach((q, k) => { if (Number.isFinite(px) && px > 0 && q.error * scale / px <= opts.lod_error_pixels) best = k + 1; });
+    return best;
+  }
   function slabRatio(p, n, opts) {
     const length = furLength(p, opts), r = p.meta.fur.hair_radius;
     if (!(r > 0 && Number.isFinite(length) && length > 0)) return 0;
@@ -378,6 +407,7 @@
         shell: { ...fur, u_shells: n, u_layers: p.meta.layers, u_tiling: p.meta.fur.tiling,
                  u_slab: opts.oblique ? slabRatio(p, n, opts) : 0 },
         fin: { ...fur, u_fade: opts.fin_fade },
+        level: levelFor(p, cam, size, opts),
         fins_drawn: opts.fins && p.hasFins && !(opts.lod && projectedFurPixels(p, cam, size, opts) < opts.lod_fin_pixels),
       };
     });
@@ -385,6 +415,7 @@
   viewer.uniforms = () => uniforms([canvas.width, canvas.height]);
   viewer.finsDrawn = () => prims.map((p) => p.finsDrawn);      // per prim, in the last frame
   viewer.clustersDrawn = () => prims.map((p) => p.clustersDrawn);
+  viewer.levelsDrawn = () => prims.map((p) => p.levelDrawn);
 
   function draw() {
     const w = canvas.width, h = canvas.height;
@@ -430,7 +461,14 @@
       gl.useProgram(prog.p);
       setUniforms(prog, U[i].shell);
       bind(prog, p, "albedo", "shell_a", "shell_b");
-      const opts = state.opts;
+      const opts = state.opts, level = p.levelDrawn = U[i].level;
+      if (level) {                 // a coarser level: its own faces, all of them
+        const q = p.levels[level - 1];
+        p.clustersDrawn = 0;
+        gl.bindVertexArray(vaoOf(q, "shell"));
+        gl.drawElementsInstanced(gl.TRIANGLES, q.meta.counts.index, gl.UNSIGNED_INT, 0, U[i].shell.u_shells);
+        return;
+      }
       // the cull reads the first frame's points: animated assets draw every cluster
       if (opts.cull && !A.animation) {
         const keep = cullClusters(p, state.camera, viewProj(state.camera, canvas.width / canvas.height),
@@ -454,15 +492,17 @@
     gl.disable(gl.CULL_FACE);
     const opts = state.opts;
     prims.forEach((p, i) => {
-      if (!U[i].fins_drawn) return;
-      const count = opts.fin_cull && p.sel && !A.animation
-        ? selectFins(p, state.camera, Math.abs(furLength(p, opts)), opts.fin_fade[1]) : p.meta.counts.fin_index;
+      const q = U[i].level ? p.levels[U[i].level - 1] : p;       // the level's own fins
+      if (!U[i].fins_drawn || !q.hasFins) { p.finsDrawn = 0; return; }
+      const count = opts.fin_cull && q.sel && !A.animation
+        ? selectFins(q, state.camera, Math.abs(furLength(p, opts)), opts.fin_fade[1]) : q.meta.counts.fin_index;
+      p.finsDrawn = count / 6;
       if (!count) return;
       const prog = progOf(p, "fin");
       gl.useProgram(prog.p);
       setUniforms(prog, U[i].fin);
       bind(prog, p, "albedo", "fin_a", "fin_b");
-      gl.bindVertexArray(vaoOf(p, "fin"));
+      gl.bindVertexArray(vaoOf(q, "fin"));
       gl.drawElements(gl.TRIANGLES, count, gl.UNSIGNED_INT, 0);
     });
   }

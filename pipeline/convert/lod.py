@@ -1,0 +1,65 @@
+"""Levels of detail (FUR-SCHEMA.md v3): coarser face sets over the mesh's own points, each with
+its own fins, so skins, blend shapes and time-sampled points carry over unchanged.
+
+The simplifier is meshoptimizer's `simplify` (Kapoulkine's quadric collapse that keeps the
+original vertices, which a level over the same points needs). It runs over the mesh's distinct
+(point, st, fur:st) corners, the vertices a renderer uploads, so every seam of either coordinate
+set splits vertices there and stays a seam; open boundaries are locked. Each level records the
+error meshoptimizer reports, in object-space units, so a renderer can draw the coarsest level
+whose error is under what a pixel shows. docs/benchmarks/lod.md compares it with pymeshlab's
+quadric collapse.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..furapi import FinArrays, LodLevel
+from ..mesh.data import MeshData
+from ..mesh.topology import gpu_vertices
+from .fins import build_fins
+
+LOD_RATIOS = (0.25, 0.0625)      # each level's target share of the faces
+LOD_TARGET_ERROR = 0.05          # relative to the mesh's extent: a level may stray no further
+MIN_REDUCTION = 0.8              # a level keeping more than this share of the faces is not written
+
+
+def build_levels(mesh: MeshData, fur_st_indices: np.ndarray | None, fin_tiling: float,
+                 ratios=LOD_RATIOS) -> list[LodLevel]:
+    """The coarser levels of a triangle mesh (points (n, 3), faces (m, 3), st indices (m, 3) or
+    None; fur_st_indices (m, 3) or None), coarsest last; fewer where a level would not reduce."""
+    import meshoptimizer as mo
+    faces = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
+    m = len(faces)
+    if m < 64:
+        return []
+    zero = np.zeros_like(faces)
+    st_idx = mesh.st_indices if mesh.has_st else zero
+    fur_idx = fur_st_indices if fur_st_indices is not None else st_idx
+    vp, _, _, tris = gpu_vertices(faces, st_idx, fur_idx)
+    corner_of = np.empty(len(vp), np.int64)
+    corner_of[tris.reshape(-1).astype(np.int64)] = np.arange(3 * m)     # one base corner per vertex
+    pos = np.ascontiguousarray(mesh.points[vp], np.float32)
+    if not np.isfinite(pos).all():
+        return []
+    idx = np.ascontiguousarray(tris.reshape(-1), np.uint32)
+    scale = float(mo.simplify_scale(pos))
+    out, last = [], 3 * m
+    for ratio in ratios:
+        dst = np.zeros_like(idx)
+        err = np.zeros(1, np.float32)
+        n = int(mo.simplify(dst, idx, pos, target_index_count=max(3, int(3 * m * ratio) // 3 * 3),
+                            target_error=LOD_TARGET_ERROR, options=mo.SIMPLIFY_LOCK_BORDER, result_error=err))
+        if n < 3 or n > MIN_REDUCTION * last:
+            continue
+        corners = corner_of[dst[:n].astype(np.int64)]
+        lf = faces.reshape(-1)[corners].reshape(-1, 3)
+        keep = (lf[:, 0] != lf[:, 1]) & (lf[:, 1] != lf[:, 2]) & (lf[:, 0] != lf[:, 2])
+        corners = corners.reshape(-1, 3)[keep].reshape(-1)
+        lf = lf[keep]
+        f = build_fins(mesh.points, lf, mesh.st if mesh.has_st else None,
+                       st_idx.reshape(-1)[corners].reshape(-1, 3) if mesh.has_st else None, fin_tiling)
+        error = float(err[0]) * scale
+        out.append(LodLevel(corners, error if np.isfinite(error) else 0.0,
+                            FinArrays(f.edges, f.faces, f.st, f.albedo_dudv)))
+        last = len(corners)
+    return out
