@@ -114,7 +114,7 @@ def test_lod_follows_projected_length_and_drops_fins_when_fur_is_subpixel(ctx, t
         drawn.append(r.last_drawn[prim.path])
         fur_px.append(r.delegate.projected_fur_pixels(prim, cam, (160, 160), opts))
     assert drawn == sorted(drawn, reverse=True) and drawn[0] > drawn[-1]
-    assert drawn[-1] == 3 and max(drawn) <= 32                  # at least min shells, at most the layers
-    for n, px in zip(drawn, fur_px):
-        assert n == int(np.clip(np.ceil(px / 2.0), 3, 32))
-    assert fur_px[-1] < 1.0 and prim.fins_drawn == 0            # the last, far frame: no fins
+    assert drawn[-2] == 3 and max(drawn) <= 32                  # at least min shells, at most the layers
+    for n, px in zip(drawn, fur_px):                            # fur under a pixel: the skin alone
+        assert n == (0 if px < opts.lod_subpixel else int(np.clip(np.ceil(px / 2.0), 3, 32)))
+    assert fur_px[-1] < 1.0 and prim.fins_drawn == 0 and drawn[-1] == 0   # the last, far frame

@@ -365,3 +365,23 @@ def test_programs_carry_only_what_the_asset_uses_and_draw_the_same(ctx, assets, 
         assert ("u_gravity" in shell) == ("FUR_BEND" in want), name
         assert all(k in r.delegate.program("shell", ALL) for k in ("u_albedo", "u_shell_b", "u_gravity"))
         r.release()
+
+
+def test_fur_under_a_pixel_is_the_skin_with_the_furs_mean_look(ctx, assets):
+    """With LOD, far enough that the fur projects under a pixel: no shell and no fin is drawn,
+    and the picture is nearer the full fur's than the bald skin's."""
+    from furpipe.preview.gl import RenderOptions
+    r = renderer(ctx, assets / "spot" / "spot.usda")
+    p = next(iter(r.index.prims.values()))
+    cam = r.default_camera(150.0, distance=16.0)
+    assert r.delegate.projected_fur_pixels(p, cam, (128, 128), RenderOptions(lod=True)) < 1.0
+    full = r.render(cam, (128, 128))
+    bald = r.render(cam, (128, 128), RenderOptions(fur=False))
+    far = r.render(cam, (128, 128), RenderOptions(lod=True))
+    assert p.subpixel and r.last_drawn[p.path] == 0 and p.fins_drawn == 0
+    assert np.isfinite(far).all()
+    d_far, d_bald = np.abs(far - full)[..., :3].mean(), np.abs(bald - full)[..., :3].mean()
+    assert d_far < d_bald, (d_far, d_bald)
+    near = r.render(r.default_camera(150.0), (128, 128), RenderOptions(lod=True))
+    assert not p.subpixel and r.last_drawn[p.path] > 0 and near[..., 3].mean() > 0.05
+    r.release()

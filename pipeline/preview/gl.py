@@ -28,12 +28,14 @@ class RenderOptions:
     fin_fade: tuple = (0.2, 0.45)    # |dot(edge normal, view)| where fins are full / gone
     skin_darken: float = 0.6
     lod: bool = False                # shells from the fur's projected length; fins only if it shows
-    lod_pixels_per_shell: float = 3.0  # from docs/benchmarks: the fastest LOD within its stated error bound
-    lod_min_shells: int = 2
-    lod_fin_pixels: float = 4.0      # LOD draws no fins where the fur projects shorter than this
+    # LOD: within its stated error bound over the bench's camera path (docs/benchmarks/lod.md)
+    lod_pixels_per_shell: float = 2.0
+    lod_min_shells: int = 3
+    lod_fin_pixels: float = 1.0      # LOD draws no fins where the fur projects shorter than this
     oblique: bool = True             # shells' opacity follows the slab's projected hair area
     fin_cull: bool = True            # draw only the fins near the silhouette (same image, less work)
-    lod_error_pixels: float = 1.0    # LOD draws the coarsest level of detail whose error is under this on screen
+    lod_error_pixels: float = 0.5    # LOD draws the coarsest level of detail whose error is under this on screen
+    lod_subpixel: float = 1.0        # LOD draws fur shorter than this on screen as the skin with its mean look
     specialize: bool = True          # programs with only the features each asset uses (False: the general ones)
     cull: bool = True                # skip the shells of clusters facing away or off screen (same picture)
 
@@ -146,6 +148,7 @@ class GLFurMesh(FurMeshPrim):
         self.layers = 1
         self.fins_drawn = 0
         self.drawn_features = ALL
+        self.subpixel = False
 
     def _buffer(self, key, data):
         data = np.ascontiguousarray(data)
@@ -365,6 +368,23 @@ class ModernGLRenderDelegate:
         px = abs(float(length)) / camera.pixel_size(dist, size[1])
         return px if np.isfinite(px) else 0.0
 
+    def subpixel(self, prim, camera, size, opts: RenderOptions) -> bool:
+        """With LOD, whether the whole fur projects under opts.lod_subpixel pixels: then no shell
+        or fin is drawn, and the skin takes the fur's mean look (skin_tint)."""
+        return bool(opts.lod and opts.fur and self.projected_fur_pixels(prim, camera, size, opts) < opts.lod_subpixel)
+
+    def skin_look(self, prim, opts: RenderOptions, subpixel: bool) -> dict:
+        """The skin program's look: the skin seen through the fur's roots; or, for sub-pixel fur,
+        the fur's mean look: the shells' hair shading along the normal where the fur covers
+        (fur_coverage), the dark skin between, at the fur's mean height (so the silhouette grows
+        as the fur's does)."""
+        look = {"u_skin_darken": float(opts.skin_darken), "u_skin_lift": 0.0, "u_fur_look": 0.0,
+                "u_spec_exp": float(prim.params.specular_exponent)}
+        if subpixel:
+            c = float(prim.coverage)
+            look.update(u_fur_look=c, u_skin_lift=c * abs(float(self.fur_length(prim, opts))))
+        return look
+
     def level_for(self, prim, camera, size, opts: RenderOptions) -> int:
         """The level of detail drawn (0: the mesh's own faces): with LOD, the coarsest whose
         error, projected at the prim's centre, is under opts.lod_error_pixels."""
@@ -452,8 +472,9 @@ class ModernGLRenderDelegate:
         ctx.disable(ctx.BLEND)
         for p in self.prims:
             prog = self.program("skin", p.drawn_features)
+            p.subpixel = self.subpixel(p, frame.camera, frame.size, frame.opts)
             set_uniforms(prog, {**frame.common, "u_model": camera_relative_model(p.transform, frame.camera.eye),
-                                "u_skin_darken": float(frame.opts.skin_darken), "u_albedo_value": p.albedo_uniform()})
+                                **self.skin_look(p, frame.opts, p.subpixel), "u_albedo_value": p.albedo_uniform()})
             p.bind(prog, "albedo")
             p.vertex_arrays()["skin"].render()
 
@@ -464,6 +485,10 @@ class ModernGLRenderDelegate:
         ctx.enable(ctx.CULL_FACE)
         drawn = {}
         for p in self.prims:
+            if p.subpixel:                    # fur under a pixel: the skin carries its look
+                drawn[p.path] = 0
+                p.clusters_drawn = p.shell_triangles_drawn = p.level_drawn = 0
+                continue
             prog = self.program("shell", p.drawn_features)
             n = self.shells_for(p, frame.camera, frame.size, opts)
             drawn[p.path] = n
@@ -495,7 +520,8 @@ class ModernGLRenderDelegate:
             prog = self.program("fin", p.drawn_features)
             if "fin" not in p.vertex_arrays():
                 continue
-            if opts.lod and self.projected_fur_pixels(p, frame.camera, frame.size, opts) < opts.lod_fin_pixels:
+            if p.subpixel or (opts.lod and self.projected_fur_pixels(p, frame.camera, frame.size, opts)
+                                < opts.lod_fin_pixels):
                 p.fins_drawn = 0
                 continue
             level = self.level_for(p, frame.camera, frame.size, opts)

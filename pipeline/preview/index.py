@@ -17,6 +17,16 @@ from .geometry import fin_quads, st_jacobian, tangent_frames
 from .programs import FEATURES
 from .scene import DirtyBits
 
+def fur_coverage(shells: np.ndarray, albedo: np.ndarray) -> float:
+    """How much of the skin the fur covers seen along the normal, 0..1: one minus the product of
+    each layer's uncovered share (its mean opacity, thinned by the albedo's mean density). The
+    look of fur too short to resolve (preview.gl's sub-pixel skin) blends by it."""
+    op = np.clip(np.nan_to_num(np.asarray(shells, np.float32)[..., 3]), 0.0, 1.0)
+    density = float(np.clip(np.nan_to_num(np.asarray(albedo, np.float32)[..., 3]).mean(), 0.0, 1.0)) if np.size(albedo) else 1.0
+    a = op.reshape(len(op), -1).mean(axis=1) * density if len(op) else np.zeros(0)
+    return float(np.clip(1.0 - np.prod(1.0 - a), 0.0, 1.0))
+
+
 class Level:
     """A coarser level as the renderers draw it: error (object space), tris (k, 3) over the same
     GPU vertices, faces (k, 3) over the points, fins (scene.Fins); its fin quads once synced."""
@@ -56,6 +66,7 @@ class FurMeshPrim:
         self.transform = np.eye(4)
         self.albedo_value = None          # (4,) where the albedo is one colour (see uniform_albedo)
         self.min_density = 0.0            # the albedo's least alpha (density)
+        self.coverage = 0.0               # fur_coverage: the sub-pixel skin's blend
         self.jacobian_identity = False
         self.combed = self.scaled = False
         self._clusters = None
@@ -128,6 +139,7 @@ class FurMeshPrim:
             alb = np.asarray(tex["albedo"], np.float32)
             self.albedo_value = uniform_albedo(alb)
             self.min_density = float(np.nan_to_num(alb[..., 3], nan=0.0).min(initial=1.0))
+            self.coverage = fur_coverage(tex["shells"], alb)
             self.upload_textures(tex)
         if bits & DirtyBits.TRANSFORM:
             self.transform = scene.get_transform(self.path)

@@ -277,7 +277,7 @@ def pack(view: SceneView, camera, params: WebParams = WebParams()) -> tuple[dict
             "layers": int(p.textures["shells"].shape[0]),
             "fur": {"length": float(q.length), "shell_count": int(q.shell_count), "tiling": float(q.tiling),
                     "density": float(q.density), "specular_exponent": float(q.specular_exponent),
-                    "hair_radius": float(q.hair_radius)},
+                    "hair_radius": float(q.hair_radius), "coverage": float(p.coverage)},
             "motion": _motion(p),
             "counts": {"index": int(p.arrays["index"].size), "fin_index": int(p.arrays.get("fin_index", np.zeros(0)).size)},
         })

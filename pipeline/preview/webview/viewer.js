@@ -386,6 +386,13 @@
     p.levels.forEach((q, k) => { if (Number.isFinite(px) && px > 0 && q.error * scale / px <= opts.lod_error_pixels) best = k + 1; });
     return best;
   }
+  // gl.py's skin_look: the skin, or (fur under a pixel with LOD) the fur's mean look.
+  function skinLook(p, opts, sub) {
+    const c = p.meta.fur.coverage;
+    return sub ? { u_skin_darken: opts.skin_darken, u_fur_look: c, u_skin_lift: c * Math.abs(furLength(p, opts)),
+                   u_spec_exp: p.meta.fur.specular_exponent }
+               : { u_skin_darken: opts.skin_darken, u_fur_look: 0, u_skin_lift: 0, u_spec_exp: p.meta.fur.specular_exponent };
+  }
   function slabRatio(p, n, opts) {
     const length = furLength(p, opts), r = p.meta.fur.hair_radius;
     if (!(r > 0 && Number.isFinite(length) && length > 0)) return 0;
@@ -402,8 +409,10 @@
                     u_density: p.meta.fur.density, u_spec_exp: p.meta.fur.specular_exponent,
                     u_src_range: p.meta.src_range };
       const n = shellsFor(p, cam, size, opts);
+      const sub = !!(opts.lod && opts.fur && projectedFurPixels(p, cam, size, opts) < opts.lod_subpixel);
       return {
-        skin: { ...common, u_model: fur.u_model, u_skin_darken: opts.skin_darken, u_albedo_value: p.meta.albedo_value },
+        skin: { ...common, u_model: fur.u_model, u_albedo_value: p.meta.albedo_value, ...skinLook(p, opts, sub) },
+        subpixel: sub,
         shell: { ...fur, u_shells: n, u_layers: p.meta.layers, u_tiling: p.meta.fur.tiling,
                  u_slab: opts.oblique ? slabRatio(p, n, opts) : 0 },
         fin: { ...fur, u_fade: opts.fin_fade },
@@ -461,7 +470,9 @@
       gl.useProgram(prog.p);
       setUniforms(prog, U[i].shell);
       bind(prog, p, "albedo", "shell_a", "shell_b");
-      const opts = state.opts, level = p.levelDrawn = U[i].level;
+      const opts = state.opts;
+      if (U[i].subpixel) { p.levelDrawn = 0; p.clustersDrawn = 0; return; }    // the skin carries the fur's look
+      const level = p.levelDrawn = U[i].level;
       if (level) {                 // a coarser level: its own faces, all of them
         const q = p.levels[level - 1];
         p.clustersDrawn = 0;
@@ -493,7 +504,7 @@
     const opts = state.opts;
     prims.forEach((p, i) => {
       const q = U[i].level ? p.levels[U[i].level - 1] : p;       // the level's own fins
-      if (!U[i].fins_drawn || !q.hasFins) { p.finsDrawn = 0; return; }
+      if (!U[i].fins_drawn || !q.hasFins || U[i].subpixel) { p.finsDrawn = 0; return; }
       const count = opts.fin_cull && q.sel && !A.animation
         ? selectFins(q, state.camera, Math.abs(furLength(p, opts)), opts.fin_fade[1]) : q.meta.counts.fin_index;
       p.finsDrawn = count / 6;
