@@ -41,9 +41,13 @@ def test_report_has_every_section_and_finite_numbers(tmp_path):
     # errors against the strands are positive and below what an empty frame would score
     rmse = np.array([float(r.split("|")[6]) for r in rows])
     assert (rmse > 0).all() and (rmse < 1.0).all()
-    # the LOD table has one row per camera step, and shells never exceed the asset's 16
+    # the LOD table has one row per camera step, and shells never exceed the asset's 16; a step
+    # whose fur is under a pixel draws none (the skin takes its look), the others at least one
     lod = [ln for ln in lines if re.match(r"\| [0-2] \| [0-9.]+ \| 16 \| \d+ \|", ln)]
-    assert len(lod) == 3 and all(1 <= int(r.split("|")[4]) <= 16 for r in lod)
+    assert len(lod) == 3
+    for r in lod:
+        px, n = float(r.split("|")[2]), int(r.split("|")[4])
+        assert (n == 0) if px < 1.0 else (1 <= n <= 16), r
     # the fur coordinates table: both sizes for furpipe, the first for xatlas, evenness within bounds
     fur = [ln for ln in lines if ln.startswith("| fur coordinates |")]
     assert len(fur) == 2 and [ln for ln in lines if ln.startswith("| xatlas (whole mesh) |")]
