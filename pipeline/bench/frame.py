@@ -28,7 +28,10 @@ def frame_case(frames: int) -> dict:
     """In this process: convert spot, time its default frames."""
     import inspect
 
-    from furpipe.convert.run import ConvertOptions, bundled_sample, convert
+    try:
+        from furpipe.convert.run import ConvertOptions, bundled_sample, convert
+    except ImportError:         # furpipe before its stage folders (39417c1): convert was one module
+        from furpipe.convert import ConvertOptions, bundled_sample, convert
     from furpipe.preview.render import Renderer
     kw = {"fallback_shells": 0} if "fallback_shells" in inspect.signature(ConvertOptions).parameters else {}
     with tempfile.TemporaryDirectory() as tmp:

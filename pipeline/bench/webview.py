@@ -21,7 +21,7 @@ from .metrics import median_time
 
 
 def measure(assets: dict, size: int = 512, runs: int = 7, gpu: bool = False, views=VIEWS) -> list[dict]:
-    from ..preview import browser
+    from . import browser
     from ..preview.render import Renderer, display_transform
     from ..preview.web import _camera, write_web_viewer
     rows = []

@@ -43,23 +43,26 @@ def build_levels(mesh: MeshData, fur_st_indices: np.ndarray | None, fin_tiling: 
         return []
     idx = np.ascontiguousarray(tris.reshape(-1), np.uint32)
     scale = float(mo.simplify_scale(pos))
-    out, last = [], 3 * m
+    out, last, error = [], 3 * m, 0.0
     for ratio in ratios:
+        # each level simplifies the one before (a cascade: 1.3M faces take 3.8 s to the first
+        # level, the second then a quarter of that); its error bound is the errors' sum
         dst = np.zeros_like(idx)
         err = np.zeros(1, np.float32)
         n = int(mo.simplify(dst, idx, pos, target_index_count=max(3, int(3 * m * ratio) // 3 * 3),
                             target_error=LOD_TARGET_ERROR, options=mo.SIMPLIFY_LOCK_BORDER, result_error=err))
         if n < 3 or n > MIN_REDUCTION * last:
             continue
-        corners = corner_of[dst[:n].astype(np.int64)]
+        idx = np.ascontiguousarray(dst[:n])
+        corners = corner_of[idx.astype(np.int64)]
         lf = faces.reshape(-1)[corners].reshape(-1, 3)
         keep = (lf[:, 0] != lf[:, 1]) & (lf[:, 1] != lf[:, 2]) & (lf[:, 0] != lf[:, 2])
         corners = corners.reshape(-1, 3)[keep].reshape(-1)
         lf = lf[keep]
         f = build_fins(mesh.points, lf, mesh.st if mesh.has_st else None,
                        st_idx.reshape(-1)[corners].reshape(-1, 3) if mesh.has_st else None, fin_tiling)
-        error = float(err[0]) * scale
-        out.append(LodLevel(corners, error if np.isfinite(error) else 0.0,
-                            FinArrays(f.edges, f.faces, f.st, f.albedo_dudv)))
+        step = float(err[0]) * scale
+        error += step if np.isfinite(step) else 0.0
+        out.append(LodLevel(corners, error, FinArrays(f.edges, f.faces, f.st, f.albedo_dudv)))
         last = len(corners)
     return out
