@@ -325,7 +325,6 @@ class ModernGLRenderDelegate:
         self.prims: list[GLFurMesh] = []
         self.sources = sources or {}
         self.programs = {}               # (name, features): compiled on first use
-        self.prog = {name: self.program(name, ALL) for name in self.PROGRAMS}   # the general ones
 
     def program(self, name: str, features: frozenset):
         """The program `name` compiled with `features` (programs.FEATURES), cached. Programs
