@@ -11,11 +11,12 @@ import numpy as np
 from .. import furapi as fa
 from ..motion import MAX_BEND
 from ..mesh.normals import vertex_normals
-from .clusters import build_clusters
 from ..mesh.topology import gpu_vertices
+from .clusters import build_clusters
 from .geometry import fin_quads, st_jacobian, tangent_frames
 from .programs import FEATURES
 from .scene import DirtyBits
+
 
 def fur_coverage(shells: np.ndarray, albedo: np.ndarray) -> float:
     """How much of the skin the fur covers seen along the normal, 0..1: one minus the product of
