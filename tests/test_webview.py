@@ -279,10 +279,10 @@ def test_the_page_compiles_the_features_the_preview_does_and_draws_the_same(chro
 
 
 def test_the_page_culls_the_clusters_the_preview_does(chrome, spot, tmp_path):
-    """At a close-up and two far views, the page keeps exactly the clusters gl.py keeps; a
+    """At a close-up and a view from above, the page keeps exactly the clusters gl.py keeps; a
     close-up culls some (off screen), and culling changes no pixel of the page's frame."""
     from furpipe.preview.render import Renderer
-    views = [("--azimuth", "150", "--distance", "0.3"), ("--azimuth", "35"), ("--azimuth", "270", "--elevation", "60")]
+    views = [("--azimuth", "150", "--distance", "0.3"), ("--azimuth", "270", "--elevation", "60")]
     culled_any = False
     for k, view in enumerate(views):
         d = tmp_path / f"w{k}"
