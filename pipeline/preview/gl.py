@@ -149,6 +149,7 @@ class GLFurMesh(FurMeshPrim):
         self.fins_drawn = 0
         self.drawn_features = ALL
         self.subpixel = False
+        self.level_drawn = 0
 
     def _buffer(self, key, data):
         data = np.ascontiguousarray(data)
@@ -345,10 +346,14 @@ class ModernGLRenderDelegate:
             p.use_features(p.features())
             p.vertex_arrays()
 
-    def prepare(self, opts: RenderOptions) -> None:
-        """Each prim's programs for this frame: its own features, or all where not specializing."""
+    def prepare(self, frame: "Frame") -> None:
+        """What each prim draws this frame, decided once for every pass: its programs (its own
+        features, or all where not specializing), whether its fur is under a pixel, its level."""
+        opts = frame.opts
         for p in self.prims:
             p.use_features(p.features() if opts.specialize else ALL)
+            p.subpixel = self.subpixel(p, frame.camera, frame.size, opts)
+            p.level_drawn = 0 if p.subpixel else self.level_for(p, frame.camera, frame.size, opts)
 
     def lights(self, camera) -> dict:
         return self.lighting.uniforms(camera)
@@ -359,12 +364,15 @@ class ModernGLRenderDelegate:
         """The drawn fur length: the option's override, else fur:length."""
         return opts.fur_length if opts.fur_length is not None else prim.params.length
 
+    @staticmethod
+    def centre_pixel_size(prim, camera, size) -> float:
+        """The world size of a pixel at the prim's centre (where LOD measures)."""
+        centre = prim.transform[:3, :3] @ prim.centre + prim.transform[:3, 3]
+        return camera.pixel_size(max(float(np.linalg.norm(centre - camera.eye)), 1e-9), size[1])
+
     def projected_fur_pixels(self, prim, camera, size, opts: RenderOptions) -> float:
         """The fur length in pixels at the prim's centre (the LOD measure)."""
-        length = self.fur_length(prim, opts)
-        centre = prim.transform[:3, :3] @ prim.centre + prim.transform[:3, 3]
-        dist = max(float(np.linalg.norm(centre - camera.eye)), 1e-9)
-        px = abs(float(length)) / camera.pixel_size(dist, size[1])
+        px = abs(float(self.fur_length(prim, opts))) / self.centre_pixel_size(prim, camera, size)
         return px if np.isfinite(px) else 0.0
 
     def subpixel(self, prim, camera, size, opts: RenderOptions) -> bool:
@@ -389,10 +397,8 @@ class ModernGLRenderDelegate:
         error, projected at the prim's centre, is under opts.lod_error_pixels."""
         if not (opts.lod and prim.levels):
             return 0
-        centre = prim.transform[:3, :3] @ prim.centre + prim.transform[:3, 3]
-        dist = max(float(np.linalg.norm(centre - camera.eye)), 1e-9)
         scale = float(np.linalg.norm(prim.transform[:3, :3], axis=0).max())
-        px = camera.pixel_size(dist, size[1])
+        px = self.centre_pixel_size(prim, camera, size)
         best = 0
         for k, lv in enumerate(prim.levels, 1):
             if np.isfinite(px) and px > 0 and lv.error * scale / px <= opts.lod_error_pixels:
@@ -448,7 +454,7 @@ class ModernGLRenderDelegate:
         vp = camera.projection(w / h) @ camera.view_rotation()
         frame = Frame(camera, tuple(size), opts, time,
                       {"u_view_proj": vp.T, "u_eye": np.zeros(3, np.float32), **self.lights(camera)})
-        self.prepare(opts)
+        self.prepare(frame)
         self.skin_pass(frame)
         drawn = {}
         if opts.fur:
@@ -471,7 +477,6 @@ class ModernGLRenderDelegate:
         ctx.disable(ctx.BLEND)
         for p in self.prims:
             prog = self.program("skin", p.drawn_features)
-            p.subpixel = self.subpixel(p, frame.camera, frame.size, frame.opts)
             set_uniforms(prog, {**frame.common, "u_model": camera_relative_model(p.transform, frame.camera.eye),
                                 **self.skin_look(p, frame.opts, p.subpixel), "u_albedo_value": p.albedo_uniform()})
             p.bind(prog, "albedo")
@@ -486,7 +491,7 @@ class ModernGLRenderDelegate:
         for p in self.prims:
             if p.subpixel:                    # fur under a pixel: the skin carries its look
                 drawn[p.path] = 0
-                p.clusters_drawn = p.shell_triangles_drawn = p.level_drawn = 0
+                p.clusters_drawn = p.shell_triangles_drawn = 0
                 continue
             prog = self.program("shell", p.drawn_features)
             n = self.shells_for(p, frame.camera, frame.size, opts)
@@ -495,7 +500,7 @@ class ModernGLRenderDelegate:
                                 "u_tiling": float(p.params.tiling),
                                 "u_slab": self.slab_ratio(p, n, opts) if opts.oblique else 0.0})
             p.bind(prog, "albedo", "shell_a", "shell_b")
-            level = p.level_drawn = self.level_for(p, frame.camera, frame.size, opts)
+            level = p.level_drawn
             if level:                         # a coarser level: its own faces, all of them
                 p.clusters_drawn, p.shell_triangles_drawn = 0, len(p.levels[level - 1].tris)
                 p.vertex_arrays()[f"shell@{level}"].render(instances=n)
@@ -523,7 +528,7 @@ class ModernGLRenderDelegate:
                                 < opts.lod_fin_pixels):
                 p.fins_drawn = 0
                 continue
-            level = self.level_for(p, frame.camera, frame.size, opts)
+            level = p.level_drawn
             src = p if level == 0 else p.levels[level - 1]
             vao = p.vertex_arrays().get("fin" if level == 0 else f"fin@{level}")
             if vao is None:

@@ -80,7 +80,7 @@ class FurMeshPrim:
             vp, vs, vf, tris = gpu_vertices(t.faces, t.st_indices, t.fur_st_indices)
             self.vert_point, self.vert_st, self.tris = vp, vs, tris
             jac = (st_jacobian(t.st, t.st_indices, t.fur_st, t.fur_st_indices, tris, len(vp))
-                   if t.has_fur_st else np.tile(np.array([1.0, 0.0, 0.0, 1.0], np.float32), (len(vp), 1)))
+                   if t.has_fur_st else np.tile(IDENTITY_JACOBIAN, (len(vp), 1)))
             self.jacobian_identity = bool((np.asarray(jac, np.float32) == IDENTITY_JACOBIAN).all())
             self.upload_topology(t.st[vs].astype(np.float32), t.fur_st[vf].astype(np.float32), jac, tris)
             bits |= DirtyBits.POINTS | DirtyBits.FINS
@@ -116,10 +116,7 @@ class FurMeshPrim:
         if bits & (DirtyBits.POINTS | DirtyBits.FINS):
             f, t = self.fins, self.topo
             q = fin_quads(self.points, self.normals, t.faces, f.edges, f.faces, f.st, f.dudv, f.tiling)
-            e = f.edges
-            self.fin_centre = 0.5 * (self.points[e[:, 0]] + self.points[e[:, 1]])
-            self.fin_normal = q["edge_normal"][::4].astype(np.float64)
-            self.fin_half = 0.5 * np.linalg.norm(self.points[e[:, 1]] - self.points[e[:, 0]], axis=1)
+            self.fin_centre, self.fin_normal, self.fin_half = self._fin_cull_arrays(f.edges, q)
             if bits & DirtyBits.FINS:
                 self.upload_fins({k: q[k] for k in ("fin_uv", "albedo_st", "dudv", "index")})
             self.upload_fin_points(self._fin_points(q))
@@ -128,9 +125,7 @@ class FurMeshPrim:
                 lq = fin_quads(self.points, self.normals, lv.faces, g.edges, g.faces, g.st, g.dudv, g.tiling)
                 lv.fin_static = {k: lq[k] for k in ("fin_uv", "albedo_st", "dudv", "index")}
                 lv.fin_points = self._fin_points(lq)
-                lv.fin_centre = 0.5 * (self.points[g.edges[:, 0]] + self.points[g.edges[:, 1]])
-                lv.fin_normal = lq["edge_normal"][::4].astype(np.float64)
-                lv.fin_half = 0.5 * np.linalg.norm(self.points[g.edges[:, 1]] - self.points[g.edges[:, 0]], axis=1)
+                lv.fin_centre, lv.fin_normal, lv.fin_half = self._fin_cull_arrays(g.edges, lq)
             self.upload_levels(self.levels)
         if bits & DirtyBits.FUR_PARAMS:
             self.params = scene.get_fur_params(self.path).finite()
@@ -174,6 +169,12 @@ class FurMeshPrim:
             f.add("FUR_LENGTH_SCALE")
         assert f <= set(FEATURES)
         return frozenset(f)
+
+    def _fin_cull_arrays(self, edges: np.ndarray, q: dict):
+        """What the fin cull (geometry.silhouette_fins) reads of fins over these edges (e, 2), q
+        their fin_quads: centres (e, 3), edge normals (e, 3) float64, half lengths (e,)."""
+        a, b = self.points[edges[:, 0]], self.points[edges[:, 1]]
+        return 0.5 * (a + b), q["edge_normal"][::4].astype(np.float64), 0.5 * np.linalg.norm(b - a, axis=1)
 
     def _fin_points(self, q: dict) -> dict:
         """The per-fin-vertex arrays of fin_quads' output q that move with the points."""

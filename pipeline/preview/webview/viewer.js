@@ -233,16 +233,23 @@
     return k;
   }
 
-  function buildPrim(data, m) {
-    const p = { meta: m, buf: {}, tex: {}, vao: {}, motion: m.motion };
-    for (const [k, name] of Object.entries(m.buffers)) {
+  // GL buffers of a record's named arrays, into buf (index lists as element arrays).
+  function uploadBuffers(data, buffers, buf) {
+    for (const [k, name] of Object.entries(buffers)) {
       const isIndex = k === "index" || k === "fin_index";
       const target = isIndex ? gl.ELEMENT_ARRAY_BUFFER : gl.ARRAY_BUFFER;
       const b = gl.createBuffer();
       gl.bindBuffer(target, b);
       gl.bufferData(target, array(data, name), gl.DYNAMIC_DRAW);
-      p.buf[k] = b;
+      buf[k] = b;
     }
+  }
+  // The arrays the fin cull reads (fin_centre, fin_normal, fin_half), or undefined.
+  const finSelect = (data, sel) => sel ? Object.fromEntries(Object.entries(sel).map(([k, n]) => [k, array(data, n)])) : undefined;
+
+  function buildPrim(data, m) {
+    const p = { meta: m, buf: {}, tex: {}, vao: {}, motion: m.motion };
+    uploadBuffers(data, m.buffers, p.buf);
     const rgba8 = { internal: gl.RGBA8, format: gl.RGBA, type: gl.UNSIGNED_BYTE, mip: true };
     const shp = (k) => A.blob[m.textures[k]].shape;
     p.tex.albedo = texture(gl.TEXTURE_2D, array(data, m.textures.albedo), shp("albedo"),
@@ -263,20 +270,13 @@
     // the levels of detail: the same vertex buffers and textures, their own index lists and fins
     p.levels = (A.animation ? [] : m.levels).map((L) => {
       const q = { meta: { ...m, counts: L.counts }, buf: { ...p.buf }, tex: p.tex, vao: {}, error: L.error };
-      for (const [k, name] of Object.entries(L.buffers)) {
-        const isIndex = k === "index" || k === "fin_index";
-        const target = isIndex ? gl.ELEMENT_ARRAY_BUFFER : gl.ARRAY_BUFFER;
-        const b = gl.createBuffer();
-        gl.bindBuffer(target, b);
-        gl.bufferData(target, array(data, name), gl.DYNAMIC_DRAW);
-        q.buf[k] = b;
-      }
+      uploadBuffers(data, L.buffers, q.buf);
       q.hasFins = !!L.counts.fin_index;
-      if (L.fin_select) q.sel = Object.fromEntries(Object.entries(L.fin_select).map(([k, n]) => [k, array(data, n)]));
+      q.sel = finSelect(data, L.fin_select);
       return q;
     });
     p.levelDrawn = 0;
-    if (m.fin_select) p.sel = Object.fromEntries(Object.entries(m.fin_select).map(([k, n]) => [k, array(data, n)]));
+    p.sel = finSelect(data, m.fin_select);
     return p;
   }
 
@@ -358,11 +358,14 @@
     return transpose(t.flat());
   }
   function furLength(p, opts) { return opts.fur_length !== null ? opts.fur_length : p.meta.fur.length * state.lengthScale; }
-  function projectedFurPixels(p, cam, size, opts) {
+  // gl.py's centre_pixel_size: the world size of a pixel at the prim's centre (where LOD measures).
+  function centrePixelSize(p, cam, size) {
     const T = p.meta.transform, c = p.meta.centre;
     const centre = [0, 1, 2].map((i) => T[i][0] * c[0] + T[i][1] * c[1] + T[i][2] * c[2] + T[i][3]);
-    const dist = Math.max(norm(sub(centre, cam.eye)), 1e-9);
-    const px = Math.abs(furLength(p, opts)) / pixelSize(cam, dist, size[1]);
+    return pixelSize(cam, Math.max(norm(sub(centre, cam.eye)), 1e-9), size[1]);
+  }
+  function projectedFurPixels(p, cam, size, opts) {
+    const px = Math.abs(furLength(p, opts)) / centrePixelSize(p, cam, size);
     return Number.isFinite(px) ? px : 0;
   }
   function shellsFor(p, cam, size, opts) {
@@ -377,11 +380,9 @@
   // at the prim's centre, is under lod_error_pixels; 0 is the mesh's own faces.
   function levelFor(p, cam, size, opts) {
     if (!opts.lod || !p.levels.length) return 0;
-    const T = p.meta.transform, c = p.meta.centre;
-    const centre = [0, 1, 2].map((i) => T[i][0] * c[0] + T[i][1] * c[1] + T[i][2] * c[2] + T[i][3]);
-    const dist = Math.max(norm(sub(centre, cam.eye)), 1e-9);
+    const T = p.meta.transform;
     const scale = Math.max(...[0, 1, 2].map((j) => Math.hypot(T[0][j], T[1][j], T[2][j])));
-    const px = pixelSize(cam, dist, size[1]);
+    const px = centrePixelSize(p, cam, size);
     let best = 0;
     p.levels.forEach((q, k) => { if (Number.isFinite(px) && px > 0 && q.error * scale / px <= opts.lod_error_pixels) best = k + 1; });
     return best;
