@@ -191,20 +191,23 @@ class FinArrays:
     dudv: np.ndarray | None
 
     @classmethod
-    def read(cls, prim, time=None) -> "FinArrays":
+    def read(cls, prim, time=None, attr=lambda name: name) -> "FinArrays":
+        """attr: the attribute each array is read from, by its name in the schema (a level of
+        detail's: lod_attr)."""
         def arr(name, dtype):
-            v = authored(prim, name, time)
+            v = authored(prim, attr(name), time)
             return None if v is None else np.asarray(v, dtype).reshape(-1, 2)
         return cls(arr(FIN_EDGES, np.int64), arr(FIN_FACES, np.int64), arr(FIN_ST, np.float64),
                    arr(FIN_ALBEDO_DUDV, np.float64))
 
-    def write(self, prim) -> None:
+    def write(self, prim, attr=lambda name: name) -> None:
+        """attr as in read; an attribute the schema does not declare is custom, of its array's type."""
         from pxr import Vt
         for name, a, vt, dt in ((FIN_EDGES, self.edges, Vt.Vec2iArray, np.int32),
                                 (FIN_FACES, self.faces, Vt.Vec2iArray, np.int32),
                                 (FIN_ST, self.st, Vt.Vec2fArray, np.float32),
                                 (FIN_ALBEDO_DUDV, self.dudv, Vt.Vec2fArray, np.float32)):
-            prim.CreateAttribute(name, type_name(name), custom=False).Set(
+            prim.CreateAttribute(attr(name), type_name(name), custom=attr(name) != name).Set(
                 vt.FromNumpy(np.ascontiguousarray(a, dt)))
 
 
@@ -213,8 +216,9 @@ LOD_MAX = 8
 
 
 def lod_attr(level: int, name: str) -> str:
-    """The attribute `name` (corners, error, finEdges, ...) of level `level` (1 = the first coarser)."""
-    return f"{LOD_PREFIX}{int(level)}:{name}"
+    """The attribute `name` (corners, error, finEdges or fur:finEdges, ...) of level `level` (1 =
+    the first coarser): fur:lod1:finEdges."""
+    return f"{LOD_PREFIX}{int(level)}:{name.removeprefix('fur:')}"
 
 
 @dataclass(frozen=True)
@@ -232,12 +236,7 @@ class LodLevel:
         prim.CreateAttribute(lod_attr(level, "corners"), Sdf.ValueTypeNames.IntArray).Set(
             Vt.IntArray.FromNumpy(np.ascontiguousarray(self.corners, np.int32)))
         prim.CreateAttribute(lod_attr(level, "error"), Sdf.ValueTypeNames.Float).Set(float(self.error))
-        f = self.fins
-        for name, a, vt, typ, dt in (("finEdges", f.edges, Vt.Vec2iArray, Sdf.ValueTypeNames.Int2Array, np.int32),
-                                     ("finFaces", f.faces, Vt.Vec2iArray, Sdf.ValueTypeNames.Int2Array, np.int32),
-                                     ("finSt", f.st, Vt.Vec2fArray, Sdf.ValueTypeNames.TexCoord2fArray, np.float32),
-                                     ("finAlbedoDuDv", f.dudv, Vt.Vec2fArray, Sdf.ValueTypeNames.Float2Array, np.float32)):
-            prim.CreateAttribute(lod_attr(level, name), typ).Set(vt.FromNumpy(np.ascontiguousarray(a, dt)))
+        self.fins.write(prim, lambda name: lod_attr(level, name))
 
 
 def read_lods(prim, time=None) -> list[LodLevel]:
@@ -247,12 +246,9 @@ def read_lods(prim, time=None) -> list[LodLevel]:
         corners = authored(prim, lod_attr(k, "corners"), time)
         if corners is None:
             break
-        get = lambda n: authored(prim, lod_attr(k, n), time)  # noqa: E731
-        arr = lambda n, dt: None if get(n) is None else np.asarray(get(n), dt).reshape(-1, 2)  # noqa: E731
-        err = get("error")
+        err = authored(prim, lod_attr(k, "error"), time)
         out.append(LodLevel(np.asarray(corners, np.int64).reshape(-1), float("nan") if err is None else float(err),
-                            FinArrays(arr("finEdges", np.int64), arr("finFaces", np.int64), arr("finSt", np.float64),
-                                      arr("finAlbedoDuDv", np.float64))))
+                            FinArrays.read(prim, time, lambda name, k=k: lod_attr(k, name))))
     return out
 
 
