@@ -79,6 +79,16 @@ def agreement(chrome, page_path: Path, ref: np.ndarray, query: str = ""):
     return img, bald, iou, mad
 
 
+def on_and_off(page, option: str):
+    """The page's frame with an option that skips work on (as it opened) and then off: both
+    captures, checking that neither drew with an error."""
+    on = page.capture()
+    page.set(**{option: False})
+    off = page.capture()
+    assert page.errors == []
+    return on, off
+
+
 def test_first_frame_is_the_preview_on_the_sample(chrome, spot, tmp_path):
     page, ref = web_and_preview(spot, tmp_path)
     size = sum(f.stat().st_size for f in page.parent.iterdir())
@@ -267,10 +277,7 @@ def test_the_page_compiles_the_features_the_preview_does_and_draws_the_same(chro
     try:
         assert page.errors == []
         got = page.evaluate("window.FURPIPE_ASSET.prims[0].features")
-        own = page.capture()
-        page.set(specialize=False)
-        general = page.capture()
-        assert page.errors == []
+        own, general = on_and_off(page, "specialize")
     finally:
         page.close()
     assert got == want == []
@@ -291,10 +298,7 @@ def test_the_page_culls_the_clusters_the_preview_does(chrome, spot, tmp_path):
         try:
             kept = page.evaluate("furpipeViewer.clustersDrawn()")[0]
             cam = page.evaluate("furpipeViewer.state.camera")
-            on = page.capture()
-            page.set(cull=False)
-            off = page.capture()
-            assert page.errors == []
+            on, off = on_and_off(page, "cull")
         finally:
             page.close()
         ren = Renderer(spot)
