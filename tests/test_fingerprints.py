@@ -24,7 +24,7 @@ DATA = ROOT / "tests" / "data" / "fingerprints.json"
 RECORD = bool(os.environ.get("FURPIPE_RECORD_FINGERPRINTS"))
 # issue 30's options that skip work, off: the general programs, no culling, no coarser level
 EVERYTHING = {"specialize": False, "cull": False, "lod_error_pixels": -1.0, "lod_subpixel": 0.0,
-              "lod_pixels_per_shell": 3.0, "lod_min_shells": 2, "lod_fin_pixels": 4.0}   # 39417c1's LOD
+              "lod_pixels_per_shell": 3.0, "lod_min_shells": 2, "lod_fin_pixels": 4.0, "lod_even": False}  # 39417c1's LOD
 ADDED_SAMPLES = {"samples/bad/lod_past_the_end"}      # samples of rules added since the recording
 SMALL = {"hairs": 4000, "resolution": 64, "shells": 8, "fin_width": 64, "fin_height": 16}
 

@@ -99,6 +99,14 @@ def test_oblique_correction_keeps_coverage_across_shell_counts(ctx, torus_asset)
     assert all(a < b for a, b in zip(on, off))
 
 
+def test_even_shells_divide_the_layers():
+    from furpipe.preview.gl import even_shells
+    assert [even_shells(w, 16, 16) for w in (1, 3, 5, 9, 16, 40)] == [1, 4, 8, 16, 16, 16]
+    assert [even_shells(w, 12, 12) for w in (0, 5, 7)] == [1, 6, 12]
+    assert even_shells(5, 13, 13) == 13                        # a prime count: only all of them
+    assert even_shells(9, 16, 12) == 12                        # no divisor from 9 to the asset's 12: all drawn
+
+
 @requires_gl
 def test_lod_follows_projected_length_and_drops_fins_when_fur_is_subpixel(ctx, torus_asset):
     from furpipe.preview.gl import RenderOptions
@@ -114,7 +122,9 @@ def test_lod_follows_projected_length_and_drops_fins_when_fur_is_subpixel(ctx, t
         drawn.append(r.last_drawn[prim.path])
         fur_px.append(r.delegate.projected_fur_pixels(prim, cam, (160, 160), opts))
     assert drawn == sorted(drawn, reverse=True) and drawn[0] > drawn[-1]
-    assert drawn[-2] == 3 and max(drawn) <= 32                  # at least min shells, at most the layers
+    assert drawn[-2] == 4 and max(drawn) <= 32                  # at least min shells (3), evened to 4 of 32 layers
+    layers = prim.layers
     for n, px in zip(drawn, fur_px):                            # fur under a pixel: the skin alone
-        assert n == (0 if px < opts.lod_subpixel else int(np.clip(np.ceil(px / 2.0), 3, 32)))
+        want = int(np.clip(np.ceil(px / 2.0), 3, 32))
+        assert n == (0 if px < opts.lod_subpixel else min(k for k in range(want, 33) if layers % k == 0))
     assert fur_px[-1] < 1.0 and prim.fins_drawn == 0 and drawn[-1] == 0   # the last, far frame

@@ -49,7 +49,7 @@ class Plan:
     resolutions: tuple
     counts: tuple
     path_steps: int
-    lod_grid: tuple          # (pixels per shell, min shells, fin pixels)
+    lod_grid: tuple          # (pixels per shell, min shells, fin pixels[, even counts])
     fill_res: int
     fill_layers: int
     synth_hairs: tuple
@@ -63,7 +63,7 @@ class Plan:
 
 FULL = Plan(size=(320, 320), runs=5, azimuths=(150.0, 60.0, 270.0), resolutions=(128, 256, 512),
             counts=(4, 8, 16, 32, 64), path_steps=8,
-            lod_grid=tuple((p, m, f) for p in (1.5, 2.0, 3.0, 4.0) for m in (2, 3, 4) for f in (1.0, 4.0)),
+            lod_grid=tuple((p, m, f) for p in (2.0, 3.0, 4.0, 5.0) for m in (2, 3) for f in (1.0, 4.0)),
             fill_res=512, fill_layers=32, synth_hairs=(2000, 8000, 32000), synth_layers=(8, 16, 32, 64),
             geo_faces=(10_000, 30_000, 100_000, 300_000, 1_000_000),
             xatlas_grid=tuple((c, i) for c in (0.5, 1.0, 2.0, 4.0, 8.0) for i in (1, 4)))
@@ -239,9 +239,10 @@ def lod_section(rs: dict, plan: Plan, out: Path, plt) -> dict:
     fixed = measure(fixed_opts)
     lod = measure(RenderOptions(lod=True))
     grid = []
-    for p, m, f in plan.lod_grid:
-        x = measure(RenderOptions(lod=True, lod_pixels_per_shell=p, lod_min_shells=m, lod_fin_pixels=f))
-        grid.append(dict(x, pps=p, min=m, finpx=f))
+    for p, m, f, *even in plan.lod_grid:
+        x = measure(RenderOptions(lod=True, lod_pixels_per_shell=p, lod_min_shells=m, lod_fin_pixels=f,
+                                  lod_even=even[0] if even else True))
+        grid.append(dict(x, pps=p, min=m, finpx=f, even=even[0] if even else True))
     for x in [lod] + grid:
         x["drmse"] = x["rmse"] / fixed["rmse"] - 1.0
         x["ddssim"] = x["dssim"] / fixed["dssim"] - 1.0
@@ -261,7 +262,7 @@ def lod_section(rs: dict, plan: Plan, out: Path, plt) -> dict:
     _save(fig, out / "lod.png")
     ok = [x for x in grid if x["ok"]]
     best = max(ok, key=lambda x: x["speedup"]) if ok else None
-    return dict(fixed=fixed, lod=lod, grid=grid, best=best, path=path)
+    return dict(fixed=fixed, lod=lod, grid=grid, best=best, path=path, strands=strands)
 
 
 # -- textures ----------------------------------------------------------------------------------
@@ -458,7 +459,8 @@ def write_report(folder: Path, out: Path, quick: bool, plan: Plan, elapsed: floa
               "## Level of detail over a camera path", "",
               f"`--lod` picks each frame's shell count from the fur's projected length: one shell per "
               f"{info['lod'].lod_pixels_per_shell:g} pixels, at least {info['lod'].lod_min_shells}, at most the asset's "
-              f"fur:shellCount; fins only where the fur is at least {info['lod'].lod_fin_pixels:g} px long on screen, and "
+              "fur:shellCount, raised to the next count that divides the texture's layers (so every shell is one layer "
+              "and stands for an equal slab; lod.md measures counts that do not); fins only where the fur is at least {info['lod'].lod_fin_pixels:g} px long on screen, and "
               "(always, LOD or not) only the fins whose edge is near the silhouette, selected on the CPU each frame with a "
               "margin for how far the view turns across a fin, so the image is the same as drawing them all. "
               f"Path: {len(ls['path'])} frames, camera distance x0.3 to x4 of the framing distance, spot's default asset.", ""]

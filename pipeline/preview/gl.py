@@ -29,8 +29,9 @@ class RenderOptions:
     skin_darken: float = 0.6
     lod: bool = False                # shells from the fur's projected length; fins only if it shows
     # LOD: within its stated error bound over the bench's camera path (docs/benchmarks/lod.md)
-    lod_pixels_per_shell: float = 2.0
+    lod_pixels_per_shell: float = 4.0
     lod_min_shells: int = 3
+    lod_even: bool = True            # LOD draws shell counts that divide the texture's layers (even slabs)
     lod_fin_pixels: float = 1.0      # LOD draws no fins where the fur projects shorter than this
     oblique: bool = True             # shells' opacity follows the slab's projected hair area
     fin_cull: bool = True            # draw only the fins near the silhouette (same image, less work)
@@ -38,6 +39,17 @@ class RenderOptions:
     lod_subpixel: float = 1.0        # LOD draws fur shorter than this on screen as the skin with its mean look
     specialize: bool = True          # programs with only the features each asset uses (False: the general ones)
     cull: bool = True                # skip the shells of clusters facing away or off screen (same picture)
+
+
+def even_shells(want: int, layers: int, full: int) -> int:
+    """The fewest shells, at least `want` (and at most `full`), that divide the texture's `layers`:
+    each shell then draws one layer at its own height and stands for an equal slab. Counts that do
+    not divide them draw unevenly spaced layers, which erred up to 20% more than the divisors on
+    either side (6 or 10 of 16 against 4 and 8; docs/benchmarks/lod.md). `full` where none does."""
+    for n in range(max(int(want), 1), int(full) + 1):
+        if layers % n == 0:
+            return n
+    return int(full)
 
 
 class Unit(IntEnum):
@@ -413,8 +425,8 @@ class ModernGLRenderDelegate:
         if not opts.lod:
             return full
         px = self.projected_fur_pixels(prim, camera, size, opts)
-        n = np.ceil(px / max(opts.lod_pixels_per_shell, 1e-6))
-        return int(np.clip(n, min(max(opts.lod_min_shells, 1), full), full))
+        n = int(np.clip(np.ceil(px / max(opts.lod_pixels_per_shell, 1e-6)), min(max(opts.lod_min_shells, 1), full), full))
+        return even_shells(n, prim.layers, full) if opts.lod_even else n
 
     @staticmethod
     def slab_ratio(prim, n: int, opts: RenderOptions) -> float:

@@ -373,8 +373,14 @@
     const clip = (x, lo, hi) => Math.min(Math.max(x, lo), hi);
     if (opts.shells !== null) return clip(opts.shells, 1, full);
     if (!opts.lod) return full;
-    const n = Math.ceil(projectedFurPixels(p, cam, size, opts) / Math.max(opts.lod_pixels_per_shell, 1e-6));
-    return clip(n, Math.min(Math.max(opts.lod_min_shells, 1), full), full);
+    const n = clip(Math.ceil(projectedFurPixels(p, cam, size, opts) / Math.max(opts.lod_pixels_per_shell, 1e-6)),
+                   Math.min(Math.max(opts.lod_min_shells, 1), full), full);
+    return opts.lod_even ? evenShells(n, p.meta.layers, full) : n;
+  }
+  // gl.py's even_shells: the fewest shells from `want` up to `full` that divide the layers.
+  function evenShells(want, layers, full) {
+    for (let n = Math.max(want, 1); n <= full; n++) if (layers % n === 0) return n;
+    return full;
   }
   // The level of detail drawn (gl.py's level_for): with LOD, the coarsest whose error, projected
   // at the prim's centre, is under lod_error_pixels; 0 is the mesh's own faces.
