@@ -460,7 +460,8 @@ def write_report(folder: Path, out: Path, quick: bool, plan: Plan, elapsed: floa
               f"`--lod` picks each frame's shell count from the fur's projected length: one shell per "
               f"{info['lod'].lod_pixels_per_shell:g} pixels, at least {info['lod'].lod_min_shells}, at most the asset's "
               "fur:shellCount, raised to the next count that divides the texture's layers (so every shell is one layer "
-              "and stands for an equal slab; lod.md measures counts that do not); fins only where the fur is at least {info['lod'].lod_fin_pixels:g} px long on screen, and "
+              "and stands for an equal slab; lod.md measures counts that do not); "
+              f"fins only where the fur is at least {info['lod'].lod_fin_pixels:g} px long on screen, and "
               "(always, LOD or not) only the fins whose edge is near the silhouette, selected on the CPU each frame with a "
               "margin for how far the view turns across a fin, so the image is the same as drawing them all. "
               f"Path: {len(ls['path'])} frames, camera distance x0.3 to x4 of the framing distance, spot's default asset.", ""]
