@@ -44,8 +44,8 @@ class RenderOptions:
 def even_shells(want: int, layers: int, full: int) -> int:
     """The fewest shells, at least `want` (and at most `full`), that divide the texture's `layers`:
     each shell then draws one layer at its own height and stands for an equal slab. Counts that do
-    not divide them draw unevenly spaced layers, which erred up to 20% more than the divisors on
-    either side (6 or 10 of 16 against 4 and 8; docs/benchmarks/lod.md). `full` where none does."""
+    not divide them draw unevenly spaced layers, which erred up to a quarter more than the divisors next to
+    them (6 of 16 against 4, 10 against 8; docs/benchmarks/lod.md). `full` where none does."""
     for n in range(max(int(want), 1), int(full) + 1):
         if layers % n == 0:
             return n
