@@ -37,15 +37,22 @@ def _select_lines(buf: np.ndarray, starts, ends, sel, skip: int) -> tuple[np.nda
     return sub, sub_starts
 
 
-def _tokens(sub: np.ndarray, sep_mask: np.ndarray, line_starts: np.ndarray):
-    """Start offsets of tokens in `sub` and the line each one is on."""
-    nonsep = ~sep_mask
-    tok = np.empty(len(sub), bool)
-    tok[0] = nonsep[0]
-    np.logical_and(nonsep[1:], sep_mask[:-1], out=tok[1:])
-    tok_start = np.flatnonzero(tok)
-    line = np.searchsorted(line_starts, tok_start, side="right") - 1
-    return tok_start, line
+def _token_mask(sep_mask: np.ndarray) -> np.ndarray:
+    """(len,) bool: True where a token starts (a non-separator after a separator or at 0)."""
+    tok = np.empty(len(sep_mask), bool)
+    tok[0] = not sep_mask[0]
+    np.greater(sep_mask[:-1], sep_mask[1:], out=tok[1:])     # sep then non-sep
+    return tok
+
+
+def _per_span(mask: np.ndarray, span_starts: np.ndarray) -> np.ndarray:
+    """(s,) int64: True bytes of `mask` in each span [span_starts[i], span_starts[i + 1]).
+
+    One pass over the bytes (reduceat), not a binary search per token: spans are never empty
+    here (a line keeps its newline, a group its first byte)."""
+    if span_starts.size == 0:
+        return np.zeros(0, np.int64)
+    return np.add.reduceat(mask, span_starts, dtype=np.int64)
 
 
 def _parse(text: bytes, dtype, expected: int, path, what: str) -> np.ndarray:
@@ -67,9 +74,7 @@ def _numbers_per_line(buf, starts, ends, sel, skip, dtype, path, what):
     if nlines == 0:
         return np.zeros(0, dtype), np.zeros(0, np.int64)
     sub, sub_starts = _select_lines(buf, starts, ends, sel, skip)
-    sep = (sub == _SP) | (sub == _NL)
-    _, line = _tokens(sub, sep, sub_starts)
-    per_line = np.bincount(line, minlength=nlines).astype(np.int64)
+    per_line = _per_span(_token_mask((sub == _SP) | (sub == _NL)), sub_starts)
     vals = _parse(sub.tobytes(), dtype, int(per_line.sum()), path, what)
     return vals, per_line
 
@@ -154,18 +159,16 @@ def _face_records(buf, starts, ends, is_f, is_v, is_vt, path):
     per record (r,) int64, 0-based vertex index per group (g,), 0-based texture index per group
     (g,), has a texture index (g,) bool); 1-based and negative (relative) indices resolved
     against the records seen so far."""
-    nflines = int(is_f.sum())
     fsub, f_starts = _select_lines(buf, starts, ends, is_f, 1)
     sep = (fsub == _SP) | (fsub == _NL)
-    grp_start, grp_line = _tokens(fsub, sep, f_starts)
-    groups_per_line = np.bincount(grp_line, minlength=nflines).astype(np.int64)
+    grp = _token_mask(sep)
+    groups_per_line = _per_span(grp, f_starts)
+    grp_start = np.flatnonzero(grp)
     slash = fsub == _SLASH
-    fld_start, _ = _tokens(fsub, sep | slash, f_starts)
-    grp_of_fld = np.searchsorted(grp_start, fld_start, side="right") - 1
-    nfld = np.bincount(grp_of_fld, minlength=len(grp_start))
-    dbl = np.flatnonzero(slash[:-1] & slash[1:])
-    has_dbl = np.zeros(len(grp_start), bool)
-    has_dbl[np.searchsorted(grp_start, dbl, side="right") - 1] = True
+    nfld = _per_span(_token_mask(sep | slash), grp_start)
+    dbl = np.zeros(len(fsub), bool)
+    np.logical_and(slash[:-1], slash[1:], out=dbl[:-1])
+    has_dbl = _per_span(dbl, grp_start) > 0
     ftext = fsub
     ftext[slash] = _SP
     fv = _parse(ftext.tobytes(), np.int64, int(nfld.sum()), path, "face (f)")
@@ -173,8 +176,8 @@ def _face_records(buf, starts, ends, is_f, is_v, is_vt, path):
     if np.any(nfld == 0):
         raise InputError(path, "a face record has an empty vertex reference")
     f_line = np.flatnonzero(is_f)
-    v_before = np.cumsum(is_v)[f_line][grp_line]
-    t_before = np.cumsum(is_vt)[f_line][grp_line]
+    v_before = np.repeat(np.cumsum(is_v)[f_line], groups_per_line)
+    t_before = np.repeat(np.cumsum(is_vt)[f_line], groups_per_line)
     vi = fv[goff]
     if np.any(vi == 0):
         raise InputError(path, "a face uses vertex index 0 (OBJ indices start at 1)")
