@@ -5,8 +5,12 @@ into stage folders (issue 29), with `FURPIPE_RECORD_FINGERPRINTS=1 python -m pyt
 tests/test_fingerprints.py`. Its `assets` section was recorded again (`-k asset_bytes`) when the
 fin arrays moved into fins.usdc and again when levels of detail joined them (issue 30): the bytes
 change by design there, while the findings and the pixels, still those of 39417c1, show that
-nothing else did. Bytes depend on the writers' versions (usd-core, OIIO, numpy) and
-pixels on the GL renderer, so each check skips, saying why, where they differ from the recording.
+nothing else did. Bytes depend on the writers' versions (usd-core, OIIO, numpy) and on numpy's
+SIMD target, pixels on the GL renderer, so each check skips, saying why, where they differ from
+every recording. The assets were first recorded on an AVX-512 machine (its target, X86_V4, is
+inferred: the key came later, when an AVX2 machine wrote three comb samples' bytes differently
+at a63c179) and again on that AVX2 machine (X86_V3) at 84cd7c0, whose OBJ reader reads the same
+arrays as a63c179's: the two recordings differ in those three files alone.
 """
 from __future__ import annotations
 
@@ -65,17 +69,29 @@ def _tree_hashes(root: Path) -> dict:
     return {p.relative_to(root).as_posix(): _file_hash(p) for p in sorted(root.rglob("*")) if p.is_file()}
 
 
+def _simd() -> str:
+    """numpy's best SIMD target on this CPU: its float64 transcendentals (arctan2 in the vertex
+    normals, hence a sample's comb) differ in the last bit between AVX2 and AVX-512."""
+    from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    found = [f for f in __cpu_dispatch__ if __cpu_features__.get(f)]
+    return found[-1] if found else "baseline"
+
+
 def _check(section: str, got, env: dict):
-    """Record `got` under `section`, or compare it with the recording made in the same env."""
+    """Record `got` under `section` for this env, or compare it with the recording made in the
+    same env (a section holds one recording per env)."""
     data = json.loads(DATA.read_text()) if DATA.is_file() else {}
+    recs = data.get(section, [])
+    recs = [recs] if isinstance(recs, dict) else recs
     if RECORD:
-        data[section] = {"env": env, "value": got}
+        data[section] = [r for r in recs if r["env"] != env] + [{"env": env, "value": got}]
         DATA.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
         return
-    assert section in data, f"no fingerprint for {section}: record with FURPIPE_RECORD_FINGERPRINTS=1"
-    if data[section]["env"] != env:
-        pytest.skip(f"{section} recorded with {data[section]['env']}, this environment is {env}")
-    want = data[section]["value"]
+    assert recs, f"no fingerprint for {section}: record with FURPIPE_RECORD_FINGERPRINTS=1"
+    match = [r for r in recs if r["env"] == env]
+    if not match:
+        pytest.skip(f"{section} recorded with {[r['env'] for r in recs]}, this environment is {env}")
+    want = match[0]["value"]
     if isinstance(want, dict):
         changed = sorted(k for k in set(want) | set(got) if want.get(k) != got.get(k))
         assert not changed, f"{section}: {len(changed)} entries changed, e.g. {changed[:5]}"
@@ -92,7 +108,7 @@ def test_asset_bytes_are_unchanged(tmp_path):
     build(tmp_path / "samples")
     got = {"spot/" + k: v for k, v in _tree_hashes(tmp_path / "spot").items()}
     got.update({"samples/" + k: v for k, v in _tree_hashes(tmp_path / "samples").items()})
-    _check("assets", got, _versions())
+    _check("assets", got, dict(_versions(), simd=_simd()))
 
 
 def test_validator_findings_are_unchanged():
