@@ -18,6 +18,7 @@ import numpy as np
 from ..params import TOL, FurCoordParams
 from ..mesh.quality import CoordQuality, coordinate_quality, signed_areas
 from ..mesh.topology import directed_edges, edge_keys, normal_frames
+from ..mesh.vectors import unit_rows
 
 
 @dataclass(frozen=True)
@@ -61,8 +62,7 @@ def seams(points, faces, st_indices) -> tuple[int, float]:
 def _face_frames(points, faces):
     p = points[faces]
     n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-    a2 = np.linalg.norm(n, axis=1)
-    nu = np.divide(n, a2[:, None], out=np.zeros_like(n), where=a2[:, None] > TOL.tiny)
+    nu, a2 = unit_rows(n)
     return nu, 0.5 * a2, p.mean(axis=1)
 
 
@@ -134,8 +134,7 @@ def _split(g, seeds, normals, area, params: FurCoordParams):
         nrm, ar = normals[pos], area[pos]
         mean = np.zeros((k, 3))
         np.add.at(mean, lab, nrm * ar[:, None])
-        ln = np.linalg.norm(mean, axis=1, keepdims=True)
-        mean = np.divide(mean, ln, out=np.zeros_like(mean), where=ln > TOL.tiny)
+        mean = unit_rows(mean)[0]
         c = np.einsum("ij,ij->i", nrm, mean[lab])
         real = ar > 0
         tot = np.bincount(lab, weights=ar, minlength=k)
@@ -200,8 +199,8 @@ def _projection(points, chart, vchart, vpoint, normals, area, k):
     Returns (vertex coordinates (v, 2), chart mean normals (k, 3))."""
     mean = np.zeros((k, 3))
     np.add.at(mean, chart, normals * area[:, None])
-    ln = np.linalg.norm(mean, axis=1, keepdims=True)
-    mean = np.where(ln > TOL.tiny, mean / np.maximum(ln, TOL.tiny), np.array([[0.0, 0.0, 1.0]]))
+    mean, ln = unit_rows(mean)
+    mean = np.where((ln > 0)[:, None], mean, np.array([[0.0, 0.0, 1.0]]))
     t, b = normal_frames(mean)
     origin = np.zeros((k, 3))
     np.add.at(origin, vchart, points[vpoint])
@@ -216,8 +215,7 @@ def _lscm_rows(points, faces, corners):
     m = len(faces)
     p = points[faces]
     e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
-    l1 = np.linalg.norm(e1, axis=1)
-    ex = np.divide(e1, l1[:, None], out=np.zeros_like(e1), where=l1[:, None] > TOL.tiny)
+    ex, l1 = unit_rows(e1)
     x3 = np.einsum("ij,ij->i", e2, ex)
     y3 = np.linalg.norm(np.cross(ex, e2), axis=1)
     a2 = l1 * y3

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..mesh.vectors import unit_rows
 from ..mesh.tangent import beyond_first_loop, frame_rotations, singular_faces, turns
 from ..motion import MAX_BEND
 from ..params import TOL
@@ -31,12 +32,9 @@ def _tangential(v: np.ndarray, normals: np.ndarray) -> np.ndarray:
 
 def _scaled(v: np.ndarray, strength: np.ndarray | float, ref: np.ndarray | None = None) -> np.ndarray:
     """v's direction at `strength` radians; 0 where v has no direction (shorter than 1e-6 of ref)."""
-    ln = np.linalg.norm(v, axis=1)
     floor = 1e-6 * (np.linalg.norm(ref, axis=1) if ref is not None else 1.0)
-    ok = np.isfinite(ln) & (ln > np.maximum(floor, TOL.tiny))
-    out = np.zeros_like(v)
-    out[ok] = v[ok] / ln[ok, None] * np.broadcast_to(np.asarray(strength, np.float64), ln.shape)[ok, None]
-    return out
+    u, _ = unit_rows(v, np.maximum(floor, TOL.tiny))
+    return u * np.broadcast_to(np.asarray(strength, np.float64), len(u))[:, None]
 
 
 def comb_from_direction(normals: np.ndarray, direction, strength: float) -> np.ndarray:

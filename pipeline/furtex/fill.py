@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import convolve1d
 
-from ..params import TOL
+from ..mesh.vectors import unit_rows
 
 DEFAULT_FILL_RADIUS = 1          # pixels; from docs/benchmarks: the least mip direction error of the radii and push-pull, as fast
 
@@ -67,9 +67,8 @@ def _fill_layer(layer: np.ndarray, covered: np.ndarray, fill_ch: list[int], dir_
             break
         mask, num, scale = _sum2(mask), _sum2(num), scale * 2
     dv = res[:, dir_pos]
-    n = np.linalg.norm(dv, axis=1, keepdims=True)
-    good = n > TOL.tiny
-    res[:, dir_pos] = np.where(good, dv / np.where(good, n, 1.0), np.array([0, 0, 1], np.float32))
+    dv, n = unit_rows(dv)
+    res[:, dir_pos] = np.where((n > 0)[:, None], dv, np.array([0, 0, 1], np.float32))
     sub = layer[I0, J0]
     sub[:, fill_ch] = res
     layer[I0, J0] = sub

@@ -3,16 +3,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import TOL
+from .vectors import unit_rows
 
 
-def _unit(v: np.ndarray, tiny: float = TOL.tiny) -> tuple[np.ndarray, np.ndarray]:
-    """Row-normalize v (k, 3); rows shorter than `tiny` come back zero. Returns (unit, ok mask)."""
-    n = np.linalg.norm(v, axis=1)
-    ok = np.isfinite(n) & (n > tiny)
-    out = np.zeros_like(v)
-    out[ok] = v[ok] / n[ok, None]
-    return out, ok
+def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(unit rows, ok mask): the rows that have a direction."""
+    u, ln = unit_rows(v)
+    return u, ln > 0
 
 
 def vertex_normals(points: np.ndarray, faces: np.ndarray, up_axis: str = "Y", return_fallback: bool = False):

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import TOL
+from .vectors import unit_rows
 from .topology import edge_hops, face_components, normal_frames, unique_edges
 
 
@@ -15,8 +16,7 @@ def transport(v: np.ndarray, n_from: np.ndarray, n_to: np.ndarray) -> np.ndarray
     rotation (about n_from x n_to); unchanged where the normals agree, reversed where they are
     opposite (no axis: the plane is the same)."""
     k = np.cross(n_from, n_to)
-    sn = np.linalg.norm(k, axis=1)
-    ku = np.divide(k, sn[:, None], out=np.zeros_like(k), where=sn[:, None] > TOL.tiny)
+    ku, sn = unit_rows(k)
     th = np.arctan2(sn, np.einsum("ij,ij->i", n_from, n_to))[:, None]
     return (np.cos(th) * v + np.sin(th) * np.cross(ku, v)
             + (1.0 - np.cos(th)) * ku * np.einsum("ij,ij->i", ku, v)[:, None])

@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import TOL
+from .vectors import unit_rows
 
 
 def triangulate_polygons(counts: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -134,9 +135,7 @@ def normal_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(T, B) (n, 3) each: a right-handed unit frame of the plane of each unit normal (T x B = n),
     T across the axis the normal is least along; 0 where the normal is 0."""
     a = np.where(np.abs(normals[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
-    t = np.cross(normals, a)
-    ln = np.linalg.norm(t, axis=1, keepdims=True)
-    t = np.divide(t, ln, out=np.zeros_like(t), where=ln > 0)
+    t = unit_rows(np.cross(normals, a), 0.0)[0]
     return t, np.cross(normals, t)
 
 

@@ -5,10 +5,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-
-def _unit(v):
-    n = np.linalg.norm(v)
-    return v / n if n > 1e-300 else v
+from ..mesh.vectors import unit
 
 
 @dataclass(frozen=True)
@@ -23,10 +20,10 @@ class Camera:
     far: float = 100.0
 
     def basis(self):
-        f = _unit(self.target - self.eye)
-        r = _unit(np.cross(f, self.up))
+        f = unit(self.target - self.eye)
+        r = unit(np.cross(f, self.up))
         if np.linalg.norm(r) < 1e-12:
-            r = _unit(np.cross(f, np.array([1.0, 0, 0])))
+            r = unit(np.cross(f, np.array([1.0, 0, 0])))
         u = np.cross(r, f)
         return r, u, f
 
@@ -56,13 +53,13 @@ class Camera:
     def orbit(self, d_azimuth: float, d_elevation: float = 0.0) -> "Camera":
         """Rotate the eye about the target (degrees), around the up axis then the right axis."""
         off = self.eye - self.target
-        up = _unit(self.up)
+        up = unit(self.up)
         a = np.radians(d_azimuth)
         off = (off * np.cos(a) + np.cross(up, off) * np.sin(a) + up * np.dot(up, off) * (1 - np.cos(a)))
-        r = _unit(np.cross(off, up))
+        r = unit(np.cross(off, up))
         e = np.radians(d_elevation)
         new = off * np.cos(e) + np.cross(r, off) * np.sin(e) + r * np.dot(r, off) * (1 - np.cos(e))
-        if abs(np.dot(_unit(new), up)) < 0.995:       # stop short of the poles
+        if abs(np.dot(unit(new), up)) < 0.995:       # stop short of the poles
             off = new
         return replace(self, eye=self.target + off)
 

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..mesh.vectors import unit_rows
+
 CLUSTER_FACES = 128        # docs/benchmarks/culling.md: 64-256 measured; culled share against draws
 DIRECTIONS = 32            # normal bins: cones of about 25 degrees half-angle
 SHELL_HEIGHTS = (0.0, 0.25, 0.5, 0.75, 1.0)   # of the fur's length: where the cone samples the shells
@@ -63,11 +65,6 @@ def _morton(q: np.ndarray) -> np.ndarray:
     return spread(q[:, 0]) | (spread(q[:, 1]) << 1) | (spread(q[:, 2]) << 2)
 
 
-def _unit_rows(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    ln = np.linalg.norm(v, axis=1)
-    return np.divide(v, ln[:, None], out=np.zeros_like(v), where=ln[:, None] > 1e-300), ln
-
-
 def build_clusters(points: np.ndarray, normals: np.ndarray, tris: np.ndarray, length: float,
                    max_faces: int = CLUSTER_FACES, directions: int = DIRECTIONS) -> Clusters:
     """Clusters of the (m, 3) GPU triangles `tris` over (n, 3) float points with (n, 3) unit
@@ -81,7 +78,7 @@ def build_clusters(points: np.ndarray, normals: np.ndarray, tris: np.ndarray, le
         z = np.zeros(0, np.int64)
         return Clusters(z, z, np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)), np.zeros(0), float(length))
     a, b, c = p[tris[:, 0]], p[tris[:, 1]], p[tris[:, 2]]
-    fn, area2 = _unit_rows(np.cross(b - a, c - a))
+    fn, area2 = unit_rows(np.cross(b - a, c - a))
     cen = (a + b + c) / 3.0
     dirs = fibonacci_directions(max(int(directions), 1))
     bins = np.argmax(fn @ dirs.T, axis=1)
@@ -104,13 +101,13 @@ def build_clusters(points: np.ndarray, normals: np.ndarray, tris: np.ndarray, le
     reach = np.linalg.norm(corners - centre[cid][:, None, :], axis=2).max(axis=1)
     radius = np.maximum.reduceat(reach, starts)
     w = (fn * area2[:, None])[order]
-    axis, ln = _unit_rows(np.add.reduceat(w, starts, axis=0))
+    axis, ln = unit_rows(np.add.reduceat(w, starts, axis=0))
     # the cone holds every sampled shell triangle's normal (a degenerate one draws nothing)
     cos_min = np.ones(len(starts))
     L = float(np.nextafter(np.float32(abs(length)), np.float32(np.inf))) if np.isfinite(length) else 0.0
     for h in SHELL_HEIGHTS:                 # a few heights, each vectorized over the triangles
         q = corners + (h * L) * vn[t]
-        sn, sl = _unit_rows(np.cross(q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]))
+        sn, sl = unit_rows(np.cross(q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]))
         cos = np.where(sl > 0, np.einsum("ij,ij->i", sn, axis[cid]), 1.0)
         cos_min = np.minimum(cos_min, np.minimum.reduceat(cos, starts))
     half = np.arccos(np.clip(cos_min, -1.0, 1.0)) + CONE_MARGIN
@@ -155,7 +152,7 @@ def visible_clusters(cl: Clusters, model: np.ndarray, eye: np.ndarray, view_proj
     similar = bool(cols.min() > 0 and cols.max() / cols.min() < 1 + 1e-6) and np.linalg.det(m3) > 0
     if not (facing and similar and abs(float(reach)) <= cl.length * scale * (1 + 1e-9)):
         return inside | ~np.isfinite(r)
-    aw, _ = _unit_rows(cl.axis @ m3.T)
+    aw, _ = unit_rows(cl.axis @ m3.T)
     d = np.linalg.norm(rel, axis=1)
     cos_phi = np.divide(np.einsum("ij,ij->i", rel, aw), d, out=np.ones(k), where=d > 1e-300)
     phi = np.arccos(np.clip(cos_phi, -1.0, 1.0))

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..params import TOL
 from ..mesh.topology import st_gradients
+from ..mesh.vectors import unit_rows
 
 
 def st_jacobian(st, st_indices, fur_st, fur_st_indices, tris, n_verts: int) -> np.ndarray:
@@ -41,9 +42,7 @@ def st_jacobian(st, st_indices, fur_st, fur_st_indices, tris, n_verts: int) -> n
 def face_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(m, 3) unit face normals; (0, 0, 0) for zero-area faces."""
     p = points[faces]
-    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-    ln = np.linalg.norm(n, axis=1, keepdims=True)
-    return np.divide(n, ln, out=np.zeros_like(n), where=ln > TOL.tiny)
+    return unit_rows(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]))[0]
 
 
 def tangent_frames(points, faces, st, st_indices, normals, vert_point, tris) -> np.ndarray:
@@ -60,16 +59,12 @@ def tangent_frames(points, faces, st, st_indices, normals, vert_point, tris) -> 
     B = np.bincount(idx, weights=np.repeat(tdir[:, None, :], 3, 1).reshape(-1), minlength=3 * nv).reshape(nv, 3)
     N = normals[vert_point]
     full = np.linalg.norm(T, axis=1)
-    T = T - N * np.einsum("ij,ij->i", N, T)[:, None]
-    ln = np.linalg.norm(T, axis=1)
     # no direction in the tangent plane: nothing left, or only the projection's rounding (a T
     # along N leaves ~1e-16 of itself, which normalizes to a vector along N)
-    bad = ~(ln > TOL.tiny * 1e10) | ~(ln > 1e-6 * full) | ~np.isfinite(ln)
+    T, ln = unit_rows(T - N * np.einsum("ij,ij->i", N, T)[:, None], np.maximum(TOL.tiny * 1e10, 1e-6 * full))
     # fallback: any direction orthogonal to N
     ax = np.where(np.abs(N[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
-    alt = np.cross(N, ax)
-    T = np.where(bad[:, None], alt, T)
-    T /= np.maximum(np.linalg.norm(T, axis=1, keepdims=True), TOL.tiny)
+    T = np.where((ln > 0)[:, None], T, unit_rows(np.cross(N, ax))[0])
     w = np.where(np.einsum("ij,ij->i", np.cross(N, T), B) < 0, -1.0, 1.0)
     return np.concatenate([T, w[:, None]], 1).astype(np.float32)
 
@@ -84,13 +79,10 @@ def fin_quads(points, normals, faces, fin_edges, fin_faces, fin_st, fin_dudv, fi
     fn = face_normals(points, faces)
     f0 = fn[fin_faces[:, 0]]
     f1 = np.where((fin_faces[:, 1] >= 0)[:, None], fn[np.maximum(fin_faces[:, 1], 0)], 0.0)
-    en = f0 + f1
-    ln = np.linalg.norm(en, axis=1, keepdims=True)
-    en = np.where(ln > 1e-12, en / np.maximum(ln, 1e-300), f0)
+    en, ln = unit_rows(f0 + f1, 1e-12)
+    en = np.where((ln > 0)[:, None], en, f0)
     a, b = fin_edges[:, 0], fin_edges[:, 1]
-    d = points[b] - points[a]
-    length = np.linalg.norm(d, axis=1)
-    ed = np.divide(d, length[:, None], out=np.zeros_like(d), where=length[:, None] > 0)
+    ed, length = unit_rows(points[b] - points[a], 0.0)
     u1 = length * fin_tiling
     # vertex order per fin: (a, v0), (b, v0), (b, v1), (a, v1)
     pt = np.stack([a, b, b, a], 1).reshape(-1)
@@ -127,7 +119,7 @@ def silhouette_fins(centre, edge_normal, half_length, model, eye, reach: float, 
     m3 = model[:3, :3]
     wc = centre @ m3.T + model[:3, 3]
     wn = edge_normal @ m3.T
-    wn /= np.maximum(np.linalg.norm(wn, axis=1, keepdims=True), 1e-300)
+    wn = unit_rows(wn)[0]
     v = eye[None, :] - wc
     d = np.linalg.norm(v, axis=1)
     s = np.abs(np.einsum("ij,ij->i", wn, v)) / np.maximum(d, 1e-300)

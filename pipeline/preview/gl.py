@@ -13,6 +13,7 @@ from enum import IntEnum
 
 import numpy as np
 
+from ..mesh.vectors import unit
 from .clusters import cluster_triangles, visible_clusters
 from .geometry import silhouette_fins
 from .index import FurMeshPrim
@@ -83,7 +84,7 @@ class Lighting:
 
         def world(d):
             v = r * d[0] + u * d[1] - f * d[2]
-            return (v / np.linalg.norm(v)).astype(np.float32)
+            return unit(v).astype(np.float32)
         c = lambda x: np.asarray(x, np.float32)  # noqa: E731
         return {"u_key_dir": world(self.key_dir), "u_key_color": c(self.key_color),
                 "u_fill_dir": world(self.fill_dir), "u_fill_color": c(self.fill_color),

@@ -12,6 +12,7 @@ from .. import furapi as fa
 from ..motion import MAX_BEND
 from ..mesh.normals import vertex_normals
 from ..mesh.topology import gpu_vertices
+from ..mesh.vectors import unit_rows
 from .clusters import build_clusters
 from .geometry import fin_quads, st_jacobian, tangent_frames
 from .programs import FEATURES
@@ -50,9 +51,8 @@ def uniform_albedo(albedo: np.ndarray) -> np.ndarray | None:
 
 def vertex_normals_offset(normals: np.ndarray, offset: np.ndarray) -> np.ndarray:
     """normalize(normal + offset), keeping the normal where the sum vanishes."""
-    s = normals + offset
-    ln = np.linalg.norm(s, axis=1, keepdims=True)
-    return np.where(ln > 1e-12, s / np.maximum(ln, 1e-300), normals)
+    s, ln = unit_rows(normals + offset, 1e-12)
+    return np.where((ln > 0)[:, None], s, normals)
 
 
 class FurMeshPrim:

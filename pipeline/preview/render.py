@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..mesh.vectors import unit_rows
 from .camera import Camera
 from .gl import ModernGLRenderDelegate, RenderOptions
 from .sceneview import SceneView
@@ -121,7 +122,7 @@ class Renderer(SceneView):
             a = p.points[sel] @ m3.T + tr
             n = p.normals[sel] @ m3.T
             d = p.comb[sel] @ m3.T
-            d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+            d = unit_rows(d)[0]
             a = a + n * reach * 0.05
             row, col, seen = pixels((a[:, None, :] + d[:, None, :] * (reach * t)[None, :, None]).reshape(-1, 3))
             out[row[seen], col[seen]] = colour

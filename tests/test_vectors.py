@@ -1,0 +1,36 @@
+"""The one guarded normalize (mesh.vectors) on the hard cases: zero, tiny, huge, NaN, Inf."""
+from __future__ import annotations
+
+import numpy as np
+
+from furpipe.mesh.vectors import unit, unit_rows
+
+
+def test_unit_rows_on_hard_cases():
+    v = np.array([[3.0, 4.0, 0.0],            # ordinary
+                  [0.0, 0.0, 0.0],            # zero
+                  [1e-160, 0.0, 1e-160],      # squares underflow: still a direction
+                  [1e200, -1e200, 0.0],       # squares overflow: still a direction
+                  [1.5e308, 1.5e308, 0.0],    # longer than the largest float
+                  [np.nan, 1.0, 0.0],
+                  [np.inf, 0.0, 0.0],
+                  [1e-310, 0.0, 0.0]])        # subnormal: no longer than TOL.tiny
+    u, ln = unit_rows(v)
+    assert np.isfinite(u).all() and np.isfinite(ln).all()
+    has = ln > 0
+    assert has.tolist() == [True, False, True, True, False, False, False, False]
+    np.testing.assert_allclose(np.linalg.norm(u[has], axis=1), 1.0, rtol=1e-15)
+    assert (u[~has] == 0).all()
+    np.testing.assert_allclose(u[0], [0.6, 0.8, 0.0])
+    np.testing.assert_allclose(u[2], [2 ** -0.5, 0.0, 2 ** -0.5])
+    np.testing.assert_allclose(u[3], [2 ** -0.5, -(2 ** -0.5), 0.0])
+    np.testing.assert_allclose(ln[[0, 2, 3]], [5.0, 2 ** 0.5 * 1e-160, 2 ** 0.5 * 1e200], rtol=1e-15)
+
+
+def test_thresholds_per_row_and_dtypes():
+    v = np.array([[1e-3, 0.0], [1.0, 0.0]], np.float32)
+    u, ln = unit_rows(v, np.array([1e-2, 1e-2]))
+    assert u.dtype == np.float32 and ln.tolist() == [0.0, 1.0]
+    assert unit([0, 0, 2]).tolist() == [0.0, 0.0, 1.0]          # integers are measured as floats
+    assert unit([0.0, 0.0, 0.0]).tolist() == [0.0, 0.0, 0.0]
+    assert unit_rows(np.zeros((0, 3)))[0].shape == (0, 3)
