@@ -214,6 +214,8 @@ def test_dirty_bits_contract_with_the_null_delegate(tmp_path):
     pts = mesh.GetAttribute("points").Get()
     moved = [Gf.Vec3f(p[0], p[1], p[2] * 1.1) for p in pts]
     assert step(lambda: mesh.GetAttribute("points").Set(moved)) == ["upload_points", "upload_fin_points", "upload_levels"]
+    # the delegate reads the mesh once per sync and forgets it at a notice: the moved points, not the cached
+    np.testing.assert_array_equal(next(iter(index.prims.values())).points, np.array(moved, np.float64))
     assert step(lambda: mesh.GetAttribute("xformOpOrder").Set(["xformOp:translate"]) or
                 mesh.CreateAttribute("xformOp:translate", Sdf.ValueTypeNames.Double3).Set((1, 2, 3))) \
         .count("set_transform") >= 1

@@ -116,10 +116,12 @@ class UsdSceneDelegate:
         self.stage = stage
         self.time = Usd.TimeCode.Default() if time is None else time
         self._dirty: dict[str, DirtyBits] = {}
+        self._meshes: dict[str, object] = {}      # read_mesh at self.time, until a notice or a time move
         self._listener = Tf.Notice.Register(Usd.Notice.ObjectsChanged, self._on_changed, stage)
 
     # -- change tracking ------------------------------------------------------------------
     def _on_changed(self, notice, sender):
+        self._meshes.clear()
         for p in notice.GetResyncedPaths():
             for path in self.fur_meshes():
                 if path == str(p) or path.startswith(str(p).rstrip("/") + "/") or str(p) == "/":
@@ -143,6 +145,7 @@ class UsdSceneDelegate:
         motion attributes get the matching dirty bits."""
         from pxr import Usd
         self.time = Usd.TimeCode(time)
+        self._meshes.clear()
         for path in self.fur_meshes():
             p = self._prim(path)
             for name in TIME_VARYING:
@@ -165,8 +168,20 @@ class UsdSceneDelegate:
     def _prim(self, path):
         return self.stage.GetPrimAtPath(path)
 
+    def _mesh(self, path: str):
+        """The prim's MeshArrays at the current time, read once per sync: topology, fins, levels,
+        points and every per-point primvar ask for it. Its arrays are read-only (shared)."""
+        m = self._meshes.get(path)
+        if m is None:
+            m = read_mesh(self._prim(path), self.time)
+            for a in (m.points, m.counts, m.indices, m.corners, m.poly):
+                if a is not None:
+                    a.flags.writeable = False
+            self._meshes[path] = m
+        return m
+
     def get_points(self, path: str) -> np.ndarray:
-        return read_mesh(self._prim(path), self.time).points
+        return self._mesh(path).points
 
     def get_transform(self, path: str) -> np.ndarray:
         """(4, 4) float64 local-to-world, column-vector convention (M @ [x, 1])."""
@@ -174,13 +189,11 @@ class UsdSceneDelegate:
 
     def get_vertex_primvar(self, path: str, name: str, width: int):
         """A per-point primvar as (n,) or (n, width) float64, or None."""
-        prim = self._prim(path)
-        return point_values(prim, name, read_mesh(prim, self.time).n_points, width, self.time)
+        return point_values(self._prim(path), name, self._mesh(path).n_points, width, self.time)
 
     def get_topology(self, path: str) -> Topology:
         """Triangles (orientation honoured) and both coordinate sets per triangle corner."""
-        prim = self._prim(path)
-        mesh = read_mesh(prim, self.time)
+        prim, mesh = self._prim(path), self._mesh(path)
         if mesh.corners is None:
             raise InputError(path, "faceVertexCounts disagree with faceVertexIndices (furpipe validate names the defect)")
         st = self._coordinates(prim, mesh, fa.ST)
@@ -216,7 +229,7 @@ class UsdSceneDelegate:
         k = len(out.edges)
         if k == 0:
             return out
-        mesh = read_mesh(p, self.time)
+        mesh = self._mesh(path)
         n_points, n_faces = mesh.n_points, 0 if mesh.counts is None else len(mesh.counts)
         bad = fin_defect(out, n_points, n_faces)
         if bad:
@@ -231,8 +244,7 @@ class UsdSceneDelegate:
         """The levels of detail a renderer can draw (FUR-SCHEMA v3, schemas/README.md), finest
         first: up to the first that is broken (the validator names it), none where the mesh's
         faces are not all triangles (a level's corners index its triangles)."""
-        p = self._prim(path)
-        mesh = read_mesh(p, self.time)
+        p, mesh = self._prim(path), self._mesh(path)
         if mesh.counts is None or (np.asarray(mesh.counts) != 3).any():
             return []
         m, out = len(mesh.counts), []
