@@ -326,20 +326,23 @@ def test_the_page_draws_the_levels_the_preview_does(chrome, spot, tmp_path):
     got, want = [], []
     page = browser.Page(chrome, tmp_path / "web" / "index.html", SIZE)
     try:
-        for d in (0.5, 1.0, 2.0, 4.0, 16.0):
-            cam = ren.default_camera(150.0, 15.0, distance=d)
-            page.set(lod=True, camera={"eye": cam.eye.tolist(), "target": cam.target.tolist(), "near": cam.near,
-                                       "far": cam.far})
-            u = page.evaluate("furpipeViewer.uniforms()")[0]
-            got.append((page.evaluate("furpipeViewer.levelsDrawn()")[0], page.evaluate("furpipeViewer.finsDrawn()")[0],
-                        0 if u["subpixel"] else u["shell"]["u_shells"], u["subpixel"]))
-            c = Camera(cam.eye, cam.target, cam.up, cam.fov_y, cam.near, cam.far)
-            drawn = ren.draw(c, SIZE, RenderOptions(lod=True))
-            want.append((p.level_drawn, p.fins_drawn, drawn[p.path], p.subpixel))
+        for even in (True, False):          # shell counts that divide the layers, and any count
+            for d in (0.5, 1.0, 2.0, 4.0, 16.0):
+                cam = ren.default_camera(150.0, 15.0, distance=d)
+                page.set(lod=True, lod_even=even, camera={"eye": cam.eye.tolist(), "target": cam.target.tolist(),
+                                                          "near": cam.near, "far": cam.far})
+                u = page.evaluate("furpipeViewer.uniforms()")[0]
+                got.append((page.evaluate("furpipeViewer.levelsDrawn()")[0], page.evaluate("furpipeViewer.finsDrawn()")[0],
+                            0 if u["subpixel"] else u["shell"]["u_shells"], u["subpixel"]))
+                c = Camera(cam.eye, cam.target, cam.up, cam.fov_y, cam.near, cam.far)
+                drawn = ren.draw(c, SIZE, RenderOptions(lod=True, lod_even=even))
+                want.append((p.level_drawn, p.fins_drawn, drawn[p.path], p.subpixel))
         assert page.errors == []
     finally:
         page.close()
         ren.release()
     assert got == want, (got, want)
+    assert [w[2] for w in want[:5]] != [w[2] for w in want[5:]]     # the page's lod_even switch took
+    want = want[:5]
     assert want[0][0] == 0 and want[-2][0] >= 1          # the near view draws the mesh, the far one a level
     assert want[-1][3] and not want[-2][3]               # and the farthest, fur under a pixel, the skin alone

@@ -586,9 +586,10 @@
     return { median_ms: times[Math.floor(times.length / 2)], min_ms: times[0], frames: n,
              renderer: viewer.renderer, size: [canvas.width, canvas.height] };
   };
-  // Changes what is drawn (the page's controls use it; tests too): fur, fins, lod, shells, fur_length.
+  // Changes what is drawn (the page's controls use it; tests too): the switches of RenderOptions
+  // (fur, fins, lod, lod_even, oblique, specialize, cull), shells, fur_length, camera, time.
   viewer.set = (o) => {
-    for (const k of ["fur", "fins", "lod", "oblique", "specialize", "cull"]) if (k in o) state.opts[k] = !!o[k];
+    for (const k of ["fur", "fins", "lod", "lod_even", "oblique", "specialize", "cull"]) if (k in o) state.opts[k] = !!o[k];
     if ("shells" in o) state.opts.shells = o.shells;
     if ("fur_length" in o) state.opts.fur_length = o.fur_length;
     if ("camera" in o) state.camera = { ...state.camera, ...o.camera };
