@@ -27,7 +27,7 @@ from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
 
 from ..mesh.data import MeshData
 from ..params import TOL
-from ..mesh.topology import bbox_diagonal, face_areas_doubled, face_components, unique_edges, weld_st
+from ..mesh.topology import bbox_diagonal, face_areas_doubled, face_components, unique_edges, weld_st, zero_area
 
 __all__ = ["CleanReport", "clean", "degenerate_faces", "orientation_conflicts", "face_components",
            "orient_coherently", "orient_outward", "split_nonmanifold_edges", "vertex_fans"]
@@ -52,11 +52,10 @@ class CleanReport:
                 "components": self.components}
 
 
-def degenerate_faces(points: np.ndarray, faces: np.ndarray, rel: float = TOL.zero_area_relative) -> tuple[np.ndarray, np.ndarray]:
-    """Masks (m,) bool of repeated-index faces and of zero-area faces (area <= rel x diagonal^2)."""
+def degenerate_faces(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Masks (m,) bool of repeated-index faces and of zero-area faces (topology.zero_area)."""
     rep = (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2]) | (faces[:, 2] == faces[:, 0])
-    diag = bbox_diagonal(points)
-    zero = (face_areas_doubled(points, faces) * 0.5 <= rel * diag * diag) & ~rep
+    zero = (face_areas_doubled(points, faces) * 0.5 <= zero_area(points)) & ~rep
     return rep, zero
 
 

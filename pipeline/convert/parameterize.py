@@ -10,7 +10,7 @@ from ..errors import InputError
 from ..mesh.data import MeshData
 from ..params import TOL
 from ..mesh.quality import angle_distortion, signed_areas
-from ..mesh.topology import bbox_diagonal, face_areas_doubled
+from ..mesh.topology import bbox_diagonal, face_areas_doubled, zero_area
 
 
 @dataclass(frozen=True)
@@ -47,9 +47,8 @@ def st_quality(mesh: MeshData, welded: bool = False) -> tuple[UVReport, bool, st
     mirrored = int((neg > pos).sum())
     major = np.where(neg > pos, -1.0, 1.0)[lab]
     flipped = (~deg) & (np.sign(sa) != major)
-    diag = bbox_diagonal(mesh.points)
     a3 = face_areas_doubled(mesh.points, mesh.faces) * 0.5
-    good = ~deg & (a3 > TOL.zero_area_relative * diag * diag)
+    good = ~deg & (a3 > zero_area(mesh.points))
     if good.sum() >= 1:
         ratio = np.abs(sa[good]) / a3[good]
         p5, p95 = np.percentile(ratio, [5, 95])

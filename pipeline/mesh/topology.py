@@ -158,6 +158,13 @@ def bbox_diagonal(points: np.ndarray) -> float:
     return float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
 
 
+def zero_area(points: np.ndarray) -> float:
+    """The area at or under which a face over these points is zero-area: TOL.zero_area_relative
+    x the bounding-box diagonal squared (relative, so a mesh's units do not matter)."""
+    d = bbox_diagonal(points)
+    return TOL.zero_area_relative * d * d
+
+
 def weld_st(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices: np.ndarray,
             distinct_points: bool = False):
     """Give the corners at one position that carry equal st one index.
