@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import html as _html
 import json
+import math
+import numbers
 import os
 import re
 from urllib.parse import quote
@@ -53,7 +55,11 @@ def url(relative: str) -> str:
 
 
 def _clean(obj):
-    """obj with every string (keys too) made valid Unicode: lone surrogates become \\xNN text."""
+    """obj with every string (keys too) made valid Unicode: lone surrogates become \\xNN text;
+    a number that is not finite becomes None (JSON has no NaN or Infinity: a strict parser, a
+    browser's among them, refuses Python's spelling of them)."""
+    if isinstance(obj, numbers.Real) and not isinstance(obj, numbers.Integral) and not math.isfinite(obj):
+        return None
     if isinstance(obj, str):
         return re.sub("[\ud800-\udfff]", _visible, obj)
     if isinstance(obj, dict):
@@ -65,7 +71,7 @@ def _clean(obj):
 
 def json_text(obj, **kw) -> str:
     """A JSON document (a report): ASCII, valid Unicode in every string, any JSON parser reads it."""
-    return json.dumps(_clean(obj), ensure_ascii=True, **kw)
+    return json.dumps(_clean(obj), ensure_ascii=True, allow_nan=False, **kw)
 
 
 def json_script(obj, **kw) -> str:

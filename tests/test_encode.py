@@ -30,6 +30,33 @@ def test_json_script_cannot_close_a_script_or_split_a_line():
     assert json.loads(s) == {"k": HARD.replace(os.fsdecode(b"\xff"), "\\xff") + "</script><!--"}
 
 
+def _strict(s: str):
+    """json.loads that refuses NaN and Infinity, as a browser's JSON.parse does."""
+    def refuse(c):
+        raise ValueError(f"not JSON: {c}")
+    return json.loads(s, parse_constant=refuse)
+
+
+def test_json_reports_hold_no_nan_or_infinity():
+    import numpy as np
+    s = encode.json_text({"a": float("inf"), "b": [float("nan"), np.float32("-inf"), np.float64(2.5)], "c": 3},
+                         default=float)
+    assert _strict(s) == {"a": None, "b": [None, None, 2.5], "c": 3}
+
+
+def test_inspect_json_of_a_mesh_with_no_st_area_is_strict_json(tmp_path):
+    """Every st triangle of zero area: the coordinate quality has nothing to measure."""
+    import subprocess
+    import sys
+    obj = tmp_path / "flat_st.obj"
+    obj.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nvt 0.5 0.5\n"
+                   "f 1/1 3/1 2/1\nf 1/1 4/1 3/1\nf 1/1 2/1 5/1\nf 2/1 3/1 5/1\nf 3/1 4/1 5/1\nf 4/1 1/1 5/1\n")
+    r = subprocess.run([sys.executable, "-m", "furpipe", "inspect", str(obj), "--json"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    info = _strict(r.stdout)[0]
+    assert info["uv"]["degenerate_share"] == 1.0
+
+
 def test_xml_text_is_xml_1_0():
     el = ET.Element("testcase", name=encode.xml(HARD))
     el.text = encode.xml(HARD)

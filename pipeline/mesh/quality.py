@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..params import TOL
-from .topology import face_areas_doubled
+from .topology import face_areas_doubled, zero_area
 
 
 @dataclass(frozen=True)
@@ -15,7 +15,7 @@ class CoordQuality:
     """How evenly a coordinate set spreads the fur: density = coordinate area / surface area.
 
     off_2x : share of the surface (by area) whose density is off the area-weighted geometric mean
-        by more than 2x either way; spread : area-weighted p95 / p5 of density;
+        by more than 2x either way; spread : area-weighted p95 / p5 of density (1e300: none to measure);
     angle_deg : mean |surface corner angle - coordinate corner angle|; flipped : share of faces
         (by area) wound against their chart.
     """
@@ -58,10 +58,9 @@ def coordinate_quality(points, faces, st, st_indices, sample: int = TOL.stat_sam
     even stride of at most `sample` faces: a report, measured to well under a tenth of a degree."""
     a3 = 0.5 * face_areas_doubled(points, faces)
     sa = signed_areas(st, st_indices)
-    diag = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0))) if len(points) else 0.0
-    good = (a3 > TOL.zero_area_relative * diag * diag) & (np.abs(sa) > 0)
+    good = (a3 > zero_area(points)) & (np.abs(sa) > 0)
     if not good.any():
-        return CoordQuality(1.0, float("inf"), 90.0, 0.0)
+        return CoordQuality(1.0, 1e300, 90.0, 0.0)          # no finite measure: 1e300, as st_quality's
     d, w = np.abs(sa[good]) / a3[good], a3[good]
     gmean = np.exp(np.sum(w * np.log(d)) / w.sum())
     off = float(w[(d > 2 * gmean) | (d < gmean / 2)].sum() / w.sum())
