@@ -23,7 +23,9 @@ def main() -> None:
     # only in the fuzzing process: under libFuzzer's 30 s timeout a slow unwrap is a clear error
     os.environ.setdefault("FURPIPE_XATLAS_TIMEOUT", "15")
     import atheris
-    with atheris.instrument_imports():
+    # furpipe's modules and the targets only: instrumenting numpy, scipy and the rest took ~27 s
+    # of each run's 35 (tests/test_fuzz_regressions runs one per target)
+    with atheris.instrument_imports(include=["furpipe", "targets"]):
         # every module the targets reach, so coverage guides the search through furpipe's code
         import furpipe.convert.clean  # noqa: F401
         import furpipe.convert.fins  # noqa: F401
