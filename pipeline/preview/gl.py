@@ -100,7 +100,7 @@ def set_uniforms(prog, values: dict) -> None:
         if name in prog:
             u = prog[name]
             if isinstance(value, np.ndarray):
-                u.write(np.ascontiguousarray(value, np.float32).tobytes())
+                u.write(np.ascontiguousarray(value, np.float32))
             else:
                 u.value = value
 
@@ -165,14 +165,14 @@ class GLFurMesh(FurMeshPrim):
         self.level_drawn = 0
 
     def _buffer(self, key, data):
-        data = np.ascontiguousarray(data)
+        data = np.ascontiguousarray(data)     # moderngl reads the array's own memory: no bytes copy
         b = self.buf.get(key)
         if b is not None and b.size == data.nbytes:
-            b.write(data.tobytes())          # same size: update in place
+            b.write(data)                     # same size: update in place
         else:
             if b is not None:
                 b.release()
-            self.buf[key] = self.ctx.buffer(data.tobytes())
+            self.buf[key] = self.ctx.buffer(data)
             self._drop_vaos()
 
     def _drop_vaos(self):
@@ -286,7 +286,7 @@ class GLFurMesh(FurMeshPrim):
         """Write the kept clusters' triangles (keep: (k,) bool) to the front of the shell index
         buffer; returns the index count to draw."""
         idx = cluster_triangles(self.clusters, self.tris, keep)
-        self.buf["shell_index"].write(idx.tobytes())
+        self.buf["shell_index"].write(np.ascontiguousarray(idx))
         self.clusters_drawn = int(np.count_nonzero(keep))
         self.shell_triangles_drawn = idx.size // 3
         return idx.size
@@ -307,7 +307,7 @@ class GLFurMesh(FurMeshPrim):
         """Write the index list of the fins `keep` (k,) (of a level, 0: the mesh's own) to the
         front of its full-size index buffer; returns the index count to draw."""
         idx = ((keep * 4).astype(np.uint32)[:, None] + np.array([0, 1, 2, 0, 2, 3], np.uint32)).ravel()
-        self.buf["fin_index" if level == 0 else f"fin_index@{level}"].write(idx.tobytes())
+        self.buf["fin_index" if level == 0 else f"fin_index@{level}"].write(idx)
         self.fins_drawn = len(keep)
         return idx.size
 
