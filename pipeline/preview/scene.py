@@ -169,8 +169,9 @@ class UsdSceneDelegate:
         return self.stage.GetPrimAtPath(path)
 
     def _mesh(self, path: str):
-        """The prim's MeshArrays at the current time, read once per sync: topology, fins, levels,
-        points and every per-point primvar ask for it. Its arrays are read-only (shared)."""
+        """The prim's MeshArrays at the current time, read once until a change notice or a move
+        in time (a sync asks for it for topology, fins, levels, points and every per-point
+        primvar). Its arrays are read-only: they are shared."""
         m = self._meshes.get(path)
         if m is None:
             m = read_mesh(self._prim(path), self.time)
