@@ -10,7 +10,9 @@ SIMD target, pixels on the GL renderer, so each check skips, saying why, where t
 every recording. The assets were first recorded on an AVX-512 machine (its target, X86_V4, is
 inferred: the key came later, when an AVX2 machine wrote three comb samples' bytes differently
 at a63c179) and again on that AVX2 machine (X86_V3) at 84cd7c0, whose OBJ reader reads the same
-arrays as a63c179's: the two recordings differ in those three files alone.
+arrays as a63c179's: the two recordings differ in those three files alone. numpy held to
+X86_V2 here (NPY_DISABLE_CPU_FEATURES=X86_V3) writes this machine's bytes, so the difference
+lies past AVX2, where numpy's float64 transcendentals switch to SVML.
 """
 from __future__ import annotations
 
