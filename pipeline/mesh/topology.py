@@ -139,10 +139,21 @@ def normal_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t, np.cross(normals, t)
 
 
+def _face_cross(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(m, 3): (b - a) x (c - a) of each triangle, along its normal, twice its area long."""
+    a, b, c = (points[faces[:, k]] for k in range(3))     # contiguous corners: 2x faster than points[faces]
+    return np.cross(b - a, c - a)
+
+
 def face_areas_doubled(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(m,) float64: twice the area of each triangle."""
-    a, b, c = (points[faces[:, k]] for k in range(3))     # contiguous corners: 2x faster than points[faces]
-    return np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    return np.linalg.norm(_face_cross(points, faces), axis=1)
+
+
+def face_normals(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(m, 3) unit normals of the triangles (0 where a face has no area) and (m,) twice their
+    areas (0 there too)."""
+    return unit_rows(_face_cross(points, faces))
 
 
 def default_tile_size(points: np.ndarray) -> float:

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import TOL
-from ..mesh.topology import st_gradients
+from ..mesh.topology import face_normals, st_gradients
 from ..mesh.vectors import unit_rows
 
 
@@ -37,12 +37,6 @@ def st_jacobian(st, st_indices, fur_st, fur_st_indices, tris, n_verts: int) -> n
         acc[:, c] = np.bincount(idx, weights=np.repeat(flat[:, c], 3), minlength=n_verts)
     wsum = np.bincount(idx, weights=np.repeat(w, 3), minlength=n_verts)
     return np.divide(acc, wsum[:, None], out=np.zeros_like(acc), where=wsum[:, None] > 0).astype(np.float32)
-
-
-def face_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """(m, 3) unit face normals; (0, 0, 0) for zero-area faces."""
-    p = points[faces]
-    return unit_rows(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]))[0]
 
 
 def tangent_frames(points, faces, st, st_indices, normals, vert_point, tris) -> np.ndarray:
@@ -76,7 +70,7 @@ def fin_quads(points, normals, faces, fin_edges, fin_faces, fin_st, fin_dudv, fi
     albedo_st, dudv; and 'index' (6e,) uint32.
     """
     e = len(fin_edges)
-    fn = face_normals(points, faces)
+    fn = face_normals(points, faces)[0]
     f0 = fn[fin_faces[:, 0]]
     f1 = np.where((fin_faces[:, 1] >= 0)[:, None], fn[np.maximum(fin_faces[:, 1], 0)], 0.0)
     en, ln = unit_rows(f0 + f1, 1e-12)
