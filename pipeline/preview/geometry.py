@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import TOL
-from ..mesh.topology import face_normals, st_gradients
+from ..mesh.topology import face_normals, normal_frames, st_gradients
 from ..mesh.vectors import unit_rows
 
 
@@ -56,9 +56,7 @@ def tangent_frames(points, faces, st, st_indices, normals, vert_point, tris) -> 
     # no direction in the tangent plane: nothing left, or only the projection's rounding (a T
     # along N leaves ~1e-16 of itself, which normalizes to a vector along N)
     T, ln = unit_rows(T - N * np.einsum("ij,ij->i", N, T)[:, None], np.maximum(TOL.tiny * 1e10, 1e-6 * full))
-    # fallback: any direction orthogonal to N
-    ax = np.where(np.abs(N[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
-    T = np.where((ln > 0)[:, None], T, unit_rows(np.cross(N, ax))[0])
+    T = np.where((ln > 0)[:, None], T, normal_frames(N)[0])     # fallback: a direction orthogonal to N
     w = np.where(np.einsum("ij,ij->i", np.cross(N, T), B) < 0, -1.0, 1.0)
     return np.concatenate([T, w[:, None]], 1).astype(np.float32)
 
