@@ -12,7 +12,10 @@ inferred: the key came later, when an AVX2 machine wrote three comb samples' byt
 at a63c179) and again on that AVX2 machine (X86_V3) at 84cd7c0, whose OBJ reader reads the same
 arrays as a63c179's: the two recordings differ in those three files alone. numpy held to
 X86_V2 here (NPY_DISABLE_CPU_FEATURES=X86_V3) writes this machine's bytes, so the difference
-lies past AVX2, where numpy's float64 transcendentals switch to SVML.
+lies past AVX2, where numpy's float64 transcendentals switch to SVML. One file of both
+recordings changed by design when the sample builder took the contract's du/dv formula from
+furapi (samples/bad/degenerate_normals/fur.usda: a product by the reciprocal, where it divided);
+it was the same on both machines before, and the formula has no transcendental.
 """
 from __future__ import annotations
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..furapi import fin_albedo_dudv
 from ..mesh.topology import directed_edges, edge_keys
 
 
@@ -89,17 +90,10 @@ def build_fins(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices
     si = np.asarray(st_indices, np.int64).reshape(-1)
     s0 = np.take(st, np.take(si, row0), axis=0)
     s1 = np.take(st, np.take(si, nxt), axis=0)
-    d = np.take(points, e1, axis=0)
-    d -= np.take(points, e0, axis=0)
-    length = np.sqrt(np.einsum("ij,ij->i", d, d))
-    denom = length * float(fin_tiling)
-    ok = (denom > 0) & np.isfinite(denom)
-    inv = np.divide(1.0, denom, out=np.zeros(e), where=ok)   # 0 for zero-length edges
-    dudv = s1 - s0
-    dudv *= inv[:, None]
     edges = np.stack([e0, e1], axis=1)
     fin_faces = np.stack([face0, np.where(row1 >= 0, row1 // 3, -1)], axis=1)
     fin_st = np.stack([s0, s1], axis=1).reshape(-1, 2)
+    dudv, length = fin_albedo_dudv(points, e0, e1, s0, s1, fin_tiling)     # 0 for zero-length edges
     return FinData(edges, fin_faces, fin_st, dudv, length)
 
 

@@ -335,10 +335,10 @@ def fin_dudv_formula(prim):
         return []
     ok = _valid_edges(prim, e) & np.isfinite(d).all(axis=1) & np.isfinite(s.reshape(-1, 4)).all(axis=1)
     ee = np.where(ok[:, None], e, 0)
-    length = np.linalg.norm(pts[ee[:, 1]] - pts[ee[:, 0]], axis=1)
-    ok &= length > 0                      # zero-length edges: the formula has no value
     s2 = s.reshape(-1, 2, 2)
-    expect = (s2[ok, 1] - s2[ok, 0]) / (length[ok, None] * ft)
+    expect, length = fa.fin_albedo_dudv(pts, ee[:, 0], ee[:, 1], s2[:, 0], s2[:, 1], ft)
+    ok &= length > 0                      # zero-length edges: the formula has no value
+    expect = expect[ok]
     # stored as float32: allow its rounding on top of the formula's tolerance
     tol = np.maximum(np.abs(expect) * TOL.dudv_stored_rtol,
                      TOL.float32_eps * np.abs(s2[ok]).max(axis=(1, 2))[:, None] / (length[ok, None] * ft))
