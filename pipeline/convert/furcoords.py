@@ -17,7 +17,7 @@ import numpy as np
 
 from ..params import TOL, FurCoordParams
 from ..mesh.quality import CoordQuality, coordinate_quality, signed_areas
-from ..mesh.topology import directed_edges, edge_keys, face_normals, normal_frames
+from ..mesh.topology import directed_edges, edge_keys, normal_frames, triangle_normals
 from ..mesh.vectors import unit_rows
 
 
@@ -60,8 +60,9 @@ def seams(points, faces, st_indices) -> tuple[int, float]:
 # -- charting ----------------------------------------------------------------------------------
 
 def _face_frames(points, faces):
-    nu, a2 = face_normals(points, faces)
-    return nu, 0.5 * a2, points[faces].mean(axis=1)
+    p = points[faces]                     # one gather: the normals and the centres
+    nu, a2 = triangle_normals(p[:, 0], p[:, 1], p[:, 2])
+    return nu, 0.5 * a2, p.mean(axis=1)
 
 
 def face_graph(points, faces, normals, centres, penalty: float):

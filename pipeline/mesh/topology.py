@@ -139,21 +139,25 @@ def normal_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t, np.cross(normals, t)
 
 
-def _face_cross(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """(m, 3): (b - a) x (c - a) of each triangle, along its normal, twice its area long."""
-    a, b, c = (points[faces[:, k]] for k in range(3))     # contiguous corners: 2x faster than points[faces]
-    return np.cross(b - a, c - a)
+def _corners(points: np.ndarray, faces: np.ndarray):
+    return (points[faces[:, k]] for k in range(3))     # contiguous corners: 2x faster than points[faces]
 
 
 def face_areas_doubled(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(m,) float64: twice the area of each triangle."""
-    return np.linalg.norm(_face_cross(points, faces), axis=1)
+    a, b, c = _corners(points, faces)
+    return np.linalg.norm(np.cross(b - a, c - a), axis=1)
+
+
+def triangle_normals(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Triangles by their corners a, b, c (m, 3) each: (m, 3) unit normals (0 where a triangle
+    has no area) and (m,) twice their areas (0 there too). For callers that hold the corners."""
+    return unit_rows(np.cross(b - a, c - a))
 
 
 def face_normals(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(m, 3) unit normals of the triangles (0 where a face has no area) and (m,) twice their
-    areas (0 there too)."""
-    return unit_rows(_face_cross(points, faces))
+    """triangle_normals of the faces (m, 3) over points (n, 3)."""
+    return triangle_normals(*_corners(points, faces))
 
 
 def default_tile_size(points: np.ndarray) -> float:

@@ -30,7 +30,7 @@ def unit_rows(v: np.ndarray, tiny: float | np.ndarray = TOL.tiny) -> tuple[np.nd
     if bad.size:
         vb = v[bad]
         big = np.abs(vb).max(axis=1, initial=0)
-        redo = np.isfinite(vb).all(axis=1) & np.isfinite(big) & (big > 0)
+        redo = np.isfinite(vb).all(axis=1) & (big > 0)
         with np.errstate(over="ignore", under="ignore"):
             ln[bad[redo]] = np.linalg.norm(vb[redo] / big[redo, None], axis=1) * big[redo]
     ok = np.isfinite(ln) & (ln > tiny)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..mesh.topology import face_normals
+from ..mesh.topology import triangle_normals
 from ..mesh.vectors import unit_rows
 
 CLUSTER_FACES = 128        # docs/benchmarks/culling.md: 64-256 measured; culled share against draws
@@ -79,7 +79,7 @@ def build_clusters(points: np.ndarray, normals: np.ndarray, tris: np.ndarray, le
         z = np.zeros(0, np.int64)
         return Clusters(z, z, np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)), np.zeros(0), float(length))
     a, b, c = p[tris[:, 0]], p[tris[:, 1]], p[tris[:, 2]]
-    fn, area2 = face_normals(p, tris)
+    fn, area2 = triangle_normals(a, b, c)
     cen = (a + b + c) / 3.0
     dirs = fibonacci_directions(max(int(directions), 1))
     bins = np.argmax(fn @ dirs.T, axis=1)
