@@ -36,13 +36,44 @@ def test_a_variant_set_holds_cutout_shells_any_viewer_draws(asset):
     heights = []
     for p in shells:
         m = UsdGeom.Mesh(p)
-        assert list(m.GetFaceVertexIndicesAttr().Get()) == list(skin.GetFaceVertexIndicesAttr().Get())  # inherited
+        assert list(m.GetFaceVertexIndicesAttr().Get()) == list(skin.GetFaceVertexIndicesAttr().Get())  # referenced
         heights.append(np.linalg.norm(np.array(m.GetPointsAttr().Get()) - skin_pts, axis=1).mean())
         surf = UsdShade.MaterialBindingAPI(p).ComputeBoundMaterial()[0].ComputeSurfaceSource()[0]
         assert surf.GetInput("opacity").HasConnectedSource() and surf.GetInput("opacityThreshold").Get() > 0
     assert np.all(np.diff(heights) > 0) and heights[-1] <= asset.textures["fur_length"] * (1 + 1e-5)   # outward, within
     fb = asset.textures["fallback"]
     assert fb["shells"] == 4 and 0 < fb["bytes"] < fb["asset_bytes"]
+
+
+def test_the_shells_store_their_points_alone_and_keep_a_far_skins_origin(asset, tmp_path, capfd):
+    """Topology and coordinates come from the skin's prim in geometry.usdc (stored once), a far
+    mesh's double translate with them; composing the shells raises no USD warning."""
+    from pxr import Sdf, Usd, UsdGeom
+
+    from furpipe.convert.fallback import LAYER
+    layer = Sdf.Layer.FindOrOpen(str(asset.asset / LAYER))
+    names = set()
+    layer.Traverse(layer.pseudoRoot.path, lambda p: names.add(p.name) if p.IsPropertyPath() else None)
+    assert "points" in names and not names & {"faceVertexIndices", "faceVertexCounts", "primvars:st",
+                                               "primvars:fur:st", "xformOpOrder"}
+    t = torus(16, 8, name="far")
+    write_obj(t.with_(points=t.points + 1e6), tmp_path / "far.obj")
+    rep = convert(tmp_path / "far.obj", tmp_path / "out", ConvertOptions(set=SMALL, fallback_shells=2))
+    capfd.readouterr()
+    stage = Usd.Stage.Open(str(rep.root_layer))
+    shells = [p for p in Usd.PrimRange(stage.GetPrimAtPath("/far/FurFallback")) if p.IsA(UsdGeom.Mesh)]
+    skin = UsdGeom.Mesh(stage.GetPrimAtPath("/far/far"))
+    world = lambda m: np.array(UsdGeom.Xformable(m).ComputeLocalToWorldTransform(0))  # noqa: E731
+    for p in shells:
+        assert np.array_equal(world(p), world(skin)) and abs(world(p)[3, 0] - 1e6) < 10
+        assert UsdGeom.Mesh(p).GetFaceVertexIndicesAttr().Get() == skin.GetFaceVertexIndicesAttr().Get()
+        assert "/FurFallback/Looks/" in str(_bound(p))      # its own cutout, not the skin's material
+    assert len(shells) == 2 and "Warning" not in capfd.readouterr().err     # USD reports out-of-scope targets
+
+
+def _bound(prim):
+    from pxr import UsdShade
+    return UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()[0].GetPath()
 
 
 def test_the_none_selection_holds_nothing(asset):

@@ -8,8 +8,8 @@ layer, each its fur mesh's points pushed out along the extrusion normals to that
 height. The `none` selection holds nothing: a FurAPI-aware consumer selects it to skip the
 fallback. furpipe's renderers draw only FurAPI meshes and its rules judge only FurAPI prims,
 and these carry no FurAPI.
-- The meshes share their topology and coordinates through one class prim, so each extra shell
-  costs its points.
+- Each mesh references its skin's own prim in geometry.usdc, so the topology and coordinates are
+  stored once and each shell costs its points.
 - Their material takes the albedo through `st` as the skin does. It takes the cutout from
   the layer's opacity through `fur:st` (or st) times fur:tiling, with opacityThreshold 0.5.
   Inner layers are darkened as the preview darkens them.
@@ -104,10 +104,11 @@ def _material(stage, path: str, albedo_file: str, cutout: str, coords: str, tili
     return mat
 
 
-def write_fallback(folder: Path, stage, model: str, meshes: list, fur: "fa.FurParams", cutouts: list[str],
-                   kept: list[int], albedo_files: list[str]) -> None:
+def write_fallback(stage, model: str, meshes: list, fur: "fa.FurParams", cutouts: list[str], kept: list[int],
+                   albedo_files: list[str], geometry_layer: str) -> None:
     """Author the fallback into the stage's edit target (fallback.usdc): meshes is a list of
-    (name, mesh path, AssetMesh) of the fur meshes."""
+    (name, mesh path, AssetMesh) of the fur meshes, whose skins `geometry_layer` (a path relative
+    to the edit target) holds."""
     from pxr import UsdGeom, UsdShade, Vt
     prim = stage.OverridePrim(model)
     vs = prim.GetVariantSets().AddVariantSet(VARIANT_SET)
@@ -119,33 +120,22 @@ def write_fallback(folder: Path, stage, model: str, meshes: list, fur: "fa.FurPa
         for (name, mesh_path, am), albedo in zip(meshes, albedo_files):
             g = am.geometry
             src = UsdGeom.Mesh(stage.GetPrimAtPath(mesh_path))
-            base = stage.CreateClassPrim(f"{model}/FurFallback/_{name}_topology")    # abstract: never drawn
-            base.SetTypeName("Mesh")
-            topo = UsdGeom.Mesh(base)
-            for attr in ("faceVertexCounts", "faceVertexIndices", "subdivisionScheme"):
-                a = src.GetPrim().GetAttribute(attr)
-                topo.GetPrim().CreateAttribute(attr, a.GetTypeName()).Set(a.Get())
             coords = fa.FUR_ST if g.fur_st is not None else fa.ST
-            for pv in UsdGeom.PrimvarsAPI(src).GetPrimvars():
-                if pv.GetPrimvarName() in (fa.ST, fa.FUR_ST):
-                    q = UsdGeom.PrimvarsAPI(topo).CreatePrimvar(pv.GetPrimvarName(), pv.GetTypeName(), pv.GetInterpolation())
-                    q.Set(pv.Get())
-                    if pv.IsIndexed():
-                        q.SetIndices(pv.GetIndices())
             pts = np.asarray(src.GetPointsAttr().Get(), np.float64)
             scale = am.length_scale if am.length_scale is not None else 1.0
             n = g.normals
             for i, k in enumerate(kept):
                 h = fur.length * (k + 1) / max(fur.shell_count, 1)
                 shell = UsdGeom.Mesh.Define(stage, f"{model}/FurFallback/{name}_shell_{k:02d}")
-                shell.GetPrim().GetInherits().AddInherit(base.GetPath())
+                # the skin's own prim in the geometry layer alone (not its FurAPI in fur.usda): its
+                # topology, st, fur:st and a far mesh's local origin, stored once; a shell adds its points
+                shell.GetPrim().GetReferences().AddReference(geometry_layer, mesh_path)
                 p = (pts + n * (h * np.asarray(scale, np.float64))[..., None] if np.ndim(scale) else
                      pts + n * h).astype(np.float32)
                 shell.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(p))
                 shell.CreateExtentAttr(Vt.Vec3fArray.FromNumpy(np.stack([p.min(axis=0), p.max(axis=0)])))
-                for op in UsdGeom.Xformable(src).GetOrderedXformOps():   # a far mesh's local origin
-                    shell.AddXformOp(op.GetOpType(), op.GetPrecision()).Set(op.Get())
                 darken = DARKEST + (1.0 - DARKEST) * (i + 1) / len(kept)
                 mat = _material(stage, f"{model}/FurFallback/Looks/{name}_shell_{k:02d}", albedo, cutouts[i],
                                 coords, float(g.tiling), darken)
+                # binding explicitly replaces the skin's (whose material lies outside the reference)
                 UsdShade.MaterialBindingAPI.Apply(shell.GetPrim()).Bind(mat)

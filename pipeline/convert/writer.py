@@ -18,6 +18,7 @@ from .stages import GeometryResult
 from ..mesh.topology import bbox_diagonal
 
 FINS_LAYER = "fins.usdc"   # the fin arrays: bulk data, in crate (sublayered by fur.usda)
+GEOMETRY_LAYER = "geometry.usdc"   # the skins: points, topology, st, fur:st, per-point primvars
 FAR_ORIGIN = 100.0      # recentre a mesh whose centre is farther than this x its diagonal from the origin
 
 
@@ -145,13 +146,13 @@ def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextur
         albedo_files.append(f"./textures/{fn}")
 
     root_path = folder / f"{name}.usda"
-    geo = Sdf.Layer.CreateNew(str(folder / "geometry.usdc"))
+    geo = Sdf.Layer.CreateNew(str(folder / GEOMETRY_LAYER))
     furl = Sdf.Layer.CreateNew(str(folder / "fur.usda"))
     fins = Sdf.Layer.CreateNew(str(folder / FINS_LAYER))
     furl.subLayerPaths.append("./" + FINS_LAYER)
     root = Sdf.Layer.CreateNew(str(root_path))
     root.subLayerPaths.append("./fur.usda")
-    root.subLayerPaths.append("./geometry.usdc")
+    root.subLayerPaths.append("./" + GEOMETRY_LAYER)
     stage = Usd.Stage.Open(root)
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if up_axis.upper() == "Z" else UsdGeom.Tokens.y)
     UsdGeom.SetStageMetersPerUnit(stage, float(meters_per_unit))
@@ -182,8 +183,8 @@ def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextur
         fb = Sdf.Layer.CreateNew(str(folder / LAYER))
         root.subLayerPaths.append("./" + LAYER)
         stage.SetEditTarget(Usd.EditTarget(fb))
-        write_fallback(folder, stage, f"/{name}", [(am.name, str(m.GetPath()), am) for am, m in zip(meshes, prims)],
-                       fur, write_cutouts(folder, tex.shells, kept), kept, albedo_files)
+        write_fallback(stage, f"/{name}", [(am.name, str(m.GetPath()), am) for am, m in zip(meshes, prims)],
+                       fur, write_cutouts(folder, tex.shells, kept), kept, albedo_files, "./" + GEOMETRY_LAYER)
         fb.defaultPrim = name
         fb.Save()
 
