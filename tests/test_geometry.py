@@ -342,3 +342,20 @@ def test_orientation_made_coherent():
     m = load(shared("triple_vierbein.obj"))[0]
     c, rep = clean(m)
     assert orientation_conflicts(c.faces, c.n_points) == 0 and rep.orientable
+
+
+def test_a_meshs_areas_are_measured_once_and_again_for_new_arrays():
+    """MeshData.face_areas / st_areas: the formulas' values, read-only (shared by the quality
+    checks), and a mesh made by with_ measures its own."""
+    from furpipe.fixtures.shapes import torus
+    from furpipe.mesh.quality import signed_areas
+    from furpipe.mesh.topology import face_areas_doubled
+    m = torus(12, 6)
+    assert m.face_areas is m.face_areas and not m.face_areas.flags.writeable
+    assert np.array_equal(m.face_areas, 0.5 * face_areas_doubled(m.points, m.faces))
+    assert np.array_equal(m.st_areas, signed_areas(m.st, m.st_indices))
+    with pytest.raises(ValueError):
+        m.st_areas[0] = 1.0
+    big = m.with_(points=m.points * 2.0, st=m.st * 3.0)
+    assert np.allclose(big.face_areas, 4.0 * m.face_areas) and np.allclose(big.st_areas, 9.0 * m.st_areas)
+    assert m.with_(st=None, st_indices=None).st_areas is None

@@ -250,13 +250,14 @@ def _solve_group(wr, wi, corners, x0, pinned):
     return out
 
 
-def flatten_charts(points, faces, chart, params: FurCoordParams = FurCoordParams()) -> np.ndarray:
+def flatten_charts(points, faces, chart, params: FurCoordParams = FurCoordParams(), frames=None) -> np.ndarray:
     """(m, 3, 2) float64 coordinates of every face corner, stage units: each chart by LSCM
     (pinned at the two ends of its projection), scaled so its coordinate area equals its surface
-    area; a chart whose solve is not finite keeps its projection."""
+    area; a chart whose solve is not finite keeps its projection. frames : the faces'
+    (normals, areas, centres), where the caller has them."""
     _, chart = np.unique(chart, return_inverse=True)
     k = int(chart.max()) + 1 if len(chart) else 0
-    normals, area, _ = _face_frames(points, faces)
+    normals, area, _ = frames if frames is not None else _face_frames(points, faces)
     vchart, vpoint, corners = _chart_vertices(faces, chart, len(points))
     proj, mean = _projection(points, chart, vchart, vpoint, normals, area, k)
     st = proj.copy()
@@ -326,7 +327,7 @@ def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) ->
     normals, area, centres = _face_frames(pts, faces)
     g = face_graph(pts, faces, normals, centres, params.bend_penalty)
     chart = chart_faces(pts, faces, params, graph=g, frames=(normals, area, centres))
-    corner_st = flatten_charts(pts, faces, chart, params)
+    corner_st = flatten_charts(pts, faces, chart, params, frames=(normals, area, centres))
     todo = np.arange(len(faces))                               # faces whose charts were just solved
     for _ in range(params.density_rounds):
         sub_chart = chart[todo]
@@ -351,7 +352,8 @@ def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) ->
         _, new = _grow(g[sel][:, sel], seeds)
         chart = chart.copy()
         chart[sel] = int(chart.max()) + 1 + new
-        corner_st[sel] = flatten_charts(pts, faces[sel], chart[sel], params)
+        corner_st[sel] = flatten_charts(pts, faces[sel], chart[sel], params,
+                                        frames=(normals[sel], area[sel], centres[sel]))
         todo = sel
     _, chart = np.unique(chart, return_inverse=True)
     vchart, vpoint, corners = _chart_vertices(faces, chart, len(pts))
@@ -359,4 +361,4 @@ def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) ->
     st[corners.reshape(-1)] = corner_st.reshape(-1, 2)
     n_seam, seam_len = seams(pts, faces, corners)
     return FurCoords(st, corners, chart, int(chart.max()) + 1 if len(chart) else 0, n_seam, seam_len,
-                     coordinate_quality(pts, faces, st, corners))
+                     coordinate_quality(pts, faces, st, corners, areas=area))

@@ -64,7 +64,8 @@ def density_report(mesh: MeshData) -> dict:
     from .furcoords import fur_coordinates
     from .stages import even_enough
     from ..params import FurCoordParams
-    st = coordinate_quality(mesh.points, mesh.faces, mesh.st, mesh.st_indices) if mesh.has_st else None
+    st = coordinate_quality(mesh.points, mesh.faces, mesh.st, mesh.st_indices, areas=mesh.face_areas,
+                            signed=mesh.st_areas) if mesh.has_st else None
     if st is not None and even_enough(st, FurCoordParams()):
         return {"st": st.as_dict(), "fur coordinates": {"source": "st", **st.as_dict()}}
     fc = fur_coordinates(mesh.points, mesh.faces)

@@ -9,8 +9,8 @@ import numpy as np
 from ..errors import InputError
 from ..mesh.data import MeshData
 from ..params import TOL
-from ..mesh.quality import angle_distortion, signed_areas
-from ..mesh.topology import bbox_diagonal, face_areas_doubled, zero_area
+from ..mesh.quality import angle_distortion
+from ..mesh.topology import bbox_diagonal, zero_area
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,7 @@ def st_quality(mesh: MeshData, welded: bool = False) -> tuple[UVReport, bool, st
     # count islands on welded st: one st per face corner (as some exporters write) is no seam
     st, si = (mesh.st, mesh.st_indices) if welded else weld_st(mesh.points, mesh.faces, mesh.st, mesh.st_indices)[:2]
     m = mesh.n_faces
-    sa = signed_areas(st, si)
+    sa = mesh.st_areas        # welding keeps every corner's value, so the areas are the mesh's
     deg = np.abs(sa) <= TOL.uv_zero_area
     ncharts, lab = face_components(si, len(st))
     pos = np.bincount(lab, weights=(sa > 0) & ~deg, minlength=ncharts)
@@ -47,7 +47,7 @@ def st_quality(mesh: MeshData, welded: bool = False) -> tuple[UVReport, bool, st
     mirrored = int((neg > pos).sum())
     major = np.where(neg > pos, -1.0, 1.0)[lab]
     flipped = (~deg) & (np.sign(sa) != major)
-    a3 = face_areas_doubled(mesh.points, mesh.faces) * 0.5
+    a3 = mesh.face_areas
     good = ~deg & (a3 > zero_area(mesh.points))
     if good.sum() >= 1:
         ratio = np.abs(sa[good]) / a3[good]
@@ -147,8 +147,8 @@ def parameterize(mesh: MeshData, force_xatlas: bool = False, welded: bool = Fals
 def st_tiling(mesh: MeshData, tile_size: float) -> float:
     """Repeats of the fur tile per st unit so one tile spans `tile_size` stage units, where the
     fur uses st itself (v1): the world length of one st unit is sqrt(3D area / st area)."""
-    a3 = float(face_areas_doubled(mesh.points, mesh.faces).sum() * 0.5)
-    ast = float(np.abs(signed_areas(mesh.st, mesh.st_indices)).sum())
+    a3 = float(mesh.face_areas.sum())
+    ast = float(np.abs(mesh.st_areas).sum())
     if not (a3 > 0 and ast > 0 and tile_size > 0):
         return 1.0
     return float(np.sqrt(a3 / ast) / tile_size)

@@ -66,7 +66,8 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
     tile = params.tile_size if params.tile_size else default_tile_size(mesh.points)
     if not (tile > 0 and np.isfinite(tile)):
         raise InputError(mesh.source, f"tile size must be a positive number, got {tile}")
-    st_q = coordinate_quality(mesh.points, mesh.faces, mesh.st, mesh.st_indices) if mesh.has_st else None
+    st_q = coordinate_quality(mesh.points, mesh.faces, mesh.st, mesh.st_indices, areas=mesh.face_areas,
+                              signed=mesh.st_areas) if mesh.has_st else None
     report = {"st": st_q.as_dict() if st_q else None}
     if params.fur_on_st and not mesh.has_st:
         raise InputError(mesh.source, "--fur-coords st needs the mesh's own texture coordinates, and it has none")

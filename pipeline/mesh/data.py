@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -75,6 +76,26 @@ class MeshData:
 
     def with_(self, **changes) -> "MeshData":
         return replace(self, **changes)
+
+    # measured once per MeshData (a new one, from with_, measures again): convert's quality
+    # checks, st tiling and the report each read them
+    @cached_property
+    def face_areas(self) -> np.ndarray:
+        """(m,) float64 read-only: each face's area."""
+        from .topology import face_areas_doubled
+        a = 0.5 * face_areas_doubled(self.points, self.faces)
+        a.flags.writeable = False
+        return a
+
+    @cached_property
+    def st_areas(self) -> np.ndarray | None:
+        """(m,) float64 read-only: each face's signed area in st (None without st)."""
+        if not self.has_st:
+            return None
+        from .quality import signed_areas
+        a = signed_areas(self.st, self.st_indices)
+        a.flags.writeable = False
+        return a
 
 
 def check_mesh_arrays(m: MeshData) -> None:

@@ -53,11 +53,14 @@ def signed_areas(st: np.ndarray, st_indices: np.ndarray) -> np.ndarray:
     return 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
 
 
-def coordinate_quality(points, faces, st, st_indices, sample: int = TOL.stat_sample) -> CoordQuality:
+def coordinate_quality(points, faces, st, st_indices, sample: int = TOL.stat_sample, *,
+                       areas: np.ndarray | None = None, signed: np.ndarray | None = None) -> CoordQuality:
     """CoordQuality of any coordinate set on a mesh (see the class). The angle statistic uses an
-    even stride of at most `sample` faces: a report, measured to well under a tenth of a degree."""
-    a3 = 0.5 * face_areas_doubled(points, faces)
-    sa = signed_areas(st, st_indices)
+    even stride of at most `sample` faces: a report, measured to well under a tenth of a degree.
+    areas, signed : the faces' (m,) areas and signed coordinate areas where the caller has them
+    (MeshData.face_areas, st_areas)."""
+    a3 = 0.5 * face_areas_doubled(points, faces) if areas is None else areas
+    sa = signed_areas(st, st_indices) if signed is None else signed
     good = (a3 > zero_area(points)) & (np.abs(sa) > 0)
     if not good.any():
         return CoordQuality(1.0, 1e300, 90.0, 0.0)          # no finite measure: 1e300, as st_quality's
