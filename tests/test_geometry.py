@@ -359,3 +359,16 @@ def test_a_meshs_areas_are_measured_once_and_again_for_new_arrays():
     big = m.with_(points=m.points * 2.0, st=m.st * 3.0)
     assert np.allclose(big.face_areas, 4.0 * m.face_areas) and np.allclose(big.st_areas, 9.0 * m.st_areas)
     assert m.with_(st=None, st_indices=None).st_areas is None
+
+
+def test_row_groups_give_equal_rows_one_id():
+    from furpipe.mesh.topology import row_groups
+    rng = np.random.default_rng(7)
+    a = rng.integers(-3, 3, (500, 3))            # many repeats, negative values too
+    ids, n = row_groups(a)
+    uniq, inv = np.unique(a, axis=0, return_inverse=True)
+    assert n == len(uniq) and np.array_equal(ids, inv.reshape(-1))     # the same ids, in row order
+    same = (a[:, None] == a[None]).all(axis=2)
+    assert np.array_equal(same, ids[:, None] == ids[None])
+    e, k = row_groups(np.zeros((0, 2), np.int64))
+    assert k == 0 and e.shape == (0,)

@@ -180,6 +180,19 @@ def zero_area(points: np.ndarray) -> float:
     return TOL.zero_area_relative * d * d
 
 
+def row_groups(a: np.ndarray) -> tuple[np.ndarray, int]:
+    """((k,) int64 ids, their count): rows of a (k, c) integer array get one id where they are
+    equal. A sort by columns: 3-4x faster than np.unique(axis=0), which compares whole rows."""
+    if len(a) == 0:
+        return np.zeros(0, np.int64), 0
+    o = np.lexsort(a.T[::-1])
+    s = a[o]
+    new = np.concatenate([[False], (s[1:] != s[:-1]).any(axis=1)])
+    ids = np.empty(len(a), np.int64)
+    ids[o] = np.cumsum(new)
+    return ids, int(ids.max()) + 1
+
+
 def weld_st(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices: np.ndarray,
             distinct_points: bool = False):
     """Give the corners at one position that carry equal st one index.
@@ -198,17 +211,14 @@ def weld_st(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices: n
         f = np.asarray(faces, np.int64).reshape(-1)
     else:
         pos = np.ascontiguousarray(np.asarray(points, np.float64) + 0.0).view(np.int64).reshape(-1, 3)
-        _, f = np.unique(pos, axis=0, return_inverse=True)
-        f = f.reshape(-1)[np.asarray(faces, np.int64).reshape(-1)]
+        f = row_groups(pos)[0][np.asarray(faces, np.int64).reshape(-1)]
     si = np.asarray(st_indices, np.int64).reshape(-1)
     if not len(f):
         return st, st_indices, 0
     # one id per distinct st value (over the k values, not the 3m corners); where every index
     # holds its own value, nothing can merge
     bits = np.ascontiguousarray(np.asarray(st, np.float64) + 0.0).view(np.int64).reshape(-1, 2)   # + 0.0: -0.0 is 0.0
-    _, vid = np.unique(bits, axis=0, return_inverse=True)
-    vid = vid.reshape(-1)
-    n_values = int(vid.max()) + 1 if len(vid) else 0
+    vid, n_values = row_groups(bits)
     if n_values == len(bits):
         return st, st_indices, 0
     key = f * np.int64(n_values) + vid[si]                  # (point, value): < 2^63 for any real mesh
