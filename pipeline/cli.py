@@ -192,7 +192,8 @@ def _convert_summary(rep) -> None:
     for m in rep.meshes:
         if m["comb"] is not None:
             out.print(_comb_line(m["name"], m["comb"]), highlight=False)
-    tt = Table(title="stages", title_justify="left")
+    tt = Table(title="stages", title_justify="left", caption_justify="left",
+               caption="levels of detail run beside normals and fins" if "levels of detail" in rep.timings else None)
     tt.add_column("stage")
     tt.add_column("seconds", justify="right")
     for k, v in rep.timings.items():

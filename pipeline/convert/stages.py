@@ -3,6 +3,7 @@ coordinates -> fins."""
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,15 +40,21 @@ class GeometryResult:
 
 
 def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), progress=None) -> GeometryResult:
-    """Run clean, normals, parameterize and fins on one mesh.
+    """Run clean, parameterize, fur coordinates, normals, fins and levels of detail on one mesh.
 
-    progress : optional callable(stage_name) called as each stage starts.
+    progress : optional callable(stage_name) called as each stage starts (in this thread).
+    The levels of detail run in a second thread beside the normals and the fins (their time
+    overlaps theirs in the timings): meshoptimizer and numpy's large sorts release the GIL, and
+    neither side reads what the other makes.
     """
     tick = progress or (lambda name: None)
     t = {}
 
     def timed(name, fn, *a, **k):
         tick(name)
+        return clocked(name, fn, *a, **k)
+
+    def clocked(name, fn, *a, **k):
         t0 = time.perf_counter()
         r = fn(*a, **k)
         t[name] = time.perf_counter() - t0
@@ -61,7 +68,6 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
         rep = CleanReport()
     if mesh.n_faces == 0:
         raise InputError(mesh.source, "no faces are left after cleaning (all degenerate)")
-    nrm = timed("normals", vertex_normals, mesh.points, mesh.faces, mesh.up_axis)
     mesh, uvrep = timed("parameterize", parameterize, mesh, params.force_xatlas, params.clean)
     tile = params.tile_size if params.tile_size else default_tile_size(mesh.points)
     if not (tile > 0 and np.isfinite(tile)):
@@ -79,9 +85,15 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
         tiling = 1.0 / tile                           # fur:st is in stage units
         report["fur_st"] = {"source": "fur coordinates", **fc.report()}
     fin_tiling = 1.0 / tile
-    fins = timed("fins", build_fins, mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling)
-    levels = (timed("levels of detail", build_levels, mesh, fc.st_indices if fc is not None else None, fin_tiling,
-                    LOD_RATIOS[:params.lod_levels]) if params.lod_levels else [])
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        lod = None
+        if params.lod_levels:
+            tick("levels of detail")
+            lod = pool.submit(clocked, "levels of detail", build_levels, mesh,
+                              fc.st_indices if fc is not None else None, fin_tiling, LOD_RATIOS[:params.lod_levels])
+        nrm = timed("normals", vertex_normals, mesh.points, mesh.faces, mesh.up_axis)
+        fins = timed("fins", build_fins, mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling)
+        levels = lod.result() if lod is not None else []
     return GeometryResult(mesh, nrm, fins, tiling, fin_tiling, tile, rep, uvrep, fc, report, t, levels)
 
 
