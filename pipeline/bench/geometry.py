@@ -19,19 +19,22 @@ from pathlib import Path
 import numpy as np
 
 
-STAGES = ("ingest", "clean", "normals", "parameterize", "fur coordinates", "fins")
+# build_geometry's order; the levels of detail are left out (lod.md and furcoords.md measure
+# them): they would run beside normals and fins and slow them by sharing the cores
+STAGES = ("ingest", "clean", "parameterize", "fur coordinates", "normals", "fins")
 
 
 def _case(path: str, repeat: int) -> dict:
     from furpipe.convert.stages import build_geometry
     from furpipe.ingest import load
+    from furpipe.params import GeometryParams
 
     runs = []
     for _ in range(repeat):
         t0 = time.perf_counter()
         m = load(path)[0]
         t = {"ingest": time.perf_counter() - t0}
-        g = build_geometry(m)            # its own per-stage timings, as convert reports them
+        g = build_geometry(m, GeometryParams(lod_levels=0))   # its own per-stage timings, as convert reports them
         t.update({s: g.timings.get(s, 0.0) for s in STAGES[1:]})
         t["total"] = sum(t[s] for s in STAGES)
         runs.append(t)

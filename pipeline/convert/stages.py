@@ -1,5 +1,5 @@
-"""The geometry half of the pipeline: ingest -> clean -> normals -> parameterize -> fur
-coordinates -> fins."""
+"""The geometry half of the pipeline: ingest -> clean -> parameterize -> fur coordinates ->
+normals and fins, with the levels of detail beside them."""
 from __future__ import annotations
 
 import time
