@@ -11,7 +11,7 @@ and these carry no FurAPI.
 - Each mesh references its skin's own prim in geometry.usdc, so the topology and coordinates are
   stored once and each shell costs its points.
 - Their material takes the albedo through `st` as the skin does. It takes the cutout from
-  the layer's opacity through `fur:st` (or st) times fur:tiling, with opacityThreshold 0.5.
+  the layer's opacity through `fur:st` (or st) times fur:tiling, with opacityThreshold CUTOUT (0.2).
   Inner layers are darkened as the preview darkens them.
 
 Left out: the comb's lean and gravity (the shells are pushed along the normals only), and the
