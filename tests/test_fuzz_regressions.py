@@ -3,6 +3,7 @@ in-process; and, where atheris is installed, a brief coverage-guided run of each
 from __future__ import annotations
 
 import importlib.util
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -31,6 +32,7 @@ def test_target_survives_its_corpus_and_past_crashes(name, path):
 @pytest.mark.parametrize("name", sorted(targets.TARGETS))
 def test_brief_fuzz_run(name, tmp_path):
     # a fixed seed: the brief run is the same every time, so CI cannot fail by chance
+    # its scratch files under tmp_path (libFuzzer exits without Python's cleanup)
     r = subprocess.run([sys.executable, str(FUZZ / "run.py"), name, "--seconds", "4", "--seed", "1"], capture_output=True,
-                       text=True, timeout=180, cwd=tmp_path)
+                       text=True, timeout=180, cwd=tmp_path, env={**os.environ, "TMPDIR": str(tmp_path)})
     assert r.returncode == 0, r.stderr[-3000:]

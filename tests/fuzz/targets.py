@@ -7,13 +7,16 @@ any other exception, a hang or a crash is a bug. Run one with
 from __future__ import annotations
 
 
+import atexit
+import shutil
 import tempfile
 from pathlib import Path
 
 import furpipe  # noqa: F401 - registers the schema before anything builds USD's registry
 from furpipe.errors import InputError
 
-TMP = Path(tempfile.mkdtemp(prefix="furpipe-fuzz-"))
+TMP = Path(tempfile.mkdtemp(prefix="furpipe-fuzz-"))     # under $TMPDIR (the brief runs give theirs)
+atexit.register(shutil.rmtree, TMP, ignore_errors=True)  # libFuzzer's own exit skips this: hence $TMPDIR
 
 
 def _file(data: bytes, ext: str) -> Path:
