@@ -192,13 +192,14 @@ def _convert_summary(rep) -> None:
     for m in rep.meshes:
         if m["comb"] is not None:
             out.print(_comb_line(m["name"], m["comb"]), highlight=False)
-    tt = Table(title="stages", title_justify="left", caption_justify="left",
-               caption="levels of detail run beside normals and fins" if "levels of detail" in rep.timings else None)
+    tt = Table(title="stages", title_justify="left")
     tt.add_column("stage")
     tt.add_column("seconds", justify="right")
     for k, v in rep.timings.items():
         tt.add_row(k, f"{v:.3f}")
     out.print(tt)
+    if "levels of detail" in rep.timings:
+        out.print("(the levels of detail were built beside the normals and the fins)", highlight=False)
     out.print(f"root layer: {terminal(rep.root_layer)}" + (f"\nusdz: {terminal(rep.usdz)}" if rep.usdz else ""),
               highlight=False, soft_wrap=True)
 
