@@ -11,6 +11,8 @@ count (every step is a sort, a graph search or a sparse solve of bounded blocks)
 """
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,6 +21,8 @@ from ..params import TOL, FurCoordParams
 from ..mesh.quality import CoordQuality, coordinate_quality, signed_areas
 from ..mesh.topology import directed_edges, edge_keys, normal_frames, triangle_normals
 from ..mesh.vectors import unit_rows
+
+SOLVE_THREADS = 4       # LSCM solves at once at most (each holds its factorization)
 
 
 @dataclass(frozen=True)
@@ -293,15 +297,19 @@ def flatten_charts(points, faces, chart, params: FurCoordParams = FurCoordParams
     pin = np.zeros(len(vchart), bool)
     pin[o[s0]] = True
     pin[o[s1]] = True
-    for gi in range(n_groups):            # a loop over groups of charts, each solve vectorized
+    jobs = []                             # groups of charts, each solve vectorized
+    for gi in range(n_groups):
         rows = slice(fstart[gi], fstart[gi + 1])
         vs = vsel[gstart[gi]:gstart[gi + 1]]
         if fstart[gi + 1] <= fstart[gi] or len(vs) == 0:
             continue
         x0 = np.concatenate([proj[vs, 0], proj[vs, 1]])
         pv = np.concatenate([pin[vs], pin[vs]])
-        x = _solve_group(wr[rows], wi[rows], local[corners[forder[rows]]] - gstart[gi], x0, pv)
-        st[vs] = np.stack([x[: len(vs)], x[len(vs):]], 1)
+        jobs.append((vs, (wr[rows], wi[rows], local[corners[forder[rows]]] - gstart[gi], x0, pv)))
+    # SuperLU releases the GIL, so the groups are solved side by side; each writes its own vertices
+    with ThreadPoolExecutor(max_workers=max(1, min(len(jobs), os.cpu_count() or 1, SOLVE_THREADS))) as pool:
+        for (vs, _), x in zip(jobs, pool.map(lambda job: _solve_group(*job[1]), jobs)):
+            st[vs] = np.stack([x[: len(vs)], x[len(vs):]], 1)
     ok = np.isfinite(st).all(axis=1)
     bad_chart = np.bincount(vchart, weights=~ok, minlength=k) > 0
     st[bad_chart[vchart]] = proj[bad_chart[vchart]]
