@@ -362,9 +362,9 @@ def xatlas_section(plan: Plan, out: Path, plt) -> dict:
     from ..convert.run import bundled_sample
     from ..ingest import load
     from ..convert.parameterize import st_quality
-    from ..mesh.topology import bbox_diagonal
+    from ..mesh.topology import bbox_diagonal, box_centre
     m, _ = clean(load(str(bundled_sample()))[0])
-    c = (m.points.max(axis=0) + m.points.min(axis=0)) * 0.5
+    c = box_centre(m.points)
     pos = ((m.points - c) / bbox_diagonal(m.points)).astype(np.float32)
     faces = m.faces.astype(np.uint32)
     inp, _, _ = st_quality(m)

@@ -27,7 +27,7 @@ from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
 
 from ..mesh.data import MeshData
 from ..params import TOL
-from ..mesh.topology import bbox_diagonal, face_areas_doubled, face_components, unique_edges, weld_st, zero_area
+from ..mesh.topology import bbox_diagonal, bounds, box_centre, face_areas_doubled, face_components, unique_edges, weld_st, zero_area
 
 __all__ = ["CleanReport", "clean", "degenerate_faces", "orientation_conflicts", "face_components",
            "orient_coherently", "orient_outward", "split_nonmanifold_edges", "vertex_fans"]
@@ -175,7 +175,7 @@ def orient_outward(points: np.ndarray, faces: np.ndarray, report: CleanReport,
     mp = mp or _manifold_pairs(faces, len(points))
     open_face = (mp.counts[mp.inverse] != 2).reshape(-1, 3).any(axis=1)
     closed = np.bincount(lab, weights=open_face, minlength=ncomp) == 0
-    c = (points.max(axis=0) + points.min(axis=0)) * 0.5
+    c = box_centre(points)
     q = points - c  # relative to the centre: keeps precision far from the origin
     a, b, d = q[faces[:, 0]], q[faces[:, 1]], q[faces[:, 2]]   # contiguous corners: cross is 2-3x faster
     vol = np.einsum("ij,ij->i", a, np.cross(b, d))
@@ -233,7 +233,7 @@ def points_may_weld(points: np.ndarray, tol: float) -> bool:
         return False
     if not (np.isfinite(tol) and tol > 0):
         return True
-    c = np.floor((points - points.min(axis=0)) / tol)
+    c = np.floor((points - bounds(points)[0]) / tol)
     span = float(c.max(initial=0.0)) + 2.0
     if not np.isfinite(span) or span ** 3 >= 2.0 ** 62:   # keys would overflow: let the weld look
         return True
@@ -318,7 +318,7 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
         return mesh, rep
     # Relative to the box centre: pymeshlab's float tolerances and the zero-area test are then
     # unaffected by a far-away origin; the offset is added back in float64.
-    centre = (pts.max(axis=0) + pts.min(axis=0)) * 0.5
+    centre = box_centre(pts)
     rel = pts - centre
     r, z = degenerate_faces(rel, faces)
     rep.add("degenerate", "repeated-index faces removed", int(r.sum()))

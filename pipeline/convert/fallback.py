@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import furapi as fa
+from ..mesh.topology import bounds
 
 VARIANT_SET = "furFallback"
 SHELLS, NONE = "shells", "none"
@@ -133,7 +134,7 @@ def write_fallback(stage, model: str, meshes: list, fur: "fa.FurParams", cutouts
                 p = (pts + n * (h * np.asarray(scale, np.float64))[..., None] if np.ndim(scale) else
                      pts + n * h).astype(np.float32)
                 shell.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(p))
-                shell.CreateExtentAttr(Vt.Vec3fArray.FromNumpy(np.stack([p.min(axis=0), p.max(axis=0)])))
+                shell.CreateExtentAttr(Vt.Vec3fArray.FromNumpy(np.stack(bounds(p))))
                 darken = DARKEST + (1.0 - DARKEST) * (i + 1) / len(kept)
                 mat = _material(stage, f"{model}/FurFallback/Looks/{name}_shell_{k:02d}", albedo, cutouts[i],
                                 coords, float(g.tiling), darken)

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..params import TOL, FurCoordParams
 from ..mesh.quality import CoordQuality, coordinate_quality, signed_areas
-from ..mesh.topology import directed_edges, edge_keys, normal_frames, triangle_normals
+from ..mesh.topology import bounds, box_centre, directed_edges, edge_keys, normal_frames, triangle_normals
 from ..mesh.vectors import unit_rows
 
 SOLVE_THREADS = 4       # LSCM solves at once at most (each holds its factorization)
@@ -96,10 +96,11 @@ def face_graph(points, faces, normals, centres, penalty: float):
 
 def _grid_seeds(centres, area, cell: float) -> np.ndarray:
     """One face per occupied cell of a cube grid: the one nearest the cell's centre."""
-    lo = centres.min(axis=0)
+    lo = bounds(centres)[0]
     q = np.floor((centres - lo) / cell).astype(np.int64)
-    q -= q.min(axis=0)
-    dims = q.max(axis=0) + 1
+    qlo, qhi = bounds(q)
+    q -= qlo
+    dims = qhi - qlo + 1
     key = (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
     dist = np.linalg.norm(centres - (lo + (q + 0.5) * cell), axis=1) + np.where(area > 0, 0.0, np.inf)
     o = np.lexsort((dist, key))
@@ -331,7 +332,7 @@ def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) ->
     """
     faces = np.asarray(faces, np.int64)
     pts = np.asarray(points, np.float64)
-    pts = pts - (pts.max(axis=0) + pts.min(axis=0)) * 0.5 if len(pts) else pts   # float32 later
+    pts = pts - box_centre(pts) if len(pts) else pts   # float32 later
     normals, area, centres = _face_frames(pts, faces)
     g = face_graph(pts, faces, normals, centres, params.bend_penalty)
     chart = chart_faces(pts, faces, params, graph=g, frames=(normals, area, centres))

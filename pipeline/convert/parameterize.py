@@ -10,7 +10,7 @@ from ..errors import InputError
 from ..mesh.data import MeshData
 from ..params import TOL
 from ..mesh.quality import angle_distortion
-from ..mesh.topology import bbox_diagonal, zero_area
+from ..mesh.topology import bbox_diagonal, box_centre, zero_area
 
 
 @dataclass(frozen=True)
@@ -99,7 +99,7 @@ def unwrap_xatlas(mesh: MeshData) -> MeshData:
     import tempfile
     from pathlib import Path
     p = mesh.points
-    c = (p.max(axis=0) + p.min(axis=0)) * 0.5
+    c = box_centre(p)
     s = max(bbox_diagonal(p), TOL.tiny)
     pos = ((p - c) / s).astype(np.float32)
     with tempfile.TemporaryDirectory() as tmp:

@@ -15,7 +15,7 @@ from ..furtex import FurTextures
 from ..furtex.io import write_fins, write_shells
 from .fallback import LAYER, layers_kept, write_cutouts, write_fallback
 from .stages import GeometryResult
-from ..mesh.topology import bbox_diagonal
+from ..mesh.topology import bbox_diagonal, bounds, box_centre
 
 FINS_LAYER = "fins.usdc"   # the fin arrays: bulk data, in crate (sublayered by fur.usda)
 GEOMETRY_LAYER = "geometry.usdc"   # the skins: points, topology, st, fur:st, per-point primvars
@@ -44,7 +44,7 @@ class AssetInfo:
 
 def _local_origin(points: np.ndarray) -> np.ndarray | None:
     """The offset to write in a double translate, or None when float32 points are precise enough."""
-    c = (points.max(axis=0) + points.min(axis=0)) * 0.5
+    c = box_centre(points)
     d = bbox_diagonal(points)
     return c if np.linalg.norm(c) > FAR_ORIGIN * max(d, 1e-300) else None
 
@@ -60,7 +60,7 @@ def _define_mesh(stage, path: str, am: AssetMesh, albedo_file: str, looks: str):
     mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(p32))
     mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(m.n_faces, 3, np.int32)))
     mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(m.faces.reshape(-1).astype(np.int32)))
-    mesh.CreateExtentAttr(Vt.Vec3fArray.FromNumpy(np.stack([p32.min(axis=0), p32.max(axis=0)])))
+    mesh.CreateExtentAttr(Vt.Vec3fArray.FromNumpy(np.stack(bounds(p32))))
     if am.points_samples is not None:
         times, frames = am.points_samples
         ext = mesh.GetExtentAttr()
@@ -68,7 +68,7 @@ def _define_mesh(stage, path: str, am: AssetMesh, albedo_file: str, looks: str):
             q = (fr - origin if origin is not None else fr).astype(np.float32)
             tc = Usd.TimeCode(round(float(t) * FPS, 6))
             mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(q), tc)
-            ext.Set(Vt.Vec3fArray.FromNumpy(np.stack([q.min(axis=0), q.max(axis=0)])), tc)
+            ext.Set(Vt.Vec3fArray.FromNumpy(np.stack(bounds(q))), tc)
     api = UsdGeom.PrimvarsAPI(mesh)
     for name, values, typ in ((fa.STIFFNESS, am.stiffness, Sdf.ValueTypeNames.FloatArray),
                               (fa.COMB, am.comb, Sdf.ValueTypeNames.Vector3fArray),

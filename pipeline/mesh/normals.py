@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .topology import box_centre
 from .vectors import unit_rows
 
 
@@ -37,7 +38,7 @@ def vertex_normals(points: np.ndarray, faces: np.ndarray, up_axis: str = "Y", re
     up = np.array([0.0, 0.0, 1.0]) if up_axis == "Z" else np.array([0.0, 1.0, 0.0])
     if n == 0:
         return (np.zeros((0, 3)), np.zeros(0, bool)) if return_fallback else np.zeros((0, 3))
-    centre = (points.max(axis=0) + points.min(axis=0)) * 0.5
+    centre = box_centre(points)
     acc = np.zeros((n, 3))
     fn = None
     if len(faces):

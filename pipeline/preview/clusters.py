@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..mesh.topology import triangle_normals
+from ..mesh.topology import bounds, triangle_normals
 from ..mesh.vectors import unit_rows
 
 CLUSTER_FACES = 128        # docs/benchmarks/culling.md: 64-256 measured; culled share against draws
@@ -83,7 +83,7 @@ def build_clusters(points: np.ndarray, normals: np.ndarray, tris: np.ndarray, le
     cen = (a + b + c) / 3.0
     dirs = fibonacci_directions(max(int(directions), 1))
     bins = np.argmax(fn @ dirs.T, axis=1)
-    lo, hi = cen.min(axis=0), cen.max(axis=0)
+    lo, hi = bounds(cen)
     q = np.clip((cen - lo) / np.maximum(hi - lo, 1e-300) * 1023.0, 0, 1023)
     q = np.where(np.isfinite(q), q, 0)
     order = np.lexsort((_morton(q), bins))

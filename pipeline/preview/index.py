@@ -11,7 +11,7 @@ import numpy as np
 from .. import furapi as fa
 from ..motion import MAX_BEND
 from ..mesh.normals import vertex_normals
-from ..mesh.topology import gpu_vertices
+from ..mesh.topology import bounds, gpu_vertices
 from ..mesh.vectors import unit_rows
 from .clusters import build_clusters
 from .geometry import fin_quads, st_jacobian, tangent_frames
@@ -103,7 +103,7 @@ class FurMeshPrim:
             self.length_scale = self._per_point(scene, fa.LENGTH_SCALE, 1, 1.0, (0.0, 1.0))
             self.combed = bool(np.any(self.comb != 0))
             self.scaled = bool(np.any(self.length_scale < 1))
-            lo, hi = self.points.min(axis=0), self.points.max(axis=0)
+            lo, hi = bounds(self.points)
             self.centre = self.points.mean(axis=0)          # object space: where LOD measures from
             self.wind_scale = 2.0 / max(float(np.linalg.norm(hi - lo)), 1e-9)   # ~2 gusts across the object
             tan = tangent_frames(self.points, t.faces, t.fur_st, t.fur_st_indices, self.normals,

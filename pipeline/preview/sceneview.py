@@ -9,7 +9,7 @@ import numpy as np
 
 from ..asset import open_asset, provenance
 from ..errors import InputError
-from ..mesh.topology import default_tile_size
+from ..mesh.topology import bounds, default_tile_size
 from .camera import Camera, frame_bounds
 from .index import RenderIndex
 from .scene import UsdSceneDelegate
@@ -37,8 +37,9 @@ class SceneView:
         for p in self.index.prims.values():
             w = p.points @ p.transform[:3, :3].T + p.transform[:3, 3]
             pad = p.params.length if with_fur else 0.0
-            los.append(w.min(axis=0) - pad)
-            his.append(w.max(axis=0) + pad)
+            lo, hi = bounds(w)
+            los.append(lo - pad)
+            his.append(hi + pad)
         return np.min(los, axis=0), np.max(his, axis=0)
 
     def default_camera(self, azimuth: float = 35.0, elevation: float = 15.0, distance: float = 1.0,
