@@ -32,10 +32,13 @@ def build_levels(mesh: MeshData, fur_st_indices: np.ndarray | None, fin_tiling: 
     m = len(faces)
     if m < 64:
         return []
-    zero = np.zeros_like(faces)
-    st_idx = mesh.st_indices if mesh.has_st else zero
-    fur_idx = fur_st_indices if fur_st_indices is not None else st_idx
-    vp, _, _, tris = gpu_vertices(faces, st_idx, fur_idx)
+    st_idx = mesh.st_indices if mesh.has_st else None
+    # the coordinate sets whose seams split vertices, each once: where the input st is even, it
+    # is the fur's too (a second unique over the corners, 0.4 s at 1.3M faces, would add nothing)
+    sets = [ix for ix in (st_idx, fur_st_indices) if ix is not None] or [np.zeros_like(faces)]
+    if len(sets) == 2 and sets[0] is sets[1]:
+        sets = sets[:1]
+    vp, *_, tris = gpu_vertices(faces, *sets)
     corner_of = np.empty(len(vp), np.int64)
     corner_of[tris.reshape(-1).astype(np.int64)] = np.arange(3 * m)     # one base corner per vertex
     pos = np.ascontiguousarray(mesh.points[vp], np.float32)
