@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -64,45 +65,49 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
 
     maps = _read_groom_maps(opts)          # read and checked before the mesh
     meshes = timed("ingest", _read_meshes, src, opts)
-    geos, tile = _build_geometries(src, meshes, opts, tick, t)
-    overrides = dict(opts.set)
-    if opts.fur_length is not None:
-        overrides["height"] = opts.fur_length / tile      # so slant and curl keep their world scale
-    params = preset(opts.preset, overrides, [Path(p) for p in opts.presets])
-    fur_length = params.height * tile
-    tex = timed("fur textures", synthesize, params)
-    albedos = [timed("colour", load_albedo, m.albedo, m.albedo_data, opts.albedo_colorspace, opts.working_colorspace,
-                     opts.density_map, opts.fur_color or (0.5, 0.4, 0.3)) for m in meshes]
-    items, mesh_info, used = [], [], set()
-    for m, g, a in zip(meshes, geos, albedos):
-        item, info = _asset_mesh(m, g, a, opts, maps, used, timed)
-        items.append(item)
-        mesh_info.append(info)
-    up = (opts.up_axis or meshes[0].up_axis).upper()
-    mpu = opts.meters_per_unit if opts.meters_per_unit is not None else meshes[0].meters_per_unit
-    provenance = {"version": __version__, "source": src.name, "preset": opts.preset,
-                  "hair": params.as_dict(), "tile_size": tile}
-    final = Path(out_dir) / name
-    tick("usd")
-    t0 = time.perf_counter()
-    fur = FurParams.defaults(length=fur_length, shell_count=params.shells, hair_radius=params.area_radius * tile,
-                             **opts.fur_values())
-    with staged_dir(final, replace_whole=True) as tmp:
-        info = write_asset(tmp, name, items, tex, fur, up, mpu, provenance, opts.fallback_shells)
-        usdz = None
-        if opts.usdz:
-            usdz = tmp / f"{name}.usdz"
-            package_usdz(info.root, usdz)
-        files = sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())
-        fallback_bytes = sum((tmp / f).stat().st_size for f in files if fallback_file(f))
-        total_bytes = sum((tmp / f).stat().st_size for f in files)
-    t["usd"] = time.perf_counter() - t0
-    return ConvertReport(final, final / info.root.name, final / usdz.name if usdz else None, mesh_info,
-                         {"shells": list(tex.shells.shape), "fins": list(tex.fins.shape),
-                          "fur_length": fur_length, "tile_size": tile, "preset": opts.preset,
-                          "fallback": {"shells": len(layers_kept(params.shells, opts.fallback_shells)),
-                                       "bytes": fallback_bytes, "asset_bytes": total_bytes}},
-                         t, files)
+    # the levels of detail are built beside the rest, up to the writing of fins.usdc
+    with ThreadPoolExecutor(max_workers=1) as lod_pool:
+        geos, tile = _build_geometries(src, meshes, opts, tick, t, lod_pool)
+        overrides = dict(opts.set)
+        if opts.fur_length is not None:
+            overrides["height"] = opts.fur_length / tile      # so slant and curl keep their world scale
+        params = preset(opts.preset, overrides, [Path(p) for p in opts.presets])
+        fur_length = params.height * tile
+        tex = timed("fur textures", synthesize, params)
+        albedos = [timed("colour", load_albedo, m.albedo, m.albedo_data, opts.albedo_colorspace, opts.working_colorspace,
+                         opts.density_map, opts.fur_color or (0.5, 0.4, 0.3)) for m in meshes]
+        items, mesh_info, used = [], [], set()
+        for m, g, a in zip(meshes, geos, albedos):
+            item, info = _asset_mesh(m, g, a, opts, maps, used, timed)
+            items.append(item)
+            mesh_info.append(info)
+        up = (opts.up_axis or meshes[0].up_axis).upper()
+        mpu = opts.meters_per_unit if opts.meters_per_unit is not None else meshes[0].meters_per_unit
+        provenance = {"version": __version__, "source": src.name, "preset": opts.preset,
+                      "hair": params.as_dict(), "tile_size": tile}
+        final = Path(out_dir) / name
+        tick("usd")
+        t0 = time.perf_counter()
+        fur = FurParams.defaults(length=fur_length, shell_count=params.shells, hair_radius=params.area_radius * tile,
+                                 **opts.fur_values())
+        with staged_dir(final, replace_whole=True) as tmp:
+            info = write_asset(tmp, name, items, tex, fur, up, mpu, provenance, opts.fallback_shells)
+            usdz = None
+            if opts.usdz:
+                usdz = tmp / f"{name}.usdz"
+                package_usdz(info.root, usdz)
+            files = sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())
+            fallback_bytes = sum((tmp / f).stat().st_size for f in files if fallback_file(f))
+            total_bytes = sum((tmp / f).stat().st_size for f in files)
+        t["usd"] = time.perf_counter() - t0
+        if opts.lod_levels:     # by now built: fins.usdc holds them
+            t["levels of detail"] = sum(g.levels_seconds for g in geos)
+        return ConvertReport(final, final / info.root.name, final / usdz.name if usdz else None, mesh_info,
+                             {"shells": list(tex.shells.shape), "fins": list(tex.fins.shape),
+                              "fur_length": fur_length, "tile_size": tile, "preset": opts.preset,
+                              "fallback": {"shells": len(layers_kept(params.shells, opts.fallback_shells)),
+                                           "bytes": fallback_bytes, "asset_bytes": total_bytes}},
+                             t, files)
 
 
 def _read_meshes(src: Path, opts: ConvertOptions) -> list:
@@ -124,9 +129,9 @@ def _read_meshes(src: Path, opts: ConvertOptions) -> list:
     return meshes
 
 
-def _build_geometries(src: Path, meshes: list, opts: ConvertOptions, tick, t: dict):
+def _build_geometries(src: Path, meshes: list, opts: ConvertOptions, tick, t: dict, lod_pool=None):
     """(GeometryResult per mesh, the asset's one tile size): the geometry stages, their timings
-    added to t."""
+    added to t; the levels of detail in lod_pool, where given (build_geometry)."""
     gp = GeometryParams(clean=opts.clean, tile_size=opts.tile_size, force_xatlas=opts.xatlas,
                         fur_on_st=opts.fur_coords == "st", lod_levels=opts.lod_levels)
     # one tile size for the whole asset, so the fur has one world scale on every mesh
@@ -134,7 +139,7 @@ def _build_geometries(src: Path, meshes: list, opts: ConvertOptions, tick, t: di
         gp = dataclasses.replace(gp, tile_size=max(default_tile_size(m.points) for m in meshes))
     geos = []
     for m in meshes:
-        g = build_geometry(m, gp, progress=tick)
+        g = build_geometry(m, gp, progress=tick, pool=lod_pool)
         for k, v in g.timings.items():
             t[k] = t.get(k, 0.0) + v
         geos.append(g)

@@ -1,9 +1,9 @@
-"""The geometry half of the pipeline: ingest -> clean -> parameterize -> fur coordinates ->
-normals and fins, with the levels of detail beside them."""
+"""The geometry half of the pipeline: ingest -> clean -> fur coordinates -> the st report
+(parameterize), normals and fins, with the levels of detail beside them."""
 from __future__ import annotations
 
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,25 +36,40 @@ class GeometryResult:
     fur_st: FurCoords | None     # the fur's own coordinates; None: the input st already is even
     fur_report: dict = field(default_factory=dict)    # density of st and of the fur's coordinates
     timings: dict = field(default_factory=dict)
-    levels: list = field(default_factory=list)   # furapi.LodLevel, coarsest last (convert.lod)
+    pending_levels: Future | None = field(default=None, repr=False)   # (levels, seconds), convert.lod's
+
+    @property
+    def levels(self) -> list:
+        """furapi.LodLevel, coarsest last (convert.lod): waits for them where they are still
+        being built (build_geometry's pool), and raises what building them raised."""
+        return self.pending_levels.result()[0] if self.pending_levels is not None else []
+
+    @property
+    def levels_seconds(self) -> float:
+        """How long building the levels took (waits for them, as `levels` does)."""
+        return self.pending_levels.result()[1] if self.pending_levels is not None else 0.0
 
 
-def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), progress=None) -> GeometryResult:
+def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), progress=None,
+                   pool: Executor | None = None) -> GeometryResult:
     """Run clean, parameterize, fur coordinates, normals, fins and levels of detail on one mesh.
 
+    The levels of detail run in a second thread beside the st report (parameterize), the
+    normals and the fins: meshoptimizer and numpy's large sorts release the GIL, and neither
+    side reads what the other makes. Only a forced xatlas unwrap changes the mesh after clean,
+    so otherwise the report waits: the levels need the cleaned mesh and the fur coordinates'
+    seams alone.
+
     progress : optional callable(stage_name) called as each stage starts (in this thread).
-    The levels of detail run in a second thread beside the normals and the fins (their time
-    overlaps theirs in the timings): meshoptimizer and numpy's large sorts release the GIL, and
-    neither side reads what the other makes.
+    pool : where given, the levels are built there and not waited for: the result's `levels`
+    and `levels_seconds` wait (convert writes the rest of the asset meanwhile), and its timings
+    lack them. Otherwise in a thread of their own, waited for here, and timed in timings.
     """
     tick = progress or (lambda name: None)
     t = {}
 
     def timed(name, fn, *a, **k):
         tick(name)
-        return clocked(name, fn, *a, **k)
-
-    def clocked(name, fn, *a, **k):
         t0 = time.perf_counter()
         r = fn(*a, **k)
         t[name] = time.perf_counter() - t0
@@ -68,7 +83,9 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
         rep = CleanReport()
     if mesh.n_faces == 0:
         raise InputError(mesh.source, "no faces are left after cleaning (all degenerate)")
-    mesh, uvrep = timed("parameterize", parameterize, mesh, params.force_xatlas, params.clean)
+    uvrep = None
+    if params.force_xatlas:                        # the one parameterization that changes the mesh
+        mesh, uvrep = timed("parameterize", parameterize, mesh, params.force_xatlas, params.clean)
     tile = params.tile_size if params.tile_size else default_tile_size(mesh.points)
     if not (tile > 0 and np.isfinite(tile)):
         raise InputError(mesh.source, f"tile size must be a positive number, got {tile}")
@@ -85,16 +102,30 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
         tiling = 1.0 / tile                           # fur:st is in stage units
         report["fur_st"] = {"source": "fur coordinates", **fc.report()}
     fin_tiling = 1.0 / tile
-    with ThreadPoolExecutor(max_workers=1) as pool:
+    own = pool is None
+    pool = ThreadPoolExecutor(max_workers=1) if own else pool
+    try:
         lod = None
         if params.lod_levels:
             tick("levels of detail")
-            lod = pool.submit(clocked, "levels of detail", build_levels, mesh,
-                              fc.st_indices if fc is not None else None, fin_tiling, LOD_RATIOS[:params.lod_levels])
+            lod = pool.submit(_timed_levels, mesh, fc.st_indices if fc is not None else None, fin_tiling,
+                              LOD_RATIOS[:params.lod_levels])
+        if uvrep is None:
+            mesh, uvrep = timed("parameterize", parameterize, mesh, False, params.clean)
         nrm = timed("normals", vertex_normals, mesh.points, mesh.faces, mesh.up_axis)
         fins = timed("fins", build_fins, mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling)
-        levels = lod.result() if lod is not None else []
-    return GeometryResult(mesh, nrm, fins, tiling, fin_tiling, tile, rep, uvrep, fc, report, t, levels)
+        if own and lod is not None:
+            t["levels of detail"] = lod.result()[1]      # raises here what building them raised
+    finally:
+        if own:
+            pool.shutdown(wait=True)
+    return GeometryResult(mesh, nrm, fins, tiling, fin_tiling, tile, rep, uvrep, fc, report, t, lod)
+
+
+def _timed_levels(mesh, fur_st_indices, fin_tiling, ratios) -> tuple[list, float]:
+    t0 = time.perf_counter()
+    levels = build_levels(mesh, fur_st_indices, fin_tiling, ratios)
+    return levels, time.perf_counter() - t0
 
 
 def even_enough(q, p: FurCoordParams) -> bool:

@@ -173,10 +173,6 @@ def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextur
     for am, mesh, alb in zip(meshes, prims, albedo_files):
         _author_fur(stage.OverridePrim(mesh.GetPath()), am, fur, alb)
     furl.defaultPrim = name
-    stage.SetEditTarget(Usd.EditTarget(fins))
-    for am, mesh in zip(meshes, prims):
-        _author_fins(stage.OverridePrim(mesh.GetPath()), am)
-    fins.defaultPrim = name
 
     kept = layers_kept(fur.shell_count, fallback_shells)
     if kept:
@@ -197,7 +193,13 @@ def write_asset(folder: Path, name: str, meshes: list[AssetMesh], tex: FurTextur
         stage.SetEndTimeCode(round(max(float(t[-1]) for t in anim) * FPS, 6))
     Usd.ModelAPI(stage.DefinePrim(f"/{name}", "Xform")).SetKind(Kind.Tokens.component)
     del top
-    for layer in (geo, fins, furl, root):
+    geo.Save()
+    # last: the levels of detail may still be being built (convert.stages, build_geometry's pool)
+    stage.SetEditTarget(Usd.EditTarget(fins))
+    for am, mesh in zip(meshes, prims):
+        _author_fins(stage.OverridePrim(mesh.GetPath()), am)
+    fins.defaultPrim = name
+    for layer in (fins, furl, root):
         layer.Save()
     files = sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
     return AssetInfo(root_path, files)
