@@ -372,3 +372,36 @@ def test_row_groups_give_equal_rows_one_id():
     assert np.array_equal(same, ids[:, None] == ids[None])
     e, k = row_groups(np.zeros((0, 2), np.int64))
     assert k == 0 and e.shape == (0,)
+
+
+def test_bounds_are_numpys_column_minima_and_maxima():
+    from furpipe.mesh.topology import bounds, box_centre
+    rng = np.random.default_rng(11)
+    for a in (rng.normal(size=(1000, 3)) * 1e6, rng.normal(size=(7, 2)).astype(np.float32),
+              rng.integers(-9, 9, (50, 3))):
+        lo, hi = bounds(a)
+        assert lo.dtype == a.dtype and np.array_equal(lo, a.min(axis=0)) and np.array_equal(hi, a.max(axis=0))
+        assert np.array_equal(box_centre(a), (a.max(axis=0) + a.min(axis=0)) * 0.5)
+    a = rng.normal(size=(20, 3))
+    a[4, 1] = np.nan                              # NaN propagates, as numpy's reductions give it
+    lo, hi = bounds(a)
+    assert np.isnan(lo[1]) and np.isnan(hi[1]) and np.isfinite(lo[[0, 2]]).all()
+
+
+def test_levels_built_in_a_callers_pool_are_the_levels_built_in_place():
+    """build_geometry(pool=...) leaves the levels of detail building (convert writes meanwhile):
+    the same levels, waited for on reading them, timed apart from the stages."""
+    from concurrent.futures import ThreadPoolExecutor
+    from furpipe.fixtures.shapes import torus
+    m = torus(48, 24)
+    here = build_geometry(m)
+    assert "levels of detail" in here.timings and len(here.levels) >= 1
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        there = build_geometry(m, pool=pool)
+        assert "levels of detail" not in there.timings
+        assert there.levels_seconds > 0 and len(there.levels) == len(here.levels)
+    for a, b in zip(here.levels, there.levels):
+        assert np.array_equal(a.corners, b.corners) and a.error == b.error
+        assert np.array_equal(a.fins.edges, b.fins.edges)
+    none = build_geometry(m, GeometryParams(lod_levels=0))
+    assert none.levels == [] and none.levels_seconds == 0.0
