@@ -164,10 +164,17 @@ def _face_records(buf, starts, ends, is_f, is_v, is_vt, path):
     against the records seen so far."""
     fsub, f_starts = _select_lines(buf, starts, ends, is_f, 1)
     sep = (fsub == _SP) | (fsub == _NL)
-    grp_start = np.flatnonzero(_token_mask(sep))
+    grp = _token_mask(sep)
+    grp_start = np.flatnonzero(grp)
     groups_per_line = _per_span(grp_start, f_starts)
     slash = fsub == _SLASH
-    nfld = _per_span(np.flatnonzero(_token_mask(sep | slash)), grp_start)
+    tok = np.flatnonzero(_token_mask(sep | slash))
+    if not slash[grp_start].any():
+        # each group opens with its first number: the groups' first tokens count the rest (a
+        # gather, 10x faster than a search per group)
+        nfld = np.diff(np.flatnonzero(grp[tok]), append=len(tok)).astype(np.int64)
+    else:                                          # "/5": a group may hold no number at all
+        nfld = _per_span(tok, grp_start)
     dbl = np.zeros(len(fsub), bool)
     np.logical_and(slash[:-1], slash[1:], out=dbl[:-1])
     has_dbl = _per_span(np.flatnonzero(dbl), grp_start) > 0
@@ -178,16 +185,21 @@ def _face_records(buf, starts, ends, is_f, is_v, is_vt, path):
     if np.any(nfld == 0):
         raise InputError(path, "a face record has an empty vertex reference")
     f_line = np.flatnonzero(is_f)
-    v_before = np.repeat(np.cumsum(is_v)[f_line], groups_per_line)
-    t_before = np.repeat(np.cumsum(is_vt)[f_line], groups_per_line)
     vi = fv[goff]
     if np.any(vi == 0):
         raise InputError(path, "a face uses vertex index 0 (OBJ indices start at 1)")
-    vi = np.where(vi < 0, v_before + vi, vi - 1)
     has_t = (nfld >= 2) & ~has_dbl
     ti = np.where(has_t, fv[np.minimum(goff + 1, fv.size - 1)], 0)
-    ti = np.where(ti < 0, t_before + ti, ti - 1)
-    return groups_per_line, vi, ti, has_t
+    return groups_per_line, _resolve(vi, is_v, f_line, groups_per_line), _resolve(ti, is_vt, f_line, groups_per_line), has_t
+
+
+def _resolve(ix, is_rec, f_line, groups_per_line):
+    """1-based indices to 0-based; a negative one counts back from the records (is_rec lines)
+    before its face's line."""
+    if not (ix < 0).any():
+        return ix - 1
+    before = np.repeat(np.cumsum(is_rec)[f_line], groups_per_line)
+    return np.where(ix < 0, before + ix, ix - 1)
 
 
 def _mtllibs(data: bytes) -> list[str]:
