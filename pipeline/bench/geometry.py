@@ -19,8 +19,9 @@ from pathlib import Path
 import numpy as np
 
 
-# build_geometry's order; the levels of detail are left out (lod.md and furcoords.md measure
-# them): they would run beside normals and fins and slow them by sharing the cores
+# build_geometry's stages (it runs parameterize's st report after the fur coordinates); the
+# levels of detail are left out (lod.md and furcoords.md measure them): they would run beside
+# the report, normals and fins and slow them by sharing the cores
 STAGES = ("ingest", "clean", "parameterize", "fur coordinates", "normals", "fins")
 
 
