@@ -405,3 +405,14 @@ def test_levels_built_in_a_callers_pool_are_the_levels_built_in_place():
         assert np.array_equal(a.fins.edges, b.fins.edges)
     none = build_geometry(m, GeometryParams(lod_levels=0))
     assert none.levels == [] and none.levels_seconds == 0.0
+
+
+def test_label_sums_equal_np_add_at_bit_for_bit():
+    from furpipe.mesh.topology import label_sums
+    rng = np.random.default_rng(3)
+    lab = rng.integers(0, 40, 5000)
+    v = rng.normal(size=(5000, 3)) * 10.0 ** rng.integers(-8, 8, (5000, 1))   # sums that round
+    ref = np.zeros((45, 3))
+    np.add.at(ref, lab, v)
+    assert np.array_equal(label_sums(lab, v, 45), ref)
+    assert label_sums(lab[:0], v[:0], 2).shape == (2, 3)

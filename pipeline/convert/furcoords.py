@@ -19,7 +19,8 @@ import numpy as np
 
 from ..params import TOL, FurCoordParams
 from ..mesh.quality import CoordQuality, coordinate_quality, signed_areas
-from ..mesh.topology import bounds, box_centre, directed_edges, edge_keys, normal_frames, triangle_normals
+from ..mesh.topology import (bounds, box_centre, directed_edges, edge_keys, label_sums, normal_frames,
+                             triangle_normals)
 from ..mesh.vectors import unit_rows
 
 SOLVE_THREADS = 4       # LSCM solves at once at most (each holds its factorization)
@@ -136,8 +137,7 @@ def _split(g, seeds, normals, area, params: FurCoordParams):
         seeds, lab = _grow(sub, seeds)
         k = len(seeds)
         nrm, ar = normals[pos], area[pos]
-        mean = np.zeros((k, 3))
-        np.add.at(mean, lab, nrm * ar[:, None])
+        mean = label_sums(lab, nrm * ar[:, None], k)
         mean = unit_rows(mean)[0]
         c = np.einsum("ij,ij->i", nrm, mean[lab])
         real = ar > 0
@@ -201,13 +201,11 @@ def _chart_vertices(faces, chart, n_points):
 def _projection(points, chart, vchart, vpoint, normals, area, k):
     """Each chart projected onto the plane of its mean normal (the LSCM pins and fallback).
     Returns (vertex coordinates (v, 2), chart mean normals (k, 3))."""
-    mean = np.zeros((k, 3))
-    np.add.at(mean, chart, normals * area[:, None])
+    mean = label_sums(chart, normals * area[:, None], k)
     mean, ln = unit_rows(mean)
     mean = np.where((ln > 0)[:, None], mean, np.array([[0.0, 0.0, 1.0]]))
     t, b = normal_frames(mean)
-    origin = np.zeros((k, 3))
-    np.add.at(origin, vchart, points[vpoint])
+    origin = label_sums(vchart, points[vpoint], k)
     origin /= np.maximum(np.bincount(vchart, minlength=k), 1)[:, None]
     rel = points[vpoint] - origin[vchart]
     return np.stack([np.einsum("ij,ij->i", rel, t[vchart]), np.einsum("ij,ij->i", rel, b[vchart])], 1), mean

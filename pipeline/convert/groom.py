@@ -47,14 +47,11 @@ def comb_from_direction(normals: np.ndarray, direction, strength: float) -> np.n
 def point_st_frames(mesh, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(T, B) (n, 3) each: per point, the world directions of increasing albedo s and t, in its
     tangent plane (area-weighted over its faces; mirrored islands keep their own sense)."""
-    from ..mesh.topology import st_gradients
+    from ..mesh.topology import label_sums, st_gradients
     ds, dt = st_gradients(mesh.points, mesh.faces, mesh.st[mesh.st_indices])
-    n = mesh.n_points
-    T = np.zeros((n, 3))
-    B = np.zeros((n, 3))
-    for c in range(3):
-        np.add.at(T, mesh.faces[:, c], ds)
-        np.add.at(B, mesh.faces[:, c], dt)
+    corner_points = mesh.faces.T.reshape(-1)        # corner 0 of every face, then 1, then 2
+    T = label_sums(corner_points, np.concatenate([ds, ds, ds]), mesh.n_points)
+    B = label_sums(corner_points, np.concatenate([dt, dt, dt]), mesh.n_points)
     return _scaled(_tangential(T, normals), 1.0), _scaled(_tangential(B, normals), 1.0)
 
 
