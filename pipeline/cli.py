@@ -26,6 +26,8 @@ err = Console(stderr=True)
 @app.callback()
 def _root() -> None:
     """furpipe: studio meshes into fur-ready USD assets for shell-and-fin fur."""
+    from .alloc import tune_allocator
+    tune_allocator()          # every command is one run over big arrays (furpipe.alloc)
 
 
 def fail(e: BaseException) -> None:

@@ -6,6 +6,8 @@ import sys
 import zipfile
 from pathlib import Path
 
+import pytest
+
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -101,3 +103,28 @@ def test_asset_names_cannot_escape_the_output(tmp_path):
     write_obj(torus(16, 8), tmp_path / "t.obj")
     rep = convert(tmp_path / "t.obj", tmp_path / "out", ConvertOptions(name="../../evil", set={"resolution": 32, "shells": 2}))
     assert rep.asset.parent == tmp_path / "out" and ".." not in rep.asset.name
+
+
+ALLOC_PROBE = """
+import sys
+if sys.argv[1] == "tuned":
+    from furpipe.alloc import tune_allocator
+    assert tune_allocator()
+import numpy as np
+a = np.ones(3_000_000)          # 24 MB: over glibc's first mmap threshold, under its ceiling
+first = a.ctypes.data
+del a
+print(np.ones(3_000_000).ctypes.data == first)
+"""
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="glibc's allocator")
+def test_the_tuned_allocator_reuses_a_freed_temporary():
+    """furpipe.alloc keeps a freed 24 MB block in the heap for the next one; glibc alone unmaps
+    it (and the next comes from elsewhere), so the probe tells the two apart."""
+    import os
+    if not os.confstr("CS_GNU_LIBC_VERSION").startswith("glibc"):
+        pytest.skip("not glibc")
+    got = {m: subprocess.run([sys.executable, "-c", ALLOC_PROBE, m], capture_output=True, text=True,
+                             check=True).stdout.strip() for m in ("tuned", "plain")}
+    assert got == {"tuned": "True", "plain": "False"}

@@ -68,8 +68,11 @@ def case(spec: str, method: str, chart_faces: int | None = None) -> dict:
 
 
 def convert_case(path: str, xatlas: bool) -> dict:
-    """A whole convert (tiny fur tile: the geometry is what is measured) in this process."""
+    """A whole convert (tiny fur tile: the geometry is what is measured) in this process, with
+    the allocator as the command line sets it."""
+    from ..alloc import tune_allocator
     from ..convert.run import ConvertOptions, convert
+    tune_allocator()
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         rep = convert(path, tmp, ConvertOptions(set={"hairs": 500, "resolution": 32, "shells": 4},
