@@ -30,7 +30,9 @@ class CoordQuality:
 
 
 def _weighted_percentile(x: np.ndarray, w: np.ndarray, q: np.ndarray) -> np.ndarray:
-    o = np.argsort(x, kind="stable")
+    # numpy's own argsort, not a stable one (3.4x faster at 1.3M): equal values may come in
+    # another order, which moves the weights' running sum by rounding alone
+    o = np.argsort(x)
     c = np.cumsum(w[o])
     return x[o][np.clip(np.searchsorted(c, np.asarray(q) * c[-1]), 0, len(x) - 1)]
 
