@@ -170,8 +170,8 @@ def _face_records(buf, starts, ends, is_f, is_v, is_vt, path):
     slash = fsub == _SLASH
     tok = np.flatnonzero(_token_mask(sep | slash))
     if not slash[grp_start].any():
-        # each group opens with its first number: the groups' first tokens count the rest (a
-        # gather, 10x faster than a search per group)
+        # each group opens with its first number, so the groups' first tokens, found by one
+        # gather, count the rest (no search per group)
         nfld = np.diff(np.flatnonzero(grp[tok]), append=len(tok)).astype(np.int64)
     else:                                          # "/5": a group may hold no number at all
         nfld = _per_span(tok, grp_start)
@@ -190,7 +190,9 @@ def _face_records(buf, starts, ends, is_f, is_v, is_vt, path):
         raise InputError(path, "a face uses vertex index 0 (OBJ indices start at 1)")
     has_t = (nfld >= 2) & ~has_dbl
     ti = np.where(has_t, fv[np.minimum(goff + 1, fv.size - 1)], 0)
-    return groups_per_line, _resolve(vi, is_v, f_line, groups_per_line), _resolve(ti, is_vt, f_line, groups_per_line), has_t
+    vi = _resolve(vi, is_v, f_line, groups_per_line)
+    ti = _resolve(ti, is_vt, f_line, groups_per_line)
+    return groups_per_line, vi, ti, has_t
 
 
 def _resolve(ix, is_rec, f_line, groups_per_line):
