@@ -1,6 +1,7 @@
 """Resource limits and path safety: refused quickly, with the limit named, memory bounded."""
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import zipfile
@@ -106,25 +107,47 @@ def test_asset_names_cannot_escape_the_output(tmp_path):
 
 
 ALLOC_PROBE = """
-import sys
+import ctypes, json, sys
 if sys.argv[1] == "tuned":
     from furpipe.alloc import tune_allocator
     assert tune_allocator()
 import numpy as np
-a = np.ones(3_000_000)          # 24 MB: over glibc's first mmap threshold, under its ceiling
-first = a.ctypes.data
+
+class Info(ctypes.Structure):       # glibc's struct mallinfo2
+    _fields_ = [(n, ctypes.c_size_t) for n in ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks",
+                                                "fsmblks", "uordblks", "fordblks", "keepcost")]
+
+libc = ctypes.CDLL(None)
+libc.mallinfo2.restype = Info
+mapped = lambda: libc.mallinfo2().hblkhd
+m0 = mapped()
+a = np.ones(3_000_000)              # 24 MB: under the tuned threshold
+in_heap = mapped() - m0 < 24e6
+b = np.ones(6_000_000)              # 48 MB: over it
+big_mapped = mapped() - m0 >= 48e6
 del a
-print(np.ones(3_000_000).ctypes.data == first)
+kept = libc.mallinfo2().fordblks >= 24e6
+print(json.dumps([in_heap, big_mapped, kept]))
 """
 
 
 @pytest.mark.skipif(sys.platform != "linux", reason="glibc's allocator")
-def test_the_tuned_allocator_reuses_a_freed_temporary():
-    """furpipe.alloc keeps a freed 24 MB block in the heap for the next one; glibc alone unmaps
-    it (and the next comes from elsewhere), so the probe tells the two apart."""
+def test_the_tuned_allocator_keeps_temporaries_up_to_32_mib_in_the_heap():
+    """furpipe.alloc: a 24 MB block comes from the heap and stays there when freed, a 48 MB one
+    is still mapped. glibc with its first threshold (128 KiB, fixed here so that nothing before
+    the probe can have raised it) maps the 24 MB block too."""
     import os
-    if not os.confstr("CS_GNU_LIBC_VERSION").startswith("glibc"):
+    try:
+        if not os.confstr("CS_GNU_LIBC_VERSION").startswith("glibc"):
+            pytest.skip("not glibc")
+    except (ValueError, OSError):
         pytest.skip("not glibc")
-    got = {m: subprocess.run([sys.executable, "-c", ALLOC_PROBE, m], capture_output=True, text=True,
-                             check=True).stdout.strip() for m in ("tuned", "plain")}
-    assert got == {"tuned": "True", "plain": "False"}
+    import ctypes
+    if not hasattr(ctypes.CDLL(None), "mallinfo2"):
+        pytest.skip("glibc before 2.33 has no mallinfo2")
+
+    def probe(mode, **env):
+        return json.loads(subprocess.run([sys.executable, "-c", ALLOC_PROBE, mode], capture_output=True, text=True,
+                                         check=True, env={**os.environ, **env}).stdout)
+    assert probe("tuned") == [True, True, True]
+    assert probe("plain", MALLOC_MMAP_THRESHOLD_="131072")[:2] == [False, True]
