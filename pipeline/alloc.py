@@ -18,8 +18,9 @@ TRIM_THRESHOLD = 2**31 - 1                       # mallopt's largest (an int): 2
 
 
 def tune_allocator() -> bool:
-    """Set glibc's thresholds for this process (the command line calls it once, first). Returns
-    whether they were set: False where the C library is not glibc, which is left as it is."""
+    """Set glibc's thresholds for this process (the command line and each batch task's process
+    call it once, first). Returns whether they were set: False where the C library is not glibc,
+    which is left as it is."""
     try:
         if not os.confstr("CS_GNU_LIBC_VERSION").startswith("glibc"):
             return False

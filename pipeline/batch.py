@@ -339,6 +339,8 @@ def write_reports(results: list[Result], json_path: Path | None, junit_path: Pat
 
 if __name__ == "__main__":   # one task, from run_task: JSON in on stdin, the Result as JSON out
     import furpipe  # noqa: F401 - registers the schema first
+    from furpipe.alloc import tune_allocator
+    tune_allocator()           # a process for one convert, as the command line's (furpipe.alloc)
     _spec = json.loads(sys.stdin.read())
     _res = run_task_here(Task(**_spec["task"]), _spec["out"], _spec["render"])
     sys.stdout.write("\n" + json.dumps(asdict(_res), default=str) + "\n")
