@@ -27,7 +27,8 @@ from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
 
 from ..mesh.data import MeshData
 from ..params import TOL
-from ..mesh.topology import bbox_diagonal, bounds, box_centre, face_areas_doubled, face_components, unique_edges, weld_st, zero_area
+from ..mesh.topology import (bbox_diagonal, bounds, box_centre, face_areas_doubled, face_components, unique_edges,
+                             weld_st, zero_area)
 
 __all__ = ["CleanReport", "clean", "degenerate_faces", "orientation_conflicts", "face_components",
            "orient_coherently", "orient_outward", "split_nonmanifold_edges", "vertex_fans"]

@@ -26,18 +26,17 @@ MIN_REDUCTION = 0.8              # a level keeping more than this share of the f
 def build_levels(mesh: MeshData, fur_st_indices: np.ndarray | None, fin_tiling: float,
                  ratios=LOD_RATIOS) -> list[LodLevel]:
     """The coarser levels of a triangle mesh (points (n, 3), faces (m, 3), st indices (m, 3) or
-    None; fur_st_indices (m, 3) or None), coarsest last; fewer where a level would not reduce."""
+    None; fur_st_indices (m, 3), or None where the fur uses st), coarsest last; fewer where a level
+    would not reduce."""
     import meshoptimizer as mo
     faces = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
     m = len(faces)
     if m < 64:
         return []
     st_idx = mesh.st_indices if mesh.has_st else None
-    # the coordinate sets whose seams split vertices, each once: where the input st is even, it
-    # is the fur's too (a second unique over the corners, 0.4 s at 1.3M faces, would add nothing)
+    # the coordinate sets whose seams split vertices: fur:st only where the fur has its own (no
+    # second unique over the corners where it is st, 0.4 s at 1.3M faces)
     sets = [ix for ix in (st_idx, fur_st_indices) if ix is not None] or [np.zeros_like(faces)]
-    if len(sets) == 2 and sets[0] is sets[1]:
-        sets = sets[:1]
     vp, *_, tris = gpu_vertices(faces, *sets)
     corner_of = np.empty(len(vp), np.int64)
     corner_of[tris.reshape(-1).astype(np.int64)] = np.arange(3 * m)     # one base corner per vertex
