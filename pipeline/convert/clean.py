@@ -178,7 +178,7 @@ def orient_outward(points: np.ndarray, faces: np.ndarray, report: CleanReport,
     closed = np.bincount(lab, weights=open_face, minlength=ncomp) == 0
     c = box_centre(points)
     q = points - c  # relative to the centre: keeps precision far from the origin
-    a, b, d = q[faces[:, 0]], q[faces[:, 1]], q[faces[:, 2]]   # contiguous corners: cross is 2-3x faster
+    a, b, d = (np.take(q, faces[:, k], axis=0) for k in range(3))   # contiguous corners (mesh.topology)
     vol = np.einsum("ij,ij->i", a, np.cross(b, d))
     comp_vol = np.bincount(lab, weights=vol, minlength=ncomp)
     flip = closed & (comp_vol < 0)
@@ -325,7 +325,7 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
     rep.add("degenerate", "repeated-index faces removed", int(r.sum()))
     rep.add("degenerate", "zero-area faces removed", int(z.sum()))
     orig = np.flatnonzero(~(r | z))          # original face of each face we keep
-    faces = faces[orig]
+    faces = np.take(faces, orig, axis=0)
     if len(faces) == 0:
         return mesh.with_(faces=faces, st=None, st_indices=None), rep
 
@@ -357,11 +357,11 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
     flipped ^= flipped2
     st_idx = None
     if mesh.has_st:
-        st_idx = mesh.st_indices[src_face]
+        st_idx = np.take(mesh.st_indices, src_face, axis=0)
         st_idx[flipped] = st_idx[flipped][:, ::-1]
     # each cleaned point's source point (corner order survives pymeshlab): animation follows it
     source = np.zeros(len(out_pts), np.int64)
-    source[out_faces.reshape(-1)] = mesh.faces[src_face].reshape(-1)
+    source[out_faces.reshape(-1)] = np.take(mesh.faces, src_face, axis=0).reshape(-1)
     if mesh.vertex_source is not None:
         source = np.asarray(mesh.vertex_source)[source]
     st = mesh.st if mesh.has_st else None

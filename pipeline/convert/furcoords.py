@@ -65,7 +65,7 @@ def seams(points, faces, st_indices) -> tuple[int, float]:
 # -- charting ----------------------------------------------------------------------------------
 
 def _face_frames(points, faces):
-    p = points[faces]                     # one gather: the normals and the centres
+    p = np.take(points, faces, axis=0)    # one gather: the normals and the centres (mesh.topology's np.take)
     nu, a2 = triangle_normals(p[:, 0], p[:, 1], p[:, 2])
     return nu, 0.5 * a2, p.mean(axis=1)
 
@@ -88,8 +88,8 @@ def face_graph(points, faces, normals, centres, penalty: float):
     i, j = r0 // 3, r1 // 3
     keep = i != j
     i, j = i[keep], j[keep]
-    w = np.linalg.norm(centres[i] - centres[j], axis=1)
-    w *= 1.0 + penalty * (1.0 - np.einsum("ij,ij->i", normals[i], normals[j]))
+    w = np.linalg.norm(np.take(centres, i, axis=0) - np.take(centres, j, axis=0), axis=1)
+    w *= 1.0 + penalty * (1.0 - np.einsum("ij,ij->i", np.take(normals, i, axis=0), np.take(normals, j, axis=0)))
     w = np.maximum(w, 1e-12 * max(float(w.max()) if len(w) else 1.0, TOL.tiny))   # 0 would read as "no edge"
     m = len(faces)
     return csr_matrix((np.concatenate([w, w]), (np.concatenate([i, j]), np.concatenate([j, i]))), shape=(m, m))
@@ -136,10 +136,10 @@ def _split(g, seeds, normals, area, params: FurCoordParams):
         sub = g if rnd == 0 else g[pos][:, pos]
         seeds, lab = _grow(sub, seeds)
         k = len(seeds)
-        nrm, ar = normals[pos], area[pos]
+        nrm, ar = np.take(normals, pos, axis=0), area[pos]
         mean = label_sums(lab, nrm * ar[:, None], k)
         mean = unit_rows(mean)[0]
-        c = np.einsum("ij,ij->i", nrm, mean[lab])
+        c = np.einsum("ij,ij->i", nrm, np.take(mean, lab, axis=0))
         real = ar > 0
         tot = np.bincount(lab, weights=ar, minlength=k)
         out_share = np.bincount(lab, weights=ar * ((c < cos_cone) & real), minlength=k) / np.maximum(tot, 1e-300)
@@ -205,17 +205,19 @@ def _projection(points, chart, vchart, vpoint, normals, area, k):
     mean, ln = unit_rows(mean)
     mean = np.where((ln > 0)[:, None], mean, np.array([[0.0, 0.0, 1.0]]))
     t, b = normal_frames(mean)
-    origin = label_sums(vchart, points[vpoint], k)
+    pv = np.take(points, vpoint, axis=0)
+    origin = label_sums(vchart, pv, k)
     origin /= np.maximum(np.bincount(vchart, minlength=k), 1)[:, None]
-    rel = points[vpoint] - origin[vchart]
-    return np.stack([np.einsum("ij,ij->i", rel, t[vchart]), np.einsum("ij,ij->i", rel, b[vchart])], 1), mean
+    rel = pv - np.take(origin, vchart, axis=0)
+    return np.stack([np.einsum("ij,ij->i", rel, np.take(t, vchart, axis=0)),
+                     np.einsum("ij,ij->i", rel, np.take(b, vchart, axis=0))], 1), mean
 
 
 def _lscm_rows(points, faces, corners):
     """The LSCM energy of every face: rows (2m,) x columns of (u | v) as COO triplets, over the
     chart vertices named by corners (m, 3). Zero-area faces get weight 0."""
     m = len(faces)
-    p = points[faces]
+    p = np.take(points, faces, axis=0)
     e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
     ex, l1 = unit_rows(e1)
     x3 = np.einsum("ij,ij->i", e2, ex)
@@ -268,7 +270,7 @@ def flatten_charts(points, faces, chart, params: FurCoordParams = FurCoordParams
     # plane maps with singular values 1 and cos t, so its density is cos t and its angles move by
     # at most 2 asin((1 - cos t) / (1 + cos t)) (0.9 degrees at 10, 3.5 at 20). On dense meshes
     # most charts are this flat, and their solves were most of the fur coordinates' time.
-    c = np.clip(np.einsum("ij,ij->i", normals, mean[chart]), -1.0, 1.0)
+    c = np.clip(np.einsum("ij,ij->i", normals, np.take(mean, chart, axis=0)), -1.0, 1.0)
     real = area > 0
     bound = np.degrees(2.0 * np.arcsin(np.clip((1.0 - c) / np.maximum(1.0 + c, TOL.tiny), 0.0, 1.0)))
     tot = np.maximum(np.bincount(chart, weights=area, minlength=k), TOL.tiny)
@@ -286,7 +288,7 @@ def flatten_charts(points, faces, chart, params: FurCoordParams = FurCoordParams
     forder = fsel[by_group]
     n_groups = int(group.max()) + 1 if solve.any() else 0
     fstart = np.searchsorted(fgroup[by_group], np.arange(n_groups + 1))
-    wr, wi = _lscm_rows(points, faces[forder], corners[forder])     # rows in forder
+    wr, wi = _lscm_rows(points, np.take(faces, forder, axis=0), np.take(corners, forder, axis=0))   # rows in forder
     vgroup = group[vchart[vsel]]                               # ascending: charts are in order
     gstart = np.searchsorted(vgroup, np.arange(n_groups + 1))
     # pins: per chart the vertices with the least and the greatest projected s
@@ -318,7 +320,7 @@ def flatten_charts(points, faces, chart, params: FurCoordParams = FurCoordParams
     a_3d = np.bincount(chart, weights=area, minlength=k)
     scale = np.where((a_st > TOL.tiny) & (a_3d > 0), np.sqrt(a_3d / np.maximum(a_st, TOL.tiny)), 1.0)
     st *= scale[vchart][:, None]
-    return st[corners]
+    return np.take(st, corners, axis=0)
 
 
 def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) -> FurCoords:
@@ -340,7 +342,7 @@ def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) ->
         sub_chart = chart[todo]
         _, lab = np.unique(sub_chart, return_inverse=True)
         k = int(lab.max()) + 1 if len(lab) else 0
-        t = corner_st[todo]
+        t = np.take(corner_st, todo, axis=0)
         e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
         d = np.abs(0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])) / np.maximum(area[todo], TOL.tiny)
         ar, real = area[todo], area[todo] > 0
@@ -359,8 +361,8 @@ def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) ->
         _, new = _grow(g[sel][:, sel], seeds)
         chart = chart.copy()
         chart[sel] = int(chart.max()) + 1 + new
-        corner_st[sel] = flatten_charts(pts, faces[sel], chart[sel], params,
-                                        frames=(normals[sel], area[sel], centres[sel]))
+        corner_st[sel] = flatten_charts(pts, np.take(faces, sel, axis=0), chart[sel], params,
+                                        frames=(np.take(normals, sel, axis=0), area[sel], np.take(centres, sel, axis=0)))
         todo = sel
     _, chart = np.unique(chart, return_inverse=True)
     vchart, vpoint, corners = _chart_vertices(faces, chart, len(pts))

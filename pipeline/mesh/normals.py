@@ -43,7 +43,7 @@ def vertex_normals(points: np.ndarray, faces: np.ndarray, up_axis: str = "Y", re
     fn = None
     if len(faces):
         q = points - centre  # relative coordinates keep precision far from the origin
-        p = [q[faces[:, c]] for c in range(3)]     # contiguous corners (the same values as q[faces])
+        p = [np.take(q, faces[:, c], axis=0) for c in range(3)]    # contiguous corners (topology's gathers)
         e = [p[(c + 1) % 3] - p[c] for c in range(3)]
         fn = np.cross(e[0], -e[2])
         fu, _ = _unit(fn)

@@ -50,7 +50,7 @@ def corner_angles(p: np.ndarray) -> np.ndarray:
 
 def signed_areas(st: np.ndarray, st_indices: np.ndarray) -> np.ndarray:
     """(m,) signed area of each face in a coordinate set (positive: counter-clockwise)."""
-    t = st[st_indices]
+    t = np.take(st, st_indices, axis=0)       # mesh.topology: np.take gathers rows faster
     a, b = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
     return 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
 
@@ -82,5 +82,6 @@ def angle_distortion(points, faces, st, st_indices, good: np.ndarray, sample: in
     a degree."""
     gi = np.flatnonzero(good)
     gi = gi[:: max(1, len(gi) // sample)]
-    ang = np.abs(corner_angles(points[faces[gi]] - points.mean(axis=0)) - corner_angles(st[st_indices[gi]]))
+    ang = np.abs(corner_angles(np.take(points, faces[gi], axis=0) - points.mean(axis=0))
+                 - corner_angles(np.take(st, st_indices[gi], axis=0)))
     return float(np.degrees(ang.mean()))

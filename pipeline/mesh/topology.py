@@ -1,4 +1,9 @@
-"""Small vectorized helpers over triangle index arrays, shared by the stages."""
+"""Small vectorized helpers over triangle index arrays, shared by the stages.
+
+Rows are gathered with np.take(a, index, axis=0), not a[index]: numpy's fancy indexing copies
+each row through its general iterator, 3-6x slower for the (k, 2) and (k, 3) tables a mesh is
+made of (points[faces] at 1.3M faces: 265 ms against 87 ms; st[st_indices]: 215 against 35 ms).
+The values are the same."""
 from __future__ import annotations
 
 import numpy as np
@@ -63,7 +68,7 @@ def st_gradients(points: np.ndarray, faces: np.ndarray, st_tri: np.ndarray):
     st_tri : (m, 3, 2) the corners' st. A triangle whose st area is under TOL.uv_zero_area has
     no gradient: both are 0 there (callers take their own fallback), never a division by ~0.
     """
-    p = points[faces]
+    p = np.take(points, faces, axis=0)
     e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
     d1, d2 = st_tri[:, 1] - st_tri[:, 0], st_tri[:, 2] - st_tri[:, 0]
     det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
@@ -140,7 +145,7 @@ def normal_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _corners(points: np.ndarray, faces: np.ndarray):
-    return (points[faces[:, k]] for k in range(3))     # contiguous corners: 2x faster than points[faces]
+    return (np.take(points, faces[:, k], axis=0) for k in range(3))    # contiguous corners: cross is faster
 
 
 def face_areas_doubled(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -158,6 +163,38 @@ def triangle_normals(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.nd
 def face_normals(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """triangle_normals of the faces (m, 3) over points (n, 3)."""
     return triangle_normals(*_corners(points, faces))
+
+
+def morton_codes(q: np.ndarray) -> np.ndarray:
+    """(m,) int64 interleaved bits of (m, 3) integer coordinates in 0..1023: a Morton (Z-order)
+    curve, so rows near each other in space are mostly near each other in code order."""
+    def spread(x):
+        x = (x | (x << 16)) & 0x030000FF
+        x = (x | (x << 8)) & 0x0300F00F
+        x = (x | (x << 4)) & 0x030C30C3
+        return (x | (x << 2)) & 0x09249249
+    q = q.astype(np.int64)
+    return spread(q[:, 0]) | (spread(q[:, 1]) << 1) | (spread(q[:, 2]) << 2)
+
+
+def quantize_box(points: np.ndarray, cells: int = 1024) -> np.ndarray:
+    """(k, 3) float64 coordinates of points (k, 3), k > 0, in 0 .. cells - 1 over their bounding
+    box (non-finite ones at 0): the input of morton_codes."""
+    p = np.asarray(points, np.float64)
+    lo, hi = bounds(p)
+    q = np.clip((p - lo) / np.maximum(hi - lo, 1e-300) * (cells - 1.0), 0, cells - 1)
+    return np.where(np.isfinite(q), q, 0)
+
+
+def stable_order(key: np.ndarray) -> np.ndarray:
+    """(n,) int64: the permutation that sorts key (n,) non-negative int, ties in input order,
+    the same as argsort(kind="stable"). One sort of key x n + position, whose values are all
+    distinct, so any sort gives the one answer: numpy sorts int64 4-6x faster than it argsorts
+    (35 ms against 190 ms at 1.3M). key x n must fit in int64 (key < 2^63 / n)."""
+    n = len(key)
+    if n == 0:
+        return np.zeros(0, np.int64)
+    return np.sort(np.asarray(key, np.int64) * np.int64(n) + np.arange(n, dtype=np.int64)) % np.int64(n)
 
 
 def default_tile_size(points: np.ndarray) -> float:
@@ -272,6 +309,6 @@ def gpu_vertices(faces: np.ndarray, *index_sets: np.ndarray):
         _, inv = np.unique(inv * (int(ix.max()) + 1 if ix.size else 1) + ix, return_inverse=True)
     corner = np.zeros(int(inv.max()) + 1 if inv.size else 0, np.int64)
     corner[inv] = np.arange(len(inv))
-    vert_point = faces.reshape(-1)[corner].astype(np.int64)
-    return (vert_point, *[ix.reshape(-1)[corner].astype(np.int64) for ix in index_sets],
+    vert_point = np.take(faces.reshape(-1), corner).astype(np.int64)
+    return (vert_point, *[np.take(ix.reshape(-1), corner).astype(np.int64) for ix in index_sets],
             inv.reshape(-1, 3).astype(np.uint32))

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..mesh.topology import bounds, triangle_normals
+from ..mesh.topology import morton_codes, quantize_box, triangle_normals
 from ..mesh.vectors import unit_rows
 
 CLUSTER_FACES = 128        # docs/benchmarks/culling.md: 64-256 measured; culled share against draws
@@ -55,17 +55,6 @@ def fibonacci_directions(n: int) -> np.ndarray:
     return np.stack([r * np.cos(phi), r * np.sin(phi), z], 1)
 
 
-def _morton(q: np.ndarray) -> np.ndarray:
-    """(m,) int64 interleaved bits of (m, 3) integer coordinates in 0..1023."""
-    def spread(x):
-        x = (x | (x << 16)) & 0x030000FF
-        x = (x | (x << 8)) & 0x0300F00F
-        x = (x | (x << 4)) & 0x030C30C3
-        return (x | (x << 2)) & 0x09249249
-    q = q.astype(np.int64)
-    return spread(q[:, 0]) | (spread(q[:, 1]) << 1) | (spread(q[:, 2]) << 2)
-
-
 def build_clusters(points: np.ndarray, normals: np.ndarray, tris: np.ndarray, length: float,
                    max_faces: int = CLUSTER_FACES, directions: int = DIRECTIONS) -> Clusters:
     """Clusters of the (m, 3) GPU triangles `tris` over (n, 3) float points with (n, 3) unit
@@ -83,10 +72,7 @@ def build_clusters(points: np.ndarray, normals: np.ndarray, tris: np.ndarray, le
     cen = (a + b + c) / 3.0
     dirs = fibonacci_directions(max(int(directions), 1))
     bins = np.argmax(fn @ dirs.T, axis=1)
-    lo, hi = bounds(cen)
-    q = np.clip((cen - lo) / np.maximum(hi - lo, 1e-300) * 1023.0, 0, 1023)
-    q = np.where(np.isfinite(q), q, 0)
-    order = np.lexsort((_morton(q), bins))
+    order = np.lexsort((morton_codes(quantize_box(cen)), bins))
     sb = bins[order]
     first = np.searchsorted(sb, sb, side="left")            # each triangle's bin's first position
     run = (np.arange(m) - first) // max(int(max_faces), 1)
