@@ -15,7 +15,11 @@ X86_V2 here (NPY_DISABLE_CPU_FEATURES=X86_V3) writes this machine's bytes, so th
 lies past AVX2, where numpy's float64 transcendentals switch to SVML. One file of both
 recordings changed by design when the sample builder took the contract's du/dv formula from
 furapi (samples/bad/degenerate_normals/fur.usda: a product by the reciprocal, where it divided);
-it was the same on both machines before, and the formula has no transcendental.
+it was the same on both machines before, and the formula has no transcendental. The levels of
+detail changed by design when the simplifier took its vertices in Morton order (every fins.usdc,
+the usdz, lod_past_the_end's fur.usda): recorded on the AVX2 machine and copied to the AVX-512
+recording, which equalled it in all of those files before; the order's arithmetic is exact and
+meshoptimizer is the same compiled code on both.
 """
 from __future__ import annotations
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..furapi import FinArrays, LodLevel
 from ..mesh.data import MeshData
-from ..mesh.topology import gpu_vertices
+from ..mesh.topology import gpu_vertices, morton_codes, quantize_box, stable_order
 from .fins import build_fins
 
 LOD_RATIOS = (0.25, 0.0625)      # each level's target share of the faces
@@ -40,10 +40,22 @@ def build_levels(mesh: MeshData, fur_st_indices: np.ndarray | None, fin_tiling: 
     vp, *_, tris = gpu_vertices(faces, *sets)
     corner_of = np.empty(len(vp), np.int64)
     corner_of[tris.reshape(-1).astype(np.int64)] = np.arange(3 * m)     # one base corner per vertex
-    pos = np.ascontiguousarray(mesh.points[vp], np.float32)
+    pos = np.take(mesh.points, vp, axis=0).astype(np.float32)
     if not np.isfinite(pos).all():
         return []
-    idx = np.ascontiguousarray(tris.reshape(-1), np.uint32)
+    # The simplifier gets its vertices along a Morton curve and the faces by their least vertex
+    # there: its passes then walk memory in order. A mesh whose numbering jumps about (a
+    # subdivided one: the blob) took 2.5x as long in the order it came (3.4 s against 1.4 s at
+    # 1.3M faces). The levels keep the base corners, mapped back through corner_of. Ties keep their
+    # order, so every machine gets the same levels.
+    order = stable_order(morton_codes(quantize_box(pos)))
+    rank = np.empty(len(order), np.uint32)
+    rank[order] = np.arange(len(order), dtype=np.uint32)
+    pos = np.take(pos, order, axis=0)
+    tri = np.take(rank, tris.reshape(-1, 3))
+    idx = np.take(tri, stable_order(np.minimum(np.minimum(tri[:, 0], tri[:, 1]), tri[:, 2])), axis=0).reshape(-1)
+    corner_of = np.take(corner_of, order)
+    del vp, tris, tri, rank, order           # this runs beside the writer: hold no more than it needs
     scale = float(mo.simplify_scale(pos))
     out, last, error = [], 3 * m, 0.0
     for ratio in ratios:
@@ -56,8 +68,8 @@ def build_levels(mesh: MeshData, fur_st_indices: np.ndarray | None, fin_tiling: 
         if n < 3 or n > MIN_REDUCTION * last:
             continue
         idx = np.ascontiguousarray(dst[:n])
-        corners = corner_of[idx.astype(np.int64)]
-        lf = faces.reshape(-1)[corners].reshape(-1, 3)
+        corners = np.take(corner_of, idx)
+        lf = np.take(faces.reshape(-1), corners).reshape(-1, 3)
         keep = (lf[:, 0] != lf[:, 1]) & (lf[:, 1] != lf[:, 2]) & (lf[:, 0] != lf[:, 2])
         corners = corners.reshape(-1, 3)[keep].reshape(-1)
         lf = lf[keep]
