@@ -416,3 +416,40 @@ def test_label_sums_equal_np_add_at_bit_for_bit():
     np.add.at(ref, lab, v)
     assert np.array_equal(label_sums(lab, v, 45), ref)
     assert label_sums(lab[:0], v[:0], 2).shape == (2, 3)
+
+
+def test_stable_order_is_a_stable_argsort():
+    from furpipe.mesh.topology import stable_order
+    rng = np.random.default_rng(4)
+    for key in (rng.integers(0, 7, 4000), rng.integers(0, 2 ** 40, 3000), np.zeros(9, np.int64)):
+        assert np.array_equal(stable_order(key), np.argsort(key, kind="stable"))    # ties in input order
+    assert stable_order(np.zeros(0, np.int64)).shape == (0,)
+
+
+def test_morton_codes_interleave_the_axes():
+    from furpipe.mesh.topology import morton_codes, quantize_box
+    assert morton_codes(np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [1023, 1023, 1023]])).tolist() == [1, 2, 4, 2 ** 30 - 1]
+    cube = np.stack(np.meshgrid(*[np.arange(4)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    assert sorted(morton_codes(cube).tolist()) == list(range(64))      # one code per cell of a 4^3 block
+    q = quantize_box(np.array([[0.0, -5.0, 1.0], [2.0, 5.0, 1.0], [np.nan, 0.0, 1.0]]))
+    # a flat axis sits at 0; a NaN spoils its column's box, and the column then sits at 0 too: finite
+    assert q.tolist() == [[0.0, 0.0, 0.0], [0.0, 1023.0, 0.0], [0.0, 511.5, 0.0]]
+
+
+def test_levels_do_not_depend_on_how_the_mesh_is_numbered():
+    """The simplifier takes the vertices in spatial order: a mesh renumbered at random gets
+    levels of the same sizes and errors within a few percent, over valid base corners."""
+    from furpipe.convert.lod import build_levels
+    from furpipe.fixtures.shapes import torus
+    m = torus(48, 24)
+    rng = np.random.default_rng(5)
+    pp, fp = rng.permutation(m.n_points), rng.permutation(m.n_faces)
+    back = np.argsort(pp)
+    m2 = m.with_(points=m.points[pp], faces=back[m.faces[fp]], st_indices=m.st_indices[fp])
+    a, b = build_levels(m, None, 1.0), build_levels(m2, None, 1.0)
+    assert len(a) == len(b) == 2
+    for la, lb in zip(a, b):
+        assert len(la.corners) == len(lb.corners)
+        assert abs(lb.error - la.error) <= 0.1 * la.error
+        f = m2.faces.reshape(-1)[lb.corners].reshape(-1, 3)
+        assert lb.corners.max() < 3 * m2.n_faces and (f[:, 0] != f[:, 1]).all() and (f[:, 1] != f[:, 2]).all()
