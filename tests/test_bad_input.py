@@ -41,7 +41,7 @@ def bad_files(tmp: Path) -> dict:
 CAUSES = {
     "missing.obj": "no such file", "mesh.xyz": "unknown file type", "empty.obj": "empty",
     "empty.ply": "empty", "nan.obj": "NaN", "inf.obj": "NaN or Inf", "nanuv.obj": "texture coordinate",
-    "range.obj": "out of range", "uvrange.obj": "out of range", "words.obj": "could not parse",
+    "range.obj": "out of range", "uvrange.obj": "out of range", "words.obj": "value is not a number, near value 3 of 9",
     "trunc.off": "could not be read", "range.off": "out of range", "junk.glb": "truncated", "junk.gltf": "glTF",
     "junk.usda": "USD",
 }

@@ -453,3 +453,29 @@ def test_levels_do_not_depend_on_how_the_mesh_is_numbered():
         assert abs(lb.error - la.error) <= 0.1 * la.error
         f = m2.faces.reshape(-1)[lb.corners].reshape(-1, 3)
         assert lb.corners.max() < 3 * m2.n_faces and (f[:, 0] != f[:, 1]).all() and (f[:, 1] != f[:, 2]).all()
+
+
+def test_obj_floats_equal_a_correctly_rounding_parse_bit_for_bit():
+    """ingest.numbers reads plain decimals as integers over a power of ten (Clinger's fast path)
+    and hands the rest to np.fromstring: every bit equal, -0.0 included."""
+    from furpipe.ingest.numbers import parse_floats
+    rng = np.random.default_rng(12)
+    x = rng.normal(size=3000) * 10.0 ** rng.integers(-9, 9, 3000)
+    toks = [f"{v:.{d}g}" for v, d in zip(x, rng.integers(1, 18, 3000))]        # some with exponents
+    toks += [f"{v:.6f}" for v in x[:500]] + [f"{v:.12f}" for v in x[500:900]]
+    toks += ["-0.0", "-0", "0", "+.5", "-.5", "5.", "007.25", "1e-05", "1E+3", "nan", "-inf", "123456789012345",
+             "1234567890123456", "0.000000000000001", "9007199254740993", "-999999999999999.9"]
+    text = ("  ".join(" ".join(toks[i:i + 3]) + "\n" for i in range(0, len(toks), 3))).encode()
+    buf = np.frombuffer(text, np.uint8)
+    sep = (buf == 32) | (buf == 10)
+    starts = np.flatnonzero(~sep & np.r_[True, sep[:-1]])
+    ends = np.flatnonzero(~sep & np.r_[sep[1:], True]) + 1
+    got, fast = parse_floats(buf, starts, ends)
+    want = np.fromstring(text, dtype=np.float64, sep=" ")     # noqa: NPY201 (Python's dtoa: correctly rounded)
+    assert len(got) == len(want) == len(toks)
+    assert np.array_equal(got.view(np.int64), want.view(np.int64))
+    assert 0.5 * len(toks) < fast < len(toks)               # most plain, the exponents and the long ones not
+    bad = np.frombuffer(b"1.5 2..5 3\n", np.uint8)
+    with pytest.raises(ValueError) as e:
+        parse_floats(bad, np.array([0, 4, 9]), np.array([3, 8, 10]))
+    assert e.value.args[0] == 1                             # the token that is not a number

@@ -7,15 +7,15 @@ It works on the file's bytes with numpy: no Python loop over lines, vertices or 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
 from ..mesh.topology import triangulate_polygons
+from .numbers import parse_floats
 
 _SP, _NL, _SLASH = 32, 10, ord("/")
 
@@ -56,27 +56,49 @@ def _per_span(positions: np.ndarray, span_starts: np.ndarray) -> np.ndarray:
     return np.diff(np.searchsorted(positions, span_starts), append=len(positions)).astype(np.int64)
 
 
-def _parse(text: bytes, dtype, expected: int, path, what: str) -> np.ndarray:
+def _token_ends(sep_mask: np.ndarray) -> np.ndarray:
+    """Ascending positions just past each token (a non-separator before a separator); the text
+    ends in a separator, so every token has one."""
+    end = np.zeros(len(sep_mask), bool)
+    np.greater(sep_mask[1:], sep_mask[:-1], out=end[1:])      # non-sep then sep
+    return np.flatnonzero(end)
+
+
+def _not_numbers(path, what: str, near: int, expected: int) -> InputError:
+    return InputError(path, f"could not parse the {what} records (a value is not a number, "
+                            f"near value {near} of {expected})")
+
+
+def _parse_ints(text: bytes, expected: int, path, what: str) -> np.ndarray:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            vals = np.fromstring(text, dtype=dtype, sep=" ")  # noqa: NPY201 (text mode is supported)
+            vals = np.fromstring(text, dtype=np.int64, sep=" ")  # noqa: NPY201 (text mode is supported)
         except ValueError:
-            vals = np.zeros(0, dtype)
+            vals = np.zeros(0, np.int64)
     if vals.size != expected:
-        raise InputError(path, f"could not parse the {what} records (a value is not a number, "
-                               f"near value {vals.size + 1} of {expected})")
+        raise _not_numbers(path, what, vals.size + 1, expected)
     return vals
 
 
-def _numbers_per_line(buf, starts, ends, sel, skip, dtype, path, what):
+def _parse_floats(text: np.ndarray, starts: np.ndarray, ends: np.ndarray, path, what: str) -> np.ndarray:
+    """The numbers of the tokens [starts, ends) of text (uint8): ingest.numbers."""
+    try:
+        return parse_floats(text, starts, ends)[0]
+    except ValueError as e:
+        raise _not_numbers(path, what, int(e.args[0]) + 1, len(starts)) from None
+
+
+def _numbers_per_line(buf, starts, ends, sel, skip, path, what):
     """Values of the selected lines and the number of values on each line."""
     nlines = int(sel.sum())
     if nlines == 0:
-        return np.zeros(0, dtype), np.zeros(0, np.int64)
+        return np.zeros(0), np.zeros(0, np.int64)
     sub, sub_starts = _select_lines(buf, starts, ends, sel, skip)
-    per_line = _per_span(np.flatnonzero(_token_mask((sub == _SP) | (sub == _NL))), sub_starts)
-    vals = _parse(sub.tobytes(), dtype, int(per_line.sum()), path, what)
+    sep = (sub == _SP) | (sub == _NL)
+    tok = np.flatnonzero(_token_mask(sep))
+    per_line = _per_span(tok, sub_starts)
+    vals = _parse_floats(sub, tok, _token_ends(sep), path, what)
     return vals, per_line
 
 
@@ -120,14 +142,14 @@ def read_obj(path: Path) -> ObjMesh:
     is_f = long1 & (c0 == ord("f")) & (c1 == _SP)
     notes: list[str] = []
 
-    vv, vcount = _numbers_per_line(buf, starts, ends, is_v, 2, np.float64, path, "vertex (v)")
+    vv, vcount = _numbers_per_line(buf, starts, ends, is_v, 2, path, "vertex (v)")
     if np.any(vcount < 3):
         raise InputError(path, f"a vertex record has fewer than 3 coordinates "
                                f"(record {int(np.argmax(vcount < 3)) + 1})")
     voff = np.concatenate([[0], np.cumsum(vcount)[:-1]]).astype(np.int64)
     points = np.stack([vv[voff], vv[voff + 1], vv[voff + 2]], axis=1) if vcount.size else np.zeros((0, 3))
 
-    tv, tcount = _numbers_per_line(buf, starts, ends, is_vt, 3, np.float64, path, "texture (vt)")
+    tv, tcount = _numbers_per_line(buf, starts, ends, is_vt, 3, path, "texture (vt)")
     # 1D texture coordinates exist in the spec; we need two.
     toff = np.concatenate([[0], np.cumsum(tcount)[:-1]]).astype(np.int64)
     st = (np.stack([tv[toff], tv[toff + 1]], axis=1) if tcount.size and not np.any(tcount < 2) else None)
@@ -180,7 +202,7 @@ def _face_records(buf, starts, ends, is_f, is_v, is_vt, path):
     has_dbl = _per_span(np.flatnonzero(dbl), grp_start) > 0
     ftext = fsub
     ftext[slash] = _SP
-    fv = _parse(ftext.tobytes(), np.int64, int(nfld.sum()), path, "face (f)")
+    fv = _parse_ints(ftext.tobytes(), int(nfld.sum()), path, "face (f)")
     goff = np.concatenate([[0], np.cumsum(nfld)[:-1]]).astype(np.int64)
     if np.any(nfld == 0):
         raise InputError(path, "a face record has an empty vertex reference")

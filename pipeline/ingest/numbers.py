@@ -1,0 +1,99 @@
+"""Decimal numbers in text, parsed with numpy over the bytes: no Python loop over the numbers.
+
+np.fromstring reads a float in about 330 ns here (through Python's correctly rounding dtoa,
+taking the GIL back for each one) but an integer in about 30 ns. So a plain decimal, a sign,
+at most 15 digits and at most one point, is read as the integer of its digits M (the point
+removed) and divided by 10^k, k its digits after the point: Clinger's fast path (1990). M and
+10^k are exact float64 values (M < 10^15 < 2^53) and one division rounds correctly, so every
+bit equals what a correctly rounding strtod gives; a '-' is applied after, so "-0.0" keeps its
+sign. OBJ writers print 6-9 digits, so nearly every number takes it. The rest (an exponent,
+more digits, nan, inf, a malformed token) are handed to np.fromstring as floats, one string of
+them, which is also where a token that is not a number is refused.
+"""
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+_MAX_DIGITS = 15                 # 10^15 < 2^53: M converts to float64 exactly
+_POW10 = 10.0 ** np.arange(_MAX_DIGITS + 1)
+_SP, _NL, _D0, _D9, _DOT, _MINUS, _PLUS = 32, 10, 48, 57, 46, 45, 43
+
+
+def parse_floats(text: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, int]:
+    """(t,) float64: the numbers at the token byte ranges [starts[i], ends[i]) of text (uint8;
+    (t,) int64, ascending; tokens separated by blanks and newlines, and nothing else between
+    them). Returns (values, how many took the fast path). Raises ValueError(i), i the index of
+    a token near the first one that is not a number."""
+    t = len(starts)
+    if t == 0:
+        return np.zeros(0), 0
+    b = text
+    L = ends - starts
+    digit = (b >= _D0) & (b <= _D9)
+    dot = b == _DOT
+    sign = (b == _MINUS) | (b == _PLUS)
+    blank = (b == _SP) | (b == _NL)
+    # tokens off the fast path: a byte other than digits, '.', signs; a sign after the first
+    # byte; two points; no digit; too many digits
+    odd = ~(digit | dot | sign | blank)
+    odd[1:] |= sign[1:] & ~blank[:-1]
+    slow = np.zeros(t, bool)
+    slow[np.searchsorted(starts, np.flatnonzero(odd), side="right") - 1] = True
+    dots = np.flatnonzero(dot)
+    dot_tok = np.searchsorted(starts, dots, side="right") - 1
+    n_dot = np.bincount(dot_tok, minlength=t)
+    lead = np.take(b, starts)
+    neg = lead == _MINUS
+    n_digits = L - n_dot - (neg | (lead == _PLUS))
+    slow |= (n_dot > 1) | (n_digits < 1) | (n_digits > _MAX_DIGITS)
+    # k: the digits after the point (of a token's one point: the last one, where it has one)
+    point = np.full(t, -1, np.int64)
+    point[dot_tok] = dots
+    k = np.where(point >= 0, ends - 1 - point, 0)
+    # the integers: the points dropped, each slow token reduced to "0"
+    keep = ~dot
+    idx = np.flatnonzero(slow)
+    if len(idx):
+        b = b.copy()
+        sl = L[idx]
+        off = np.arange(int(sl.sum())) - np.repeat(np.cumsum(sl) - sl, sl)
+        b[np.repeat(starts[idx], sl) + off] = _SP
+        b[starts[idx]] = _D0
+        keep[np.repeat(starts[idx], sl) + off] = True
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            m = np.fromstring(b[keep].tobytes(), dtype=np.int64, sep=" ")  # noqa: NPY201 (text mode is supported)
+        except ValueError:
+            m = np.zeros(0, np.int64)
+    if len(m) != t:                  # cannot happen for the tokens kept; read them all as floats
+        return _floats(text, starts, ends, np.arange(t)), 0
+    v = np.abs(m).astype(np.float64) / _POW10[np.minimum(k, _MAX_DIGITS)]
+    v = np.where(neg, -v, v)
+    if len(idx):
+        v[idx] = _floats(text, starts[idx], ends[idx], idx)
+    return v, t - len(idx)
+
+
+def _floats(text, s, e, idx):
+    """np.fromstring over the tokens [s, e) and a closing 0: it stops at a token it cannot read
+    to its end, and the count then falls short. ValueError(i) near the first such token."""
+    L = e - s
+    total = int(L.sum())
+    pos = np.zeros(len(L), np.int64)
+    np.cumsum(L[:-1] + 1, out=pos[1:])
+    off = np.arange(total) - np.repeat(pos - np.arange(len(L)), L)     # each byte's place in its token
+    buf = np.full(total + len(L) + 1, _SP, np.uint8)
+    buf[np.repeat(pos, L) + off] = text[np.repeat(s, L) + off]
+    buf[-1] = _D0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            vals = np.fromstring(buf.tobytes(), dtype=np.float64, sep=" ")  # noqa: NPY201 (text mode is supported)
+        except ValueError:
+            vals = np.zeros(0)
+    if len(vals) != len(idx) + 1:
+        raise ValueError(int(idx[min(len(vals), len(idx) - 1)]))
+    return vals[:-1]
