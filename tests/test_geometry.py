@@ -455,10 +455,15 @@ def test_levels_do_not_depend_on_how_the_mesh_is_numbered():
         assert lb.corners.max() < 3 * m2.n_faces and (f[:, 0] != f[:, 1]).all() and (f[:, 1] != f[:, 2]).all()
 
 
-def test_obj_floats_equal_a_correctly_rounding_parse_bit_for_bit():
+@pytest.mark.parametrize("chunk", [None, 7])
+def test_obj_floats_equal_a_correctly_rounding_parse_bit_for_bit(monkeypatch, chunk):
     """ingest.numbers reads plain decimals as integers over a power of ten (Clinger's fast path)
-    and hands the rest to np.fromstring: every bit equal, -0.0 included."""
+    and hands the rest to np.fromstring: every bit equal, -0.0 included (and with chunks of 7
+    tokens, so the slow ones fall across chunks)."""
+    import furpipe.ingest.numbers as numbers
     from furpipe.ingest.numbers import parse_floats
+    if chunk:
+        monkeypatch.setattr(numbers, "_CHUNK", chunk)
     rng = np.random.default_rng(12)
     x = rng.normal(size=3000) * 10.0 ** rng.integers(-9, 9, 3000)
     toks = [f"{v:.{d}g}" for v, d in zip(x, rng.integers(1, 18, 3000))]        # some with exponents

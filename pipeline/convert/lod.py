@@ -38,8 +38,9 @@ def build_levels(mesh: MeshData, fur_st_indices: np.ndarray | None, fin_tiling: 
     # second unique over the corners where it is st, 0.4 s at 1.3M faces)
     sets = [ix for ix in (st_idx, fur_st_indices) if ix is not None] or [np.zeros_like(faces)]
     vp, *_, tris = gpu_vertices(faces, *sets)
+    del _
     corner_of = np.empty(len(vp), np.int64)
-    corner_of[tris.reshape(-1).astype(np.int64)] = np.arange(3 * m)     # one base corner per vertex
+    corner_of[tris.reshape(-1)] = np.arange(3 * m)     # one base corner per vertex
     pos = np.take(mesh.points, vp, axis=0).astype(np.float32)
     if not np.isfinite(pos).all():
         return []
@@ -52,14 +53,16 @@ def build_levels(mesh: MeshData, fur_st_indices: np.ndarray | None, fin_tiling: 
     rank = np.empty(len(order), np.uint32)
     rank[order] = np.arange(len(order), dtype=np.uint32)
     pos = np.take(pos, order, axis=0)
-    tri = np.take(rank, tris.reshape(-1, 3))
-    idx = np.take(tri, stable_order(np.minimum(np.minimum(tri[:, 0], tri[:, 1]), tri[:, 2])), axis=0).reshape(-1)
     corner_of = np.take(corner_of, order)
-    del vp, tris, tri, rank, order           # this runs beside the writer: hold no more than it needs
+    tri = np.take(rank, tris)
+    del vp, tris, rank, order                # this runs beside the writer: hold no more than it needs
+    first = stable_order(np.minimum(np.minimum(tri[:, 0], tri[:, 1]), tri[:, 2]))
+    idx = np.take(tri, first, axis=0).reshape(-1)
+    del tri, first
     scale = float(mo.simplify_scale(pos))
     out, last, error = [], 3 * m, 0.0
     for ratio in ratios:
-        # each level simplifies the one before (a cascade: 1.3M faces take 3.8 s to the first
+        # each level simplifies the one before (a cascade: 1.3M faces take 1.4 s to the first
         # level, the second then a quarter of that); its error bound is the errors' sum
         dst = np.zeros_like(idx)
         err = np.zeros(1, np.float32)

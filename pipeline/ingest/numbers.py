@@ -18,30 +18,50 @@ import numpy as np
 
 _MAX_DIGITS = 15                 # 10^15 < 2^53: M converts to float64 exactly
 _POW10 = 10.0 ** np.arange(_MAX_DIGITS + 1)
-_SP, _NL, _D0, _D9, _DOT, _MINUS, _PLUS = 32, 10, 48, 57, 46, 45, 43
+_CHUNK = 1 << 19                 # tokens at a time: about 5 MB of text
+_SP, _NL, _D0, _DOT, _MINUS, _PLUS = 32, 10, 48, 46, 45, 43
+_BLANK, _DIGIT, _POINT, _SIGN, _OTHER = range(5)
+_CLASS = np.full(256, _OTHER, np.uint8)        # each byte's class: one lookup, one byte per byte
+_CLASS[[_SP, _NL]] = _BLANK
+_CLASS[_D0:_D0 + 10] = _DIGIT
+_CLASS[_DOT] = _POINT
+_CLASS[[_MINUS, _PLUS]] = _SIGN
 
 
 def parse_floats(text: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, int]:
     """(t,) float64: the numbers at the token byte ranges [starts[i], ends[i]) of text (uint8;
     (t,) int64, ascending; tokens separated by blanks and newlines, and nothing else between
-    them). Returns (values, how many took the fast path). Raises ValueError(i), i the index of
-    a token near the first one that is not a number."""
+    them, text ending in one). Returns (values, how many took the fast path). Raises
+    ValueError(i), i the index of a token near the first one that is not a number."""
     t = len(starts)
-    if t == 0:
-        return np.zeros(0), 0
-    b = text
+    v = np.empty(t)
+    slow = []
+    for c0 in range(0, t, _CHUNK):          # chunks: the per-byte temporaries stay a few MB
+        c1 = min(t, c0 + _CHUNK)
+        lo, hi = int(starts[c0]), int(ends[c1 - 1]) + 1
+        v[c0:c1], idx = _fast(text[lo:hi], starts[c0:c1] - lo, ends[c0:c1] - lo)
+        slow.append(idx + c0)
+    idx = np.concatenate(slow) if slow else np.zeros(0, np.int64)
+    if len(idx):
+        v[idx] = _floats(text, starts[idx], ends[idx], idx)
+    return v, t - len(idx)
+
+
+def _fast(b, starts, ends):
+    """The fast path over one chunk: (values (t,), the tokens it left (k,) int64, their values
+    unset)."""
+    t = len(starts)
     L = ends - starts
-    digit = (b >= _D0) & (b <= _D9)
-    dot = b == _DOT
-    sign = (b == _MINUS) | (b == _PLUS)
-    blank = (b == _SP) | (b == _NL)
+    cls = np.take(_CLASS, b)
     # tokens off the fast path: a byte other than digits, '.', signs; a sign after the first
     # byte; two points; no digit; too many digits
-    odd = ~(digit | dot | sign | blank)
-    odd[1:] |= sign[1:] & ~blank[:-1]
+    sg = np.flatnonzero(cls == _SIGN)
+    odd = np.concatenate([np.flatnonzero(cls == _OTHER), sg[(sg > 0) & (cls[np.maximum(sg - 1, 0)] != _BLANK)]])
     slow = np.zeros(t, bool)
-    slow[np.searchsorted(starts, np.flatnonzero(odd), side="right") - 1] = True
-    dots = np.flatnonzero(dot)
+    slow[np.searchsorted(starts, odd, side="right") - 1] = True
+    keep = cls != _POINT
+    del cls, sg, odd
+    dots = np.flatnonzero(~keep)
     dot_tok = np.searchsorted(starts, dots, side="right") - 1
     n_dot = np.bincount(dot_tok, minlength=t)
     lead = np.take(b, starts)
@@ -53,7 +73,6 @@ def parse_floats(text: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> tupl
     point[dot_tok] = dots
     k = np.where(point >= 0, ends - 1 - point, 0)
     # the integers: the points dropped, each slow token reduced to "0"
-    keep = ~dot
     idx = np.flatnonzero(slow)
     if len(idx):
         b = b.copy()
@@ -68,13 +87,10 @@ def parse_floats(text: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> tupl
             m = np.fromstring(b[keep].tobytes(), dtype=np.int64, sep=" ")  # noqa: NPY201 (text mode is supported)
         except ValueError:
             m = np.zeros(0, np.int64)
-    if len(m) != t:                  # cannot happen for the tokens kept; read them all as floats
-        return _floats(text, starts, ends, np.arange(t)), 0
+    if len(m) != t:                  # cannot happen for the tokens kept; leave them all to fromstring
+        return np.zeros(t), np.arange(t)
     v = np.abs(m).astype(np.float64) / _POW10[np.minimum(k, _MAX_DIGITS)]
-    v = np.where(neg, -v, v)
-    if len(idx):
-        v[idx] = _floats(text, starts[idx], ends[idx], idx)
-    return v, t - len(idx)
+    return np.where(neg, -v, v), idx
 
 
 def _floats(text, s, e, idx):

@@ -192,9 +192,12 @@ def stable_order(key: np.ndarray) -> np.ndarray:
     distinct, so any sort gives the one answer: numpy sorts int64 4-6x faster than it argsorts
     (35 ms against 190 ms at 1.3M). key x n must fit in int64 (key < 2^63 / n)."""
     n = len(key)
-    if n == 0:
-        return np.zeros(0, np.int64)
-    return np.sort(np.asarray(key, np.int64) * np.int64(n) + np.arange(n, dtype=np.int64)) % np.int64(n)
+    k = np.array(key, np.int64)                 # a copy, then in place: two (n,) int64 at most
+    k *= n
+    k += np.arange(n, dtype=np.int64)
+    k.sort()
+    k %= n
+    return k
 
 
 def default_tile_size(points: np.ndarray) -> float:
