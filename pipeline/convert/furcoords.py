@@ -260,6 +260,13 @@ def flatten_charts(points, faces, chart, params: FurCoordParams = FurCoordParams
     (pinned at the two ends of its projection), scaled so its coordinate area equals its surface
     area; a chart whose solve is not finite keeps its projection. frames : the faces'
     (normals, areas, centres), where the caller has them."""
+    st, corners, *_ = _flatten(points, faces, chart, params, frames)
+    return np.take(st, corners, axis=0)
+
+
+def _flatten(points, faces, chart, params: FurCoordParams, frames):
+    """flatten_charts' coordinates per chart vertex: (st (v, 2), corners (m, 3) into st, vchart
+    (v,), vpoint (v,), the charts numbered 0.. (m,))."""
     _, chart = np.unique(chart, return_inverse=True)
     k = int(chart.max()) + 1 if len(chart) else 0
     normals, area, _ = frames if frames is not None else _face_frames(points, faces)
@@ -320,7 +327,7 @@ def flatten_charts(points, faces, chart, params: FurCoordParams = FurCoordParams
     a_3d = np.bincount(chart, weights=area, minlength=k)
     scale = np.where((a_st > TOL.tiny) & (a_3d > 0), np.sqrt(a_3d / np.maximum(a_st, TOL.tiny)), 1.0)
     st *= scale[vchart][:, None]
-    return np.take(st, corners, axis=0)
+    return st, corners, vchart, vpoint, chart
 
 
 def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) -> FurCoords:
@@ -336,8 +343,10 @@ def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) ->
     normals, area, centres = _face_frames(pts, faces)
     g = face_graph(pts, faces, normals, centres, params.bend_penalty)
     chart = chart_faces(pts, faces, params, graph=g, frames=(normals, area, centres))
-    corner_st = flatten_charts(pts, faces, chart, params, frames=(normals, area, centres))
+    flat = _flatten(pts, faces, chart, params, (normals, area, centres))
+    corner_st = np.take(flat[0], flat[1], axis=0)
     todo = np.arange(len(faces))                               # faces whose charts were just solved
+    split = False
     for _ in range(params.density_rounds):
         sub_chart = chart[todo]
         _, lab = np.unique(sub_chart, return_inverse=True)
@@ -353,6 +362,7 @@ def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) ->
             & (np.bincount(lab, minlength=k) > 1)
         if not bad.any():
             break
+        split = True
         keep = bad[lab]
         sel = todo[keep]                                        # faces of the charts that split
         _, sel_lab = np.unique(lab[keep], return_inverse=True)
@@ -364,10 +374,13 @@ def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) ->
         corner_st[sel] = flatten_charts(pts, np.take(faces, sel, axis=0), chart[sel], params,
                                         frames=(np.take(normals, sel, axis=0), area[sel], np.take(centres, sel, axis=0)))
         todo = sel
-    _, chart = np.unique(chart, return_inverse=True)
-    vchart, vpoint, corners = _chart_vertices(faces, chart, len(pts))
-    st = np.zeros((len(vchart), 2))
-    st[corners.reshape(-1)] = corner_st.reshape(-1, 2)
+    if split:
+        _, chart = np.unique(chart, return_inverse=True)
+        vchart, vpoint, corners = _chart_vertices(faces, chart, len(pts))
+        st = np.zeros((len(vchart), 2))
+        st[corners.reshape(-1)] = corner_st.reshape(-1, 2)
+    else:               # no chart split: the first flattening's vertices are the ones (0.5 s at 1M)
+        st, corners, vchart, vpoint, chart = flat
     n_seam, seam_len = seams(pts, faces, corners)
     return FurCoords(st, corners, chart, int(chart.max()) + 1 if len(chart) else 0, n_seam, seam_len,
                      coordinate_quality(pts, faces, st, corners, areas=area))
