@@ -138,6 +138,25 @@ def test_seams_count_edges_whose_sides_differ():
     assert n == interior and length > 0
 
 
+def test_chart_seams_equal_seams_over_chart_vertices():
+    """fur_coordinates counts its seams from the face graph's sorted edges and the charts: the
+    same count and length, bit for bit, as seams() over its chart vertices, on a torus and on a
+    mesh with three and four faces on an edge (before clean splits them), any chart labels."""
+    from furpipe.convert.furcoords import _chart_vertices, _sorted_edges, chart_seams
+    from furpipe.fixtures.shapes import torus
+    t = torus(24, 12)
+    fan = np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4], [1, 0, 5], [2, 1, 6]])       # edge 0-1: four faces
+    pts = np.random.default_rng(1).normal(size=(7, 3))
+    rng = np.random.default_rng(8)
+    for points, faces in ((t.points, t.faces), (pts, fan)):
+        for k in (1, 3, 40):
+            _, chart = np.unique(rng.integers(0, k, len(faces)), return_inverse=True)
+            corners = _chart_vertices(faces, chart, len(points))[2]
+            want = seams(points, faces, corners)
+            assert chart_seams(points, _sorted_edges(faces, len(points)), chart) == want
+            assert (want[0] > 0) == (k > 1)
+
+
 def test_coordinate_quality_sees_uneven_density():
     p, f, st = grid(16)
     assert even(coordinate_quality(p, f, st, f))

@@ -62,6 +62,39 @@ def seams(points, faces, st_indices) -> tuple[int, float]:
     return int(seam.sum()), float(length.sum())
 
 
+def chart_seams(points, edges, chart) -> tuple[int, float]:
+    """seams(points, faces, corners) for corners numbering each (chart, point) apart, chart-major
+    (_chart_vertices): an edge's two sides then share their coordinates exactly where their faces
+    share a chart, and sorting an edge's sides by coordinate is sorting them by chart. So the
+    face graph's sorted edges (_sorted_edges) serve, with no sort of its own (0.68 s at 1M
+    faces); the same count and, summed in the same order, the same length."""
+    a, b, key, o = edges
+    k = key[o]
+    c = chart[o // 3]
+    start = np.r_[True, k[1:] != k[:-1]]
+    size = np.bincount(np.cumsum(start) - 1)[np.cumsum(start) - 1]
+    # an edge of two faces: a seam where their charts differ
+    seam = ~start[1:] & (size[1:] == 2) & (c[1:] != c[:-1])
+    rows = o[1:][seam]
+    big = np.flatnonzero(size > 2)           # 3+ faces on an edge (before clean splits it)
+    if len(big):
+        r = big[np.lexsort((c[big], k[big]))]
+        d = (k[r][1:] == k[r][:-1]) & (c[r][1:] != c[r][:-1])
+        rows = np.concatenate([rows, o[r[1:][d]]])
+        rows = rows[np.argsort(key[rows], kind="stable")]
+    p = np.asarray(points)
+    length = np.linalg.norm(np.take(p, a[rows], axis=0) - np.take(p, b[rows], axis=0), axis=1)
+    return len(rows), float(length.sum())
+
+
+def _sorted_edges(faces, n_points):
+    """The faces' directed edges a -> b (3m,) each, their undirected keys, and the stable order
+    that sorts the keys: what the face graph and chart_seams share."""
+    a, b = directed_edges(faces)
+    key = edge_keys(a, b, n_points)
+    return a, b, key, np.argsort(key, kind="stable")
+
+
 # -- charting ----------------------------------------------------------------------------------
 
 def _face_frames(points, faces):
@@ -70,13 +103,12 @@ def _face_frames(points, faces):
     return nu, 0.5 * a2, p.mean(axis=1)
 
 
-def face_graph(points, faces, normals, centres, penalty: float):
+def face_graph(points, faces, normals, centres, penalty: float, edges=None):
     """CSR (m, m) graph joining faces across manifold, consistently oriented edges, weighted by
-    centre distance x (1 + penalty x (1 - cos of the fold))."""
+    centre distance x (1 + penalty x (1 - cos of the fold)). edges : _sorted_edges(faces),
+    where the caller has them."""
     from scipy.sparse import csr_matrix
-    a, b = directed_edges(faces)
-    key = edge_keys(a, b, len(points))
-    o = np.argsort(key, kind="stable")
+    a, b, key, o = edges if edges is not None else _sorted_edges(faces, len(points))
     k = key[o]
     pair = np.flatnonzero(k[1:] == k[:-1])
     # exactly two faces on the edge (not three), wound against each other (one orientation)
@@ -341,7 +373,8 @@ def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) ->
     pts = np.asarray(points, np.float64)
     pts = pts - box_centre(pts) if len(pts) else pts   # float32 later
     normals, area, centres = _face_frames(pts, faces)
-    g = face_graph(pts, faces, normals, centres, params.bend_penalty)
+    edges = _sorted_edges(faces, len(pts))
+    g = face_graph(pts, faces, normals, centres, params.bend_penalty, edges)
     chart = chart_faces(pts, faces, params, graph=g, frames=(normals, area, centres))
     flat = _flatten(pts, faces, chart, params, (normals, area, centres))
     corner_st = np.take(flat[0], flat[1], axis=0)
@@ -381,6 +414,6 @@ def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) ->
         st[corners.reshape(-1)] = corner_st.reshape(-1, 2)
     else:               # no chart split: the first flattening's vertices are the ones (0.5 s at 1M)
         st, corners, vchart, vpoint, chart = flat
-    n_seam, seam_len = seams(pts, faces, corners)
+    n_seam, seam_len = chart_seams(pts, edges, chart)
     return FurCoords(st, corners, chart, int(chart.max()) + 1 if len(chart) else 0, n_seam, seam_len,
                      coordinate_quality(pts, faces, st, corners, areas=area))
