@@ -71,8 +71,9 @@ def chart_seams(points, edges, chart) -> tuple[int, float]:
     a, b, key, o = edges
     k = key[o]
     c = chart[o // 3]
-    start = np.r_[True, k[1:] != k[:-1]]
-    size = np.bincount(np.cumsum(start) - 1)[np.cumsum(start) - 1]
+    start = np.r_[True, k[1:] != k[:-1]][: len(k)]
+    gid = np.cumsum(start) - 1
+    size = np.bincount(gid)[gid]
     # an edge of two faces: a seam where their charts differ
     seam = ~start[1:] & (size[1:] == 2) & (c[1:] != c[:-1])
     rows = o[1:][seam]
