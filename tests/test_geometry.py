@@ -421,8 +421,10 @@ def test_label_sums_equal_np_add_at_bit_for_bit():
 def test_stable_order_is_a_stable_argsort():
     from furpipe.mesh.topology import stable_order
     rng = np.random.default_rng(4)
-    for key in (rng.integers(0, 7, 4000), rng.integers(0, 2 ** 40, 3000), np.zeros(9, np.int64)):
+    for key in (rng.integers(0, 7, 4000), rng.integers(0, 2 ** 40, 3000), np.zeros(9, np.int64),
+                rng.integers(-5, 5, 300), np.array([2 ** 62, 1, 3, 1]), rng.integers(0, 9, 50).astype(np.uint32)):
         assert np.array_equal(stable_order(key), np.argsort(key, kind="stable"))    # ties in input order
+        # (negative keys and keys too large for key x n + position: argsort itself)
     assert stable_order(np.zeros(0, np.int64)).shape == (0,)
 
 

@@ -27,8 +27,8 @@ from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
 
 from ..mesh.data import MeshData
 from ..params import TOL
-from ..mesh.topology import (bbox_diagonal, bounds, box_centre, face_areas_doubled, face_components, unique_edges,
-                             weld_st, zero_area)
+from ..mesh.topology import (bbox_diagonal, bounds, box_centre, face_areas_doubled, face_components, stable_order,
+                             unique_edges, weld_st, zero_area)
 
 __all__ = ["CleanReport", "clean", "degenerate_faces", "orientation_conflicts", "face_components",
            "orient_coherently", "orient_outward", "split_nonmanifold_edges", "vertex_fans"]
@@ -77,7 +77,7 @@ def _manifold_pairs(faces: np.ndarray, n_points: int, topo=None) -> _Manifold:
     cnt = np.bincount(inv, minlength=len(edges))
     start = faces.reshape(-1)          # the first point of directed edge 3f + c is corner c of face f
     rows = np.flatnonzero(cnt[inv] == 2)
-    order = np.argsort(inv[rows], kind="stable")
+    order = stable_order(inv[rows])
     pair = rows[order].reshape(-1, 2)
     fa, fb = pair[:, 0] // 3, pair[:, 1] // 3
     same = start[pair[:, 0]] == start[pair[:, 1]]

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..furapi import fin_albedo_dudv
-from ..mesh.topology import directed_edges, edge_keys
+from ..mesh.topology import directed_edges, edge_keys, stable_order
 
 
 @dataclass(frozen=True)
@@ -69,7 +69,7 @@ def build_fins(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices
     a, b = directed_edges(faces)
     key = edge_keys(a, b, len(points))
     # One stable sort gives everything: groups of equal keys, in face order within a group.
-    order = np.argsort(key, kind="stable")
+    order = stable_order(key)
     ks = key[order]
     newgrp = np.empty(len(ks), bool)
     newgrp[0] = True

@@ -20,7 +20,7 @@ import numpy as np
 from ..params import TOL, FurCoordParams
 from ..mesh.quality import CoordQuality, coordinate_quality, signed_areas
 from ..mesh.topology import (bounds, box_centre, directed_edges, edge_keys, label_sums, normal_frames,
-                             triangle_normals)
+                             stable_order, triangle_normals)
 from ..mesh.vectors import unit_rows
 
 SOLVE_THREADS = 4       # LSCM solves at once at most (each holds its factorization)
@@ -93,7 +93,7 @@ def _sorted_edges(faces, n_points):
     that sorts the keys: what the face graph and chart_seams share."""
     a, b = directed_edges(faces)
     key = edge_keys(a, b, n_points)
-    return a, b, key, np.argsort(key, kind="stable")
+    return a, b, key, stable_order(key)
 
 
 # -- charting ----------------------------------------------------------------------------------
@@ -324,7 +324,7 @@ def _flatten(points, faces, chart, params: FurCoordParams, frames):
     local[vsel] = np.arange(len(vsel))
     fsel = np.flatnonzero(solve[chart])
     fgroup = group[chart[fsel]]
-    by_group = np.argsort(fgroup, kind="stable")
+    by_group = stable_order(fgroup)
     forder = fsel[by_group]
     n_groups = int(group.max()) + 1 if solve.any() else 0
     fstart = np.searchsorted(fgroup[by_group], np.arange(n_groups + 1))

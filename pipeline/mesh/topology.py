@@ -90,7 +90,7 @@ def unique_edges(faces: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarr
     """
     n = np.int64(max(n_points, 1))
     key = edge_keys(*directed_edges(faces), n_points)
-    order = np.argsort(key, kind="stable")   # one sort; cheaper than np.unique's sort + extras
+    order = stable_order(key)               # one sort; cheaper than np.unique's sort + extras
     ks = key[order]
     new = np.empty(len(ks), bool)
     if len(ks):
@@ -187,11 +187,14 @@ def quantize_box(points: np.ndarray, cells: int = 1024) -> np.ndarray:
 
 
 def stable_order(key: np.ndarray) -> np.ndarray:
-    """(n,) int64: the permutation that sorts key (n,) non-negative int, ties in input order,
-    the same as argsort(kind="stable"). One sort of key x n + position, whose values are all
-    distinct, so any sort gives the one answer: numpy sorts int64 4-6x faster than it argsorts
-    (35 ms against 190 ms at 1.3M). key x n must fit in int64 (key < 2^63 / n)."""
+    """(n,) int64: the permutation that sorts key (n,) int, ties in input order: the same as
+    argsort(kind="stable"). One sort of key x n + position, whose values are all distinct, so any
+    sort gives the one answer: numpy sorts int64 2-6x faster than it argsorts (35 ms against
+    190 ms at 1.3M, 0.11 s against 0.24 s for 3.9M edge keys). Where a key is negative or
+    key x n would not fit in int64, argsort itself."""
     n = len(key)
+    if n and (int(key.min()) < 0 or int(key.max()) >= (2 ** 63 - 1) // n - 1):
+        return np.argsort(key, kind="stable")
     k = np.array(key, np.int64)                 # a copy, then in place: two (n,) int64 at most
     k *= n
     k += np.arange(n, dtype=np.int64)
