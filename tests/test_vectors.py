@@ -34,3 +34,18 @@ def test_thresholds_per_row_and_dtypes():
     assert unit([0, 0, 2]).tolist() == [0.0, 0.0, 1.0]          # integers are measured as floats
     assert unit([0.0, 0.0, 0.0]).tolist() == [0.0, 0.0, 0.0]
     assert unit_rows(np.zeros((0, 3)))[0].shape == (0, 3)
+
+
+def test_row_norms_are_numpys_bit_for_bit():
+    """row_norms sums the columns in np.linalg.norm's order: the same bits, in either float,
+    through overflow, underflow, NaN and Inf."""
+    from furpipe.mesh.vectors import row_norms
+    rng = np.random.default_rng(2)
+    for dt in (np.float64, np.float32):
+        for d in (2, 3, 4):
+            with np.errstate(all="ignore"):                # float32 overflows to Inf: a hard case too
+                v = (rng.normal(size=(5000, d)) * 10.0 ** rng.integers(-200, 200, (5000, 1))).astype(dt)
+                v[5] = np.nan
+                v[6, 0] = np.inf
+                want, got = np.linalg.norm(v, axis=1), row_norms(v)
+            assert got.dtype == want.dtype and np.array_equal(got.view(np.uint8), want.view(np.uint8))

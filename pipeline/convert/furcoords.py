@@ -21,7 +21,7 @@ from ..params import TOL, FurCoordParams
 from ..mesh.quality import CoordQuality, coordinate_quality, signed_areas
 from ..mesh.topology import (bounds, box_centre, directed_edges, edge_keys, label_sums, normal_frames,
                              stable_order, triangle_normals)
-from ..mesh.vectors import unit_rows
+from ..mesh.vectors import row_norms, unit_rows
 
 SOLVE_THREADS = 4       # LSCM solves at once at most (each holds its factorization)
 
@@ -84,7 +84,7 @@ def chart_seams(points, edges, chart) -> tuple[int, float]:
         rows = np.concatenate([rows, o[r[1:][d]]])
         rows = rows[np.argsort(key[rows], kind="stable")]
     p = np.asarray(points)
-    length = np.linalg.norm(np.take(p, a[rows], axis=0) - np.take(p, b[rows], axis=0), axis=1)
+    length = row_norms(np.take(p, a[rows], axis=0) - np.take(p, b[rows], axis=0))
     return len(rows), float(length.sum())
 
 
@@ -121,7 +121,7 @@ def face_graph(points, faces, normals, centres, penalty: float, edges=None):
     i, j = r0 // 3, r1 // 3
     keep = i != j
     i, j = i[keep], j[keep]
-    w = np.linalg.norm(np.take(centres, i, axis=0) - np.take(centres, j, axis=0), axis=1)
+    w = row_norms(np.take(centres, i, axis=0) - np.take(centres, j, axis=0))
     w *= 1.0 + penalty * (1.0 - np.einsum("ij,ij->i", np.take(normals, i, axis=0), np.take(normals, j, axis=0)))
     w = np.maximum(w, 1e-12 * max(float(w.max()) if len(w) else 1.0, TOL.tiny))   # 0 would read as "no edge"
     m = len(faces)
@@ -254,7 +254,7 @@ def _lscm_rows(points, faces, corners):
     e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
     ex, l1 = unit_rows(e1)
     x3 = np.einsum("ij,ij->i", e2, ex)
-    y3 = np.linalg.norm(np.cross(ex, e2), axis=1)
+    y3 = row_norms(np.cross(ex, e2))
     a2 = l1 * y3
     w = np.divide(1.0, np.sqrt(a2), out=np.zeros(m), where=a2 > TOL.tiny)
     z = np.zeros(m)

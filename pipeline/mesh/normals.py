@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .topology import box_centre
-from .vectors import unit_rows
+from .topology import box_centre, label_sums
+from .vectors import row_norms, unit_rows
 
 
 def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -50,11 +50,11 @@ def vertex_normals(points: np.ndarray, faces: np.ndarray, up_axis: str = "Y", re
         w = np.empty((len(faces), 3, 3))
         for c in range(3):  # three corners, each vectorized over all faces
             a, b = e[c], -e[(c + 2) % 3]
-            ang = np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
+            ang = np.arctan2(row_norms(np.cross(a, b)), np.einsum("ij,ij->i", a, b))
             w[:, c] = fu * ang[:, None]
-        # one bincount over (point, component) pairs accumulates every corner at once
-        idx = (np.asarray(faces, np.int64)[:, :, None] * 3 + np.arange(3)).reshape(-1)
-        acc = np.bincount(idx, weights=w.reshape(-1), minlength=3 * n).reshape(n, 3)
+        # every corner at once, a bincount per component over the corners' points: the sums of one
+        # bincount over (point, component) pairs, in the same order, without its (m, 3, 3) index
+        acc = label_sums(np.asarray(faces, np.int64).reshape(-1), w.reshape(-1, 3), n)
     out, ok = _unit(acc)
     if not ok.all():
         bad = np.flatnonzero(~ok)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import TOL
-from .vectors import unit_rows
+from .vectors import row_norms, unit_rows
 
 
 def triangulate_polygons(counts: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -151,7 +151,7 @@ def _corners(points: np.ndarray, faces: np.ndarray):
 def face_areas_doubled(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(m,) float64: twice the area of each triangle."""
     a, b, c = _corners(points, faces)
-    return np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    return row_norms(np.cross(b - a, c - a))
 
 
 def triangle_normals(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
