@@ -174,7 +174,8 @@ def orient_outward(points: np.ndarray, faces: np.ndarray, report: CleanReport,
     if ncomp == 0:
         return faces, flipped
     mp = mp or _manifold_pairs(faces, len(points))
-    open_face = (mp.counts[mp.inverse] != 2).reshape(-1, 3).any(axis=1)
+    open_corner = (mp.counts[mp.inverse] != 2).reshape(-1, 3)
+    open_face = open_corner[:, 0] | open_corner[:, 1] | open_corner[:, 2]
     closed = np.bincount(lab, weights=open_face, minlength=ncomp) == 0
     c = box_centre(points)
     q = points - c  # relative to the centre: keeps precision far from the origin
@@ -347,7 +348,8 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
     if out_faces is not f2:
         mp = _manifold_pairs(out_faces, len(out_pts))
     oriented, nflip, conflicts = orient_coherently(out_faces, len(out_pts), mp)
-    flipped = (oriented != out_faces).any(axis=1)
+    flipped = (oriented[:, 0] != out_faces[:, 0]) | (oriented[:, 1] != out_faces[:, 1]) \
+        | (oriented[:, 2] != out_faces[:, 2])
     rep.add("orient", "faces flipped to agree with neighbours", nflip)
     rep.orientable = conflicts == 0
     if conflicts:

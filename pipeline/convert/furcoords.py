@@ -101,7 +101,7 @@ def _sorted_edges(faces, n_points):
 def _face_frames(points, faces):
     p = np.take(points, faces, axis=0)    # one gather: the normals and the centres (mesh.topology's np.take)
     nu, a2 = triangle_normals(p[:, 0], p[:, 1], p[:, 2])
-    return nu, 0.5 * a2, p.mean(axis=1)
+    return nu, 0.5 * a2, (p[:, 0] + p[:, 1] + p[:, 2]) / 3.0    # p.mean(axis=1)'s bits, 4x faster
 
 
 def face_graph(points, faces, normals, centres, penalty: float, edges=None):

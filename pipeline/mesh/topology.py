@@ -3,7 +3,8 @@
 Rows are gathered with np.take(a, index, axis=0), not a[index]: numpy's fancy indexing copies
 each row through its general iterator, 3-6x slower for the (k, 2) and (k, 3) tables a mesh is
 made of (points[faces] at 1.3M faces: 265 ms against 87 ms; st[st_indices]: 215 against 35 ms).
-The values are the same."""
+The values are the same. Likewise a reduction over a short axis (min, any, mean over 2 or 3
+columns) goes column by column: numpy's is 4-10x slower there (bounds, vectors.row_norms)."""
 from __future__ import annotations
 
 import numpy as np
@@ -253,8 +254,10 @@ def row_groups(a: np.ndarray) -> tuple[np.ndarray, int]:
     if len(a) == 0:
         return np.zeros(0, np.int64), 0
     o = np.lexsort(a.T[::-1])
-    s = a[o]
-    new = np.concatenate([[False], (s[1:] != s[:-1]).any(axis=1)])
+    s = np.take(a, o, axis=0)
+    new = np.zeros(len(a), bool)
+    for j in range(a.shape[1]):                  # column by column: any(axis=1) over c is 10x slower
+        new[1:] |= s[1:, j] != s[:-1, j]
     ids = np.empty(len(a), np.int64)
     ids[o] = np.cumsum(new)
     return ids, int(ids.max()) + 1
