@@ -430,7 +430,8 @@ def test_stable_order_is_a_stable_argsort():
 
 def test_morton_codes_interleave_the_axes():
     from furpipe.mesh.topology import morton_codes, quantize_box
-    assert morton_codes(np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [1023, 1023, 1023]])).tolist() == [1, 2, 4, 2 ** 30 - 1]
+    unit = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [1023, 1023, 1023]])
+    assert morton_codes(unit).tolist() == [1, 2, 4, 2 ** 30 - 1]
     cube = np.stack(np.meshgrid(*[np.arange(4)] * 3, indexing="ij"), -1).reshape(-1, 3)
     assert sorted(morton_codes(cube).tolist()) == list(range(64))      # one code per cell of a 4^3 block
     q = quantize_box(np.array([[0.0, -5.0, 1.0], [2.0, 5.0, 1.0], [np.nan, 0.0, 1.0]]))

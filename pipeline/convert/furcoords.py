@@ -405,8 +405,8 @@ def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) ->
         _, new = _grow(g[sel][:, sel], seeds)
         chart = chart.copy()
         chart[sel] = int(chart.max()) + 1 + new
-        corner_st[sel] = flatten_charts(pts, np.take(faces, sel, axis=0), chart[sel], params,
-                                        frames=(np.take(normals, sel, axis=0), area[sel], np.take(centres, sel, axis=0)))
+        frames = (np.take(normals, sel, axis=0), area[sel], np.take(centres, sel, axis=0))
+        corner_st[sel] = flatten_charts(pts, np.take(faces, sel, axis=0), chart[sel], params, frames=frames)
         todo = sel
     if split:
         _, chart = np.unique(chart, return_inverse=True)
