@@ -428,6 +428,16 @@ def test_stable_order_is_a_stable_argsort():
     assert stable_order(np.zeros(0, np.int64)).shape == (0,)
 
 
+def test_unique_inverse_is_numpys():
+    from furpipe.mesh.topology import unique_inverse
+    rng = np.random.default_rng(6)
+    for key in (rng.integers(0, 50, 3000), rng.integers(-9, 9, 500), rng.integers(0, 2 ** 62, 300),
+                np.zeros(0, np.int64), np.array([5], np.int32)):
+        u, inv = unique_inverse(key)
+        want_u, want_inv = np.unique(key, return_inverse=True)
+        assert np.array_equal(u, want_u) and np.array_equal(inv, want_inv.reshape(-1)) and inv.dtype == np.int64
+
+
 def test_morton_codes_interleave_the_axes():
     from furpipe.mesh.topology import morton_codes, quantize_box
     unit = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [1023, 1023, 1023]])

@@ -20,7 +20,7 @@ import numpy as np
 from ..params import TOL, FurCoordParams
 from ..mesh.quality import CoordQuality, coordinate_quality, signed_areas
 from ..mesh.topology import (bounds, box_centre, directed_edges, edge_keys, label_sums, normal_frames,
-                             stable_order, triangle_normals)
+                             stable_order, triangle_normals, unique_inverse)
 from ..mesh.vectors import row_norms, unit_rows
 
 SOLVE_THREADS = 4       # LSCM solves at once at most (each holds its factorization)
@@ -227,7 +227,7 @@ def _chart_vertices(faces, chart, n_points):
     """One coordinate vertex per (chart, point): (vertex chart (v,), vertex point (v,), corner
     indices (m, 3))."""
     key = np.repeat(chart, 3) * np.int64(max(n_points, 1)) + faces.reshape(-1)
-    uk, inv = np.unique(key, return_inverse=True)
+    uk, inv = unique_inverse(key)
     return uk // max(n_points, 1), uk % max(n_points, 1), inv.reshape(-1, 3)
 
 
@@ -300,7 +300,7 @@ def flatten_charts(points, faces, chart, params: FurCoordParams = FurCoordParams
 def _flatten(points, faces, chart, params: FurCoordParams, frames):
     """flatten_charts' coordinates per chart vertex: (st (v, 2), corners (m, 3) into st, vchart
     (v,), vpoint (v,), the charts numbered 0.. (m,))."""
-    _, chart = np.unique(chart, return_inverse=True)
+    _, chart = unique_inverse(chart)
     k = int(chart.max()) + 1 if len(chart) else 0
     normals, area, _ = frames if frames is not None else _face_frames(points, faces)
     vchart, vpoint, corners = _chart_vertices(faces, chart, len(points))
@@ -409,7 +409,7 @@ def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) ->
         corner_st[sel] = flatten_charts(pts, np.take(faces, sel, axis=0), chart[sel], params, frames=frames)
         todo = sel
     if split:
-        _, chart = np.unique(chart, return_inverse=True)
+        _, chart = unique_inverse(chart)
         vchart, vpoint, corners = _chart_vertices(faces, chart, len(pts))
         st = np.zeros((len(vchart), 2))
         st[corners.reshape(-1)] = corner_st.reshape(-1, 2)

@@ -90,17 +90,7 @@ def unique_edges(faces: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarr
         Unique-edge index of each directed edge; row 3f + c is face f's edge from corner c to c + 1.
     """
     n = np.int64(max(n_points, 1))
-    key = edge_keys(*directed_edges(faces), n_points)
-    order = stable_order(key)               # one sort; cheaper than np.unique's sort + extras
-    ks = key[order]
-    new = np.empty(len(ks), bool)
-    if len(ks):
-        new[0] = True
-        np.not_equal(ks[1:], ks[:-1], out=new[1:])
-    gid = np.cumsum(new) - 1
-    inverse = np.empty(len(ks), np.int64)
-    inverse[order] = gid
-    uk = ks[new]
+    uk, inverse = unique_inverse(edge_keys(*directed_edges(faces), n_points))
     edges = np.stack([uk // n, uk % n], axis=1)
     return edges, inverse
 
@@ -133,7 +123,7 @@ def face_components(faces: np.ndarray, n_points: int) -> tuple[int, np.ndarray]:
     cols = np.concatenate([f[:, 1], f[:, 2]])
     g = coo_matrix((np.ones(2 * m, np.int8), (rows, cols)), shape=(n_points, n_points))
     _, lab = connected_components(g, directed=False)
-    _, lab_f = np.unique(lab[f[:, 0]], return_inverse=True)
+    _, lab_f = unique_inverse(lab[f[:, 0]])
     return int(lab_f.max()) + 1, lab_f.astype(np.int64)
 
 
@@ -202,6 +192,22 @@ def stable_order(key: np.ndarray) -> np.ndarray:
     k.sort()
     k %= n
     return k
+
+
+def unique_inverse(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """np.unique(key, return_inverse=True) for (n,) int keys: the sorted distinct values (u,) and
+    (n,) int64 the place of each key among them. Through stable_order, 2x faster (0.16 s against
+    0.34 s for 3.9M corner keys); any order that sorts the keys gives the same answer."""
+    key = np.asarray(key).reshape(-1)
+    o = stable_order(key)
+    ks = key[o]
+    new = np.empty(len(ks), bool)
+    if len(ks):
+        new[0] = True
+        np.not_equal(ks[1:], ks[:-1], out=new[1:])
+    inverse = np.empty(len(ks), np.int64)
+    inverse[o] = np.cumsum(new) - 1
+    return ks[new], inverse
 
 
 def default_tile_size(points: np.ndarray) -> float:
@@ -301,7 +307,7 @@ def weld_st(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices: n
         return st, st_indices, 0
     new = np.empty_like(si)
     new[o] = canon
-    used, inv = np.unique(new, return_inverse=True)
+    used, inv = unique_inverse(new)
     return np.asarray(st)[used], inv.reshape(np.shape(st_indices)), moved
 
 
@@ -315,7 +321,7 @@ def gpu_vertices(faces: np.ndarray, *index_sets: np.ndarray):
     inv = faces.astype(np.int64).reshape(-1)
     for ix in index_sets:           # one set at a time, so no key overflows int64
         ix = ix.astype(np.int64).reshape(-1)
-        _, inv = np.unique(inv * (int(ix.max()) + 1 if ix.size else 1) + ix, return_inverse=True)
+        _, inv = unique_inverse(inv * (int(ix.max()) + 1 if ix.size else 1) + ix)
     corner = np.zeros(int(inv.max()) + 1 if inv.size else 0, np.int64)
     corner[inv] = np.arange(len(inv))
     vert_point = np.take(faces.reshape(-1), corner).astype(np.int64)
