@@ -492,8 +492,21 @@ def test_obj_floats_equal_a_correctly_rounding_parse_bit_for_bit(monkeypatch, ch
     want = np.fromstring(text, dtype=np.float64, sep=" ")     # noqa: NPY201 (Python's dtoa: correctly rounded)
     assert len(got) == len(want) == len(toks)
     assert np.array_equal(got.view(np.int64), want.view(np.int64))
-    assert 0.5 * len(toks) < fast < len(toks)               # most plain, the exponents and the long ones not
-    bad = np.frombuffer(b"1.5 2..5 3\n", np.uint8)
-    with pytest.raises(ValueError) as e:
-        parse_floats(bad, np.array([0, 4, 9]), np.array([3, 8, 10]))
-    assert e.value.args[0] == 1                             # the token that is not a number
+    # most plain; the exponents and the long ones not (with chunks of 7, a chunk mostly of those is read whole)
+    assert (0.5 * len(toks) if chunk is None else 0) < fast < len(toks)
+    for bad, at in ((b"1.5 2..5 3\n", 1), (b"1e5 2 3.5x 4e1\n", 2),           # the token that is not a number,
+                    (b"0.12345678901234567 1.5x 0.12345678901234567\n", 1)):   # among others off the fast path
+        sep = np.frombuffer(bad, np.uint8) == 32
+        sep[-1] = True
+        s = np.flatnonzero(~sep & np.r_[True, sep[:-1]])
+        with pytest.raises(ValueError) as e:
+            parse_floats(np.frombuffer(bad, np.uint8), s, np.flatnonzero(~sep & np.r_[sep[1:], True]) + 1)
+        assert e.value.args[0] == at
+    # a chunk mostly off the fast path is read whole: the same bits
+    longs = (" ".join(repr(v) for v in x[:2000].tolist()) + " 1.5 -0.0\n").encode()
+    sep = np.frombuffer(longs, np.uint8) == 32
+    sep[-1] = True
+    got, fast = parse_floats(np.frombuffer(longs, np.uint8), np.flatnonzero(~sep & np.r_[True, sep[:-1]]),
+                             np.flatnonzero(~sep & np.r_[sep[1:], True]) + 1)
+    want = np.fromstring(longs, dtype=np.float64, sep=" ")     # noqa: NPY201
+    assert fast < len(got) // 2 and np.array_equal(got.view(np.int64), want.view(np.int64))

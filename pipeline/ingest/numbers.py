@@ -8,7 +8,8 @@ removed) and divided by 10^k, k its digits after the point: Clinger's fast path 
 bit equals what a correctly rounding strtod gives; a '-' is applied after, so "-0.0" keeps its
 sign. OBJ writers print 6-9 digits, so nearly every number takes it. The rest (an exponent,
 more digits, nan, inf, a malformed token) are handed to np.fromstring as floats, one string of
-them, which is also where a token that is not a number is refused.
+them (a chunk's whole text where they are most of it), which is also where a token that is not a
+number is refused.
 """
 from __future__ import annotations
 
@@ -35,21 +36,22 @@ def parse_floats(text: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> tupl
     ValueError(i), i the index of a token near the first one that is not a number."""
     t = len(starts)
     v = np.empty(t)
-    slow = []
+    slow, fast = [], 0
     for c0 in range(0, t, _CHUNK):          # chunks: the per-byte temporaries stay a few MB
         c1 = min(t, c0 + _CHUNK)
         lo, hi = int(starts[c0]), int(ends[c1 - 1]) + 1
-        v[c0:c1], idx = _fast(text[lo:hi], starts[c0:c1] - lo, ends[c0:c1] - lo)
+        v[c0:c1], idx, n = _fast(text[lo:hi], starts[c0:c1] - lo, ends[c0:c1] - lo)
         slow.append(idx + c0)
+        fast += n
     idx = np.concatenate(slow) if slow else np.zeros(0, np.int64)
     if len(idx):
         v[idx] = _floats(text, starts[idx], ends[idx], idx)
-    return v, t - len(idx)
+    return v, fast
 
 
 def _fast(b, starts, ends):
     """The fast path over one chunk: (values (t,), the tokens it left (k,) int64, their values
-    unset)."""
+    unset, how many it took)."""
     t = len(starts)
     L = ends - starts
     cls = np.take(_CLASS, b)
@@ -68,6 +70,13 @@ def _fast(b, starts, ends):
     neg = lead == _MINUS
     n_digits = L - n_dot - (neg | (lead == _PLUS))
     slow |= (n_dot > 1) | (n_digits < 1) | (n_digits > _MAX_DIGITS)
+    if 2 * np.count_nonzero(slow) > t:
+        # mostly numbers off the fast path (a writer's repr: 17 digits, exponents): the chunk's
+        # text as floats, whole. _text_floats reads all of it or nothing, so t values are the
+        # t tokens' own; otherwise on, token by token, to find the one that is not a number
+        vals = _text_floats(b.tobytes())
+        if len(vals) == t:
+            return vals, np.zeros(0, np.int64), 0
     # k: the digits after the point (of a token's one point: the last one, where it has one)
     point = np.full(t, -1, np.int64)
     point[dot_tok] = dots
@@ -88,28 +97,40 @@ def _fast(b, starts, ends):
         except ValueError:
             m = np.zeros(0, np.int64)
     if len(m) != t:                  # cannot happen for the tokens kept; leave them all to fromstring
-        return np.zeros(t), np.arange(t)
+        return np.zeros(t), np.arange(t), 0
     v = np.abs(m).astype(np.float64) / _POW10[np.minimum(k, _MAX_DIGITS)]
-    return np.where(neg, -v, v), idx
+    return np.where(neg, -v, v), idx, t - len(idx)
 
 
 def _floats(text, s, e, idx):
-    """np.fromstring over the tokens [s, e) and a closing 0: it stops at a token it cannot read
-    to its end, and the count then falls short. ValueError(i) near the first such token."""
+    """np.fromstring over the tokens [s, e), one string of them. Where it fails, a bisection over
+    prefixes finds the first token that is not a number: ValueError(its index in idx's terms)."""
     L = e - s
     total = int(L.sum())
     pos = np.zeros(len(L), np.int64)
     np.cumsum(L[:-1] + 1, out=pos[1:])
     off = np.arange(total) - np.repeat(pos - np.arange(len(L)), L)     # each byte's place in its token
-    buf = np.full(total + len(L) + 1, _SP, np.uint8)
+    buf = np.full(total + len(L), _SP, np.uint8)
     buf[np.repeat(pos, L) + off] = text[np.repeat(s, L) + off]
-    buf[-1] = _D0
+    vals = _text_floats(buf.tobytes())
+    if len(vals) == len(idx):
+        return vals
+    lo, hi = 0, len(idx)                 # the first lo tokens read; the first hi do not
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if len(_text_floats(buf[: pos[mid - 1] + L[mid - 1]].tobytes())) == mid:
+            lo = mid
+        else:
+            hi = mid
+    raise ValueError(int(idx[hi - 1]))
+
+
+def _text_floats(text: bytes) -> np.ndarray:
+    """np.fromstring's floats of all of text, or none: numpy 2 raises where it cannot read to
+    the end, and numpy 1's warning that it stopped early is raised here too."""
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+        warnings.simplefilter("error", DeprecationWarning)
         try:
-            vals = np.fromstring(buf.tobytes(), dtype=np.float64, sep=" ")  # noqa: NPY201 (text mode is supported)
-        except ValueError:
-            vals = np.zeros(0)
-    if len(vals) != len(idx) + 1:
-        raise ValueError(int(idx[min(len(vals), len(idx) - 1)]))
-    return vals[:-1]
+            return np.fromstring(text, dtype=np.float64, sep=" ")  # noqa: NPY201 (text mode is supported)
+        except (ValueError, DeprecationWarning):
+            return np.zeros(0)
