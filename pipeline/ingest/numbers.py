@@ -72,9 +72,9 @@ def _fast(b, starts, ends):
     slow |= (n_dot > 1) | (n_digits < 1) | (n_digits > _MAX_DIGITS)
     if 2 * np.count_nonzero(slow) > t:
         # mostly numbers off the fast path (a writer's repr: 17 digits, exponents): the chunk's
-        # text as floats, whole. _text_floats reads all of it or nothing, so t values are the
+        # text as floats, whole. read_text reads all of it or nothing, so t values are the
         # t tokens' own; otherwise on, token by token, to find the one that is not a number
-        vals = _text_floats(b.tobytes())
+        vals = read_text(b.tobytes(), np.float64)
         if len(vals) == t:
             return vals, np.zeros(0, np.int64), 0
     # k: the digits after the point (of a token's one point: the last one, where it has one)
@@ -90,12 +90,7 @@ def _fast(b, starts, ends):
         b[np.repeat(starts[idx], sl) + off] = _SP
         b[starts[idx]] = _D0
         keep[np.repeat(starts[idx], sl) + off] = True
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        try:
-            m = np.fromstring(b[keep].tobytes(), dtype=np.int64, sep=" ")  # noqa: NPY201 (text mode is supported)
-        except ValueError:
-            m = np.zeros(0, np.int64)
+    m = read_text(b[keep].tobytes(), np.int64)
     if len(m) != t:                  # cannot happen for the tokens kept; leave them all to fromstring
         return np.zeros(t), np.arange(t), 0
     v = np.abs(m).astype(np.float64) / _POW10[np.minimum(k, _MAX_DIGITS)]
@@ -112,25 +107,26 @@ def _floats(text, s, e, idx):
     off = np.arange(total) - np.repeat(pos - np.arange(len(L)), L)     # each byte's place in its token
     buf = np.full(total + len(L), _SP, np.uint8)
     buf[np.repeat(pos, L) + off] = text[np.repeat(s, L) + off]
-    vals = _text_floats(buf.tobytes())
+    vals = read_text(buf.tobytes(), np.float64)
     if len(vals) == len(idx):
         return vals
     lo, hi = 0, len(idx)                 # the first lo tokens read; the first hi do not
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        if len(_text_floats(buf[: pos[mid - 1] + L[mid - 1]].tobytes())) == mid:
+        if len(read_text(buf[: pos[mid - 1] + L[mid - 1]].tobytes(), np.float64)) == mid:
             lo = mid
         else:
             hi = mid
     raise ValueError(int(idx[hi - 1]))
 
 
-def _text_floats(text: bytes) -> np.ndarray:
-    """np.fromstring's floats of all of text, or none: numpy 2 raises where it cannot read to
-    the end, and numpy 1's warning that it stopped early is raised here too."""
+def read_text(text: bytes, dtype) -> np.ndarray:
+    """np.fromstring's numbers (dtype) of all of text, blank-separated, or none: numpy 2 raises
+    where it cannot read to the end, and numpy 1's warning that it stopped early is raised here
+    too. The one place the reader calls np.fromstring."""
     with warnings.catch_warnings():
         warnings.simplefilter("error", DeprecationWarning)
         try:
-            return np.fromstring(text, dtype=np.float64, sep=" ")  # noqa: NPY201 (text mode is supported)
+            return np.fromstring(text, dtype=dtype, sep=" ")  # noqa: NPY201 (text mode is supported)
         except (ValueError, DeprecationWarning):
-            return np.zeros(0)
+            return np.zeros(0, dtype)

@@ -7,7 +7,6 @@ It works on the file's bytes with numpy: no Python loop over lines, vertices or 
 """
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,7 +14,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..mesh.topology import triangulate_polygons
-from .numbers import parse_floats
+from .numbers import parse_floats, read_text
 
 _SP, _NL, _SLASH = 32, 10, ord("/")
 
@@ -70,12 +69,7 @@ def _not_numbers(path, what: str, near: int, expected: int) -> InputError:
 
 
 def _parse_ints(text: bytes, expected: int, path, what: str) -> np.ndarray:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        try:
-            vals = np.fromstring(text, dtype=np.int64, sep=" ")  # noqa: NPY201 (text mode is supported)
-        except ValueError:
-            vals = np.zeros(0, np.int64)
+    vals = read_text(text, np.int64)
     if vals.size != expected:
         raise _not_numbers(path, what, vals.size + 1, expected)
     return vals
