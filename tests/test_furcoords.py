@@ -142,7 +142,8 @@ def test_chart_seams_equal_seams_over_chart_vertices():
     """fur_coordinates counts its seams from the face graph's sorted edges and the charts: the
     same count and length, bit for bit, as seams() over its chart vertices, on a torus and on a
     mesh with three and four faces on an edge (before clean splits them), any chart labels."""
-    from furpipe.convert.furcoords import _chart_vertices, _sorted_edges, chart_seams
+    from furpipe.convert.furcoords import _chart_vertices, chart_seams
+    from furpipe.mesh.topology import sorted_edges
     from furpipe.fixtures.shapes import torus
     t = torus(24, 12)
     fan = np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4], [1, 0, 5], [2, 1, 6]])       # edge 0-1: four faces
@@ -153,7 +154,7 @@ def test_chart_seams_equal_seams_over_chart_vertices():
             _, chart = np.unique(rng.integers(0, k, len(faces)), return_inverse=True)
             corners = _chart_vertices(faces, chart, len(points))[2]
             want = seams(points, faces, corners)
-            assert chart_seams(points, _sorted_edges(faces, len(points)), chart) == want
+            assert chart_seams(points, sorted_edges(faces, len(points)), chart) == want
             assert (want[0] > 0) == (k > 1)
 
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..furapi import fin_albedo_dudv
-from ..mesh.topology import directed_edges, edge_keys, stable_order
+from ..mesh.topology import sorted_edges
 
 
 @dataclass(frozen=True)
@@ -66,10 +66,8 @@ def build_fins(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices
     if m == 0:
         z = np.zeros((0, 2), np.int64)
         return FinData(z, z.copy(), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
-    a, b = directed_edges(faces)
-    key = edge_keys(a, b, len(points))
     # One stable sort gives everything: groups of equal keys, in face order within a group.
-    order = stable_order(key)
+    a, b, key, order = sorted_edges(faces, len(points))
     ks = key[order]
     newgrp = np.empty(len(ks), bool)
     newgrp[0] = True

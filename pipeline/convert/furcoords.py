@@ -20,7 +20,7 @@ import numpy as np
 from ..params import TOL, FurCoordParams
 from ..mesh.quality import CoordQuality, coordinate_quality, signed_areas
 from ..mesh.topology import (bounds, box_centre, directed_edges, edge_keys, label_sums, normal_frames,
-                             stable_order, triangle_normals, unique_inverse)
+                             sorted_edges, stable_order, triangle_normals, unique_inverse)
 from ..mesh.vectors import row_norms, unit_rows
 
 SOLVE_THREADS = 4       # LSCM solves at once at most (each holds its factorization)
@@ -66,7 +66,7 @@ def chart_seams(points, edges, chart) -> tuple[int, float]:
     """seams(points, faces, corners) for corners numbering each (chart, point) apart, chart-major
     (_chart_vertices): an edge's two sides then share their coordinates exactly where their faces
     share a chart, and sorting an edge's sides by coordinate is sorting them by chart. So the
-    face graph's sorted edges (_sorted_edges) serve, with no sort of its own (0.68 s at 1M
+    face graph's sorted edges (sorted_edges) serve, with no sort of its own (0.68 s at 1M
     faces); the same count and, summed in the same order, the same length."""
     a, b, key, o = edges
     k = key[o]
@@ -88,14 +88,6 @@ def chart_seams(points, edges, chart) -> tuple[int, float]:
     return len(rows), float(length.sum())
 
 
-def _sorted_edges(faces, n_points):
-    """The faces' directed edges a -> b (3m,) each, their undirected keys, and the stable order
-    that sorts the keys: what the face graph and chart_seams share."""
-    a, b = directed_edges(faces)
-    key = edge_keys(a, b, n_points)
-    return a, b, key, stable_order(key)
-
-
 # -- charting ----------------------------------------------------------------------------------
 
 def _face_frames(points, faces):
@@ -106,10 +98,10 @@ def _face_frames(points, faces):
 
 def face_graph(points, faces, normals, centres, penalty: float, edges=None):
     """CSR (m, m) graph joining faces across manifold, consistently oriented edges, weighted by
-    centre distance x (1 + penalty x (1 - cos of the fold)). edges : _sorted_edges(faces),
+    centre distance x (1 + penalty x (1 - cos of the fold)). edges : sorted_edges(faces),
     where the caller has them."""
     from scipy.sparse import csr_matrix
-    a, b, key, o = edges if edges is not None else _sorted_edges(faces, len(points))
+    a, b, key, o = edges if edges is not None else sorted_edges(faces, len(points))
     k = key[o]
     pair = np.flatnonzero(k[1:] == k[:-1])
     # exactly two faces on the edge (not three), wound against each other (one orientation)
@@ -374,7 +366,7 @@ def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) ->
     pts = np.asarray(points, np.float64)
     pts = pts - box_centre(pts) if len(pts) else pts   # float32 later
     normals, area, centres = _face_frames(pts, faces)
-    edges = _sorted_edges(faces, len(pts))
+    edges = sorted_edges(faces, len(pts))
     g = face_graph(pts, faces, normals, centres, params.bend_penalty, edges)
     chart = chart_faces(pts, faces, params, graph=g, frames=(normals, area, centres))
     flat = _flatten(pts, faces, chart, params, (normals, area, centres))

@@ -79,6 +79,15 @@ def st_gradients(points: np.ndarray, faces: np.ndarray, st_tri: np.ndarray):
     return dPds, dPdt
 
 
+def sorted_edges(faces: np.ndarray, n_points: int):
+    """The faces' directed edges a -> b ((3m,) int64 each; row 3f + c runs from corner c to
+    c + 1), their undirected keys (3m,), and the stable order that sorts the keys (3m,): equal
+    edges together, in face order (what fins and the fur coordinates' face graph group by)."""
+    a, b = directed_edges(faces)
+    key = edge_keys(a, b, n_points)
+    return a, b, key, stable_order(key)
+
+
 def unique_edges(faces: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarray]:
     """Unique undirected edges of a triangle mesh.
 
