@@ -17,19 +17,41 @@ MMAP_THRESHOLD = 32 << 20                        # glibc's ceiling for it on 64-
 TRIM_THRESHOLD = 2**31 - 1                       # mallopt's largest (an int): 2 GiB
 
 
+def _glibc():
+    """The C library where it is glibc (its mallopt and malloc_trim), else None."""
+    try:
+        if not os.confstr("CS_GNU_LIBC_VERSION").startswith("glibc"):
+            return None
+    except (ValueError, OSError, AttributeError):       # no such name: not glibc
+        return None
+    try:
+        return ctypes.CDLL(None)
+    except OSError:
+        return None
+
+
 def tune_allocator() -> bool:
     """Set glibc's thresholds for this process (the command line and each batch task's process
     call it once, first). Returns whether they were set: False where the C library is not glibc,
     which is left as it is."""
-    try:
-        if not os.confstr("CS_GNU_LIBC_VERSION").startswith("glibc"):
-            return False
-    except (ValueError, OSError, AttributeError):       # no such name: not glibc
-        return False
-    try:
-        mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError):
+    libc = _glibc()
+    mallopt = getattr(libc, "mallopt", None)
+    if mallopt is None:
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
     # set, neither moves any more as blocks are freed (glibc raises both on its own otherwise)
     return bool(mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD)) and bool(mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD))
+
+
+def release_free() -> bool:
+    """Give the free blocks of every arena back to the system (glibc's malloc_trim(0)); False
+    where the C library is not glibc. For after a burst of work in a second thread: glibc gives
+    that thread an arena of its own, and what it frees there stays resident for that arena's
+    next blocks alone, beside the blocks the main thread keeps (the OBJ reader's v records left a
+    1M-face convert 46 MiB higher at its peak; after this, the same peak)."""
+    trim = getattr(_glibc(), "malloc_trim", None)
+    if trim is None:
+        return False
+    trim.argtypes, trim.restype = [ctypes.c_size_t], ctypes.c_int
+    trim(0)
+    return True

@@ -23,6 +23,9 @@ def bad_files(tmp: Path) -> dict:
         "range.obj": b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n",
         "uvrange.obj": b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/2 3/9\n",
         "words.obj": b"v 0 0 zero\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+        # a bad vertex and a bad face: the faces are read in a thread beside the vertices, and
+        # the vertices' error is still the one named
+        "twobad.obj": b"v 0 0 zero\nv 1 0 0\nv 0 1 0\nf 1 2 x\n",
         "trunc.off": b"OFF\n4 2 0\n0 0 0\n1 0 0\n",
         "range.off": b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n",
         "junk.glb": b"glTF\x02\x00\x00\x00\xff\xff\x00\x00",
@@ -42,6 +45,7 @@ CAUSES = {
     "missing.obj": "no such file", "mesh.xyz": "unknown file type", "empty.obj": "empty",
     "empty.ply": "empty", "nan.obj": "NaN", "inf.obj": "NaN or Inf", "nanuv.obj": "texture coordinate",
     "range.obj": "out of range", "uvrange.obj": "out of range", "words.obj": "value is not a number, near value 3 of 9",
+    "twobad.obj": "vertex (v) records",
     "trunc.off": "could not be read", "range.off": "out of range", "junk.glb": "truncated", "junk.gltf": "glTF",
     "junk.usda": "USD",
 }

@@ -151,3 +151,41 @@ def test_the_tuned_allocator_keeps_temporaries_up_to_32_mib_in_the_heap():
                                          check=True, env={**os.environ, **env}).stdout)
     assert probe("tuned") == [True, True, True]
     assert probe("plain", MALLOC_MMAP_THRESHOLD_="131072")[:2] == [False, True]
+
+
+
+RELEASE_PROBE = """
+import json, threading
+from furpipe.alloc import release_free, tune_allocator
+assert tune_allocator()
+import numpy as np
+
+def rss():
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * 4096
+
+def work():                          # 10 blocks of 20 MB, under the tuned threshold: they stay
+    blocks = [np.ones(2_500_000) for _ in range(10)]
+    del blocks
+t = threading.Thread(target=work)
+t.start(); t.join()
+held = rss()
+ok = release_free()
+print(json.dumps([ok, held - rss()]))
+"""
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="glibc's allocator")
+def test_release_free_gives_back_what_another_thread_freed():
+    """furpipe.alloc.release_free: under the tuned thresholds the 200 MB a thread freed stay
+    resident in its arena until released (the OBJ reader's v records' thread); most of them go
+    (120 MB here: glibc keeps the top of each 64 MB heap)."""
+    import os
+    try:
+        if not os.confstr("CS_GNU_LIBC_VERSION").startswith("glibc"):
+            pytest.skip("not glibc")
+    except (ValueError, OSError):
+        pytest.skip("not glibc")
+    ok, freed = json.loads(subprocess.run([sys.executable, "-c", RELEASE_PROBE], capture_output=True, text=True,
+                                          check=True).stdout)
+    assert ok and freed > 80e6

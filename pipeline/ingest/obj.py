@@ -7,11 +7,13 @@ It works on the file's bytes with numpy: no Python loop over lines, vertices or 
 """
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ..alloc import release_free
 from ..errors import InputError
 from ..mesh.topology import triangulate_polygons
 from .numbers import parse_floats, read_text
@@ -26,8 +28,13 @@ def _select_lines(buf: np.ndarray, starts, ends, sel, skip: int) -> tuple[np.nda
     and per-line arrays are built (a byte-level int64 index would cost 8 bytes per file byte).
     """
     lens = ends - starts + 1                       # with the newline
-    mask = np.repeat(sel, lens[: len(sel)])
-    sub = buf[: mask.size][mask]
+    any_on = bool(sel.any())
+    i0, i1 = (int(np.argmax(sel)), len(sel) - int(np.argmax(sel[::-1]))) if any_on else (0, 0)
+    # the mask spans the selected lines' block only (a file's v, vt and f records mostly come in
+    # blocks): 0.45x the file's size for the v records of a 1M-face file, not 1x
+    mask = np.repeat(sel[i0:i1], lens[i0:i1])
+    lo = int(starts[i0]) if any_on else 0
+    sub = buf[lo:lo + mask.size][mask]
     sel_lens = lens[sel]
     sub_starts = np.zeros(len(sel_lens), np.int64)
     np.cumsum(sel_lens[:-1], out=sub_starts[1:])
@@ -121,6 +128,8 @@ def read_obj(path: Path) -> ObjMesh:
     buf = np.empty(len(data) + 1, np.uint8)        # the file and a closing newline, one copy
     buf[:-1] = np.frombuffer(data, np.uint8)
     buf[-1] = _NL
+    mtllib = _mtllibs(data)
+    del data                                       # the file is buf now: 1x its size, not 2x
     buf[(buf == 13) | (buf == 9)] = _SP
     nl = np.flatnonzero(buf == _NL)
     starts = np.concatenate([[0], nl[:-1] + 1])
@@ -135,23 +144,24 @@ def read_obj(path: Path) -> ObjMesh:
     is_vt = long2 & (c0 == ord("v")) & (c1 == ord("t")) & (c2 == _SP)
     is_f = long1 & (c0 == ord("f")) & (c1 == _SP)
     notes: list[str] = []
-
-    vv, vcount = _numbers_per_line(buf, starts, ends, is_v, 2, path, "vertex (v)")
-    if np.any(vcount < 3):
-        raise InputError(path, f"a vertex record has fewer than 3 coordinates "
-                               f"(record {int(np.argmax(vcount < 3)) + 1})")
-    voff = np.concatenate([[0], np.cumsum(vcount)[:-1]]).astype(np.int64)
-    points = np.stack([vv[voff], vv[voff + 1], vv[voff + 2]], axis=1) if vcount.size else np.zeros((0, 3))
-
-    tv, tcount = _numbers_per_line(buf, starts, ends, is_vt, 3, path, "texture (vt)")
-    # 1D texture coordinates exist in the spec; we need two.
-    toff = np.concatenate([[0], np.cumsum(tcount)[:-1]]).astype(np.int64)
-    st = (np.stack([tv[toff], tv[toff + 1]], axis=1) if tcount.size and not np.any(tcount < 2) else None)
-
     nflines = int(is_f.sum())
-    if nflines == 0:
-        return ObjMesh(points, np.zeros((0, 3), np.int64), None, None, _mtllibs(data), 0, notes)
-    groups_per_line, vi, ti, has_t = _face_records(buf, starts, ends, is_f, is_v, is_vt, path)
+    # The v and vt records are read in a second thread beside the face records: the integers'
+    # np.fromstring and the byte masks release the GIL (1M faces: 0.6 s of v and vt beside 0.9 s
+    # of faces). The faces, whose temporaries are the larger, stay in this thread, whose freed
+    # blocks the stages after reuse (furpipe.alloc). The errors come in the same order of checks.
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        coords = pool.submit(_coordinates, buf, starts, ends, is_v, is_vt, path)
+        try:
+            frec = _face_records(buf, starts, ends, is_f, is_v, is_vt, path) if nflines else None
+        except InputError as e:
+            frec = e
+        points, st = coords.result()               # its InputError first: the v and vt checks come first
+    release_free()                                 # what the v records' thread freed (furpipe.alloc)
+    if frec is None:
+        return ObjMesh(points, np.zeros((0, 3), np.int64), None, None, mtllib, 0, notes)
+    if isinstance(frec, InputError):
+        raise frec
+    groups_per_line, vi, ti, has_t = frec
     corners, _ = triangulate_polygons(groups_per_line, vi)
     faces = vi[corners]
     if faces.size and (faces.min() < 0 or faces.max() >= len(points)):
@@ -170,7 +180,23 @@ def read_obj(path: Path) -> ObjMesh:
         st = None  # vt records that no face uses
     if np.any(groups_per_line < 3):
         notes.append(f"{int((groups_per_line < 3).sum())} face record(s) with fewer than 3 vertices skipped")
-    return ObjMesh(points, faces, st, st_indices, _mtllibs(data), nflines, notes)
+    return ObjMesh(points, faces, st, st_indices, mtllib, nflines, notes)
+
+
+def _coordinates(buf, starts, ends, is_v, is_vt, path):
+    """The v and vt records: points (n, 3) float64, st (k, 2) float64 or None (no vt records, or
+    one with fewer than 2 values: 1D texture coordinates exist in the spec; we need two)."""
+    vv, vcount = _numbers_per_line(buf, starts, ends, is_v, 2, path, "vertex (v)")
+    if np.any(vcount < 3):
+        raise InputError(path, f"a vertex record has fewer than 3 coordinates "
+                               f"(record {int(np.argmax(vcount < 3)) + 1})")
+    voff = np.concatenate([[0], np.cumsum(vcount)[:-1]]).astype(np.int64)
+    points = np.stack([vv[voff], vv[voff + 1], vv[voff + 2]], axis=1) if vcount.size else np.zeros((0, 3))
+    del vv, voff
+    tv, tcount = _numbers_per_line(buf, starts, ends, is_vt, 3, path, "texture (vt)")
+    toff = np.concatenate([[0], np.cumsum(tcount)[:-1]]).astype(np.int64)
+    st = (np.stack([tv[toff], tv[toff + 1]], axis=1) if tcount.size and not np.any(tcount < 2) else None)
+    return points, st
 
 
 def _face_records(buf, starts, ends, is_f, is_v, is_vt, path):
