@@ -150,7 +150,7 @@ def read_obj(path: Path) -> ObjMesh:
     # of faces). The faces, whose temporaries are the larger, stay in this thread, whose freed
     # blocks the stages after reuse (furpipe.alloc). The errors come in the same order of checks.
     with ThreadPoolExecutor(max_workers=1) as pool:
-        coords = pool.submit(_coordinates, buf, starts, ends, is_v, is_vt, path)
+        coords = pool.submit(_vertex_records, buf, starts, ends, is_v, is_vt, path)
         try:
             frec = _face_records(buf, starts, ends, is_f, is_v, is_vt, path) if nflines else None
         except InputError as e:
@@ -183,7 +183,7 @@ def read_obj(path: Path) -> ObjMesh:
     return ObjMesh(points, faces, st, st_indices, mtllib, nflines, notes)
 
 
-def _coordinates(buf, starts, ends, is_v, is_vt, path):
+def _vertex_records(buf, starts, ends, is_v, is_vt, path):
     """The v and vt records: points (n, 3) float64, st (k, 2) float64 or None (no vt records, or
     one with fewer than 2 values: 1D texture coordinates exist in the spec; we need two)."""
     vv, vcount = _numbers_per_line(buf, starts, ends, is_v, 2, path, "vertex (v)")
