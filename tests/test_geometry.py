@@ -407,6 +407,73 @@ def test_levels_built_in_a_callers_pool_are_the_levels_built_in_place():
     assert none.levels == [] and none.levels_seconds == 0.0
 
 
+@pytest.mark.parametrize("shape", ["torus", "spot"])
+def test_levels_started_on_the_first_charts_are_the_levels_over_fur_st(shape):
+    """build_geometry starts the levels before the charts are flattened, over the first charts'
+    seams. Where the density rounds split no chart (the torus) those levels are kept, else (spot)
+    built again: either way they are the levels over fur:st's own seams, and the normals and
+    fins, built beside the fur coordinates, are the ones built after them."""
+    from concurrent.futures import ThreadPoolExecutor
+    from furpipe.convert.furcoords import first_charts
+    from furpipe.convert.lod import LOD_RATIOS, build_levels
+    from furpipe.fixtures.shapes import torus
+    from furpipe.mesh.topology import unique_inverse
+    if shape == "torus":
+        m = torus(64, 32)
+    else:
+        path = shared("spot_triangulated.obj")
+        m = load(path)[0]
+    cleaned, _ = clean(m)
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        g = build_geometry(m, pool=pool)
+        levels = g.levels
+    assert g.fur_st is not None and len(levels) == len(LOD_RATIOS)
+    first = first_charts(cleaned.points, cleaned.faces).chart
+    kept = np.array_equal(unique_inverse(first)[1], g.fur_st.chart)
+    assert kept == (shape == "torus")              # the case each mesh is here to test
+    want = build_levels(g.mesh, g.fur_st.st_indices, g.fin_tiling)
+    for a, b in zip(levels, want, strict=True):
+        assert np.array_equal(a.corners, b.corners) and a.error == b.error
+        assert np.array_equal(a.fins.edges, b.fins.edges) and np.array_equal(a.fins.dudv, b.fins.dudv)
+    assert np.array_equal(g.normals, vertex_normals(g.mesh.points, g.mesh.faces, g.mesh.up_axis))
+    f = build_fins(g.mesh.points, g.mesh.faces, g.mesh.st, g.mesh.st_indices, g.fin_tiling)
+    assert np.array_equal(g.fins.edges, f.edges) and np.array_equal(g.fins.albedo_dudv, f.albedo_dudv)
+
+
+def test_stages_queued_behind_another_meshs_levels_run_in_the_callers_thread():
+    """A pool still busy (another mesh's levels) when the fur coordinates are done: the st
+    report, normals and fins queued there run in the caller's thread, with the same results."""
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+    from furpipe.fixtures.shapes import torus
+    m = torus(64, 32)
+    here = build_geometry(m)
+    gate = threading.Event()
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        busy = pool.submit(gate.wait, 60)
+        g = build_geometry(m, pool=pool)
+        assert not busy.done()                       # the pool never ran the side stages
+        gate.set()
+        levels = g.levels
+    assert np.array_equal(g.normals, here.normals) and np.array_equal(g.fins.edges, here.fins.edges)
+    assert g.uv_report == here.uv_report and {"parameterize", "normals", "fins"} <= set(g.timings)
+    assert [lv.corners.tolist() for lv in levels] == [lv.corners.tolist() for lv in here.levels]
+
+
+def test_seam_labels_split_vertices_as_fur_st_does():
+    """A corner's chart splits and orders a point's corners as fur:st's indices do, so the GPU
+    vertices (what the levels simplify) are the same from either."""
+    from furpipe.convert.furcoords import fur_coordinates, seam_labels
+    from furpipe.mesh.topology import gpu_vertices
+    m, _ = clean(load(shared("spot_triangulated.obj"))[0])
+    fc = fur_coordinates(m.points, m.faces)
+    for sets in ((m.st_indices,), ()):
+        vp, *_, tris = gpu_vertices(m.faces, *sets, fc.st_indices)
+        vp2, *_, tris2 = gpu_vertices(m.faces, *sets, seam_labels(fc.chart))
+        assert np.array_equal(vp, vp2) and np.array_equal(tris, tris2)
+        assert len(vp) > m.n_points                  # the seams did split vertices
+
+
 def test_label_sums_equal_np_add_at_bit_for_bit():
     from furpipe.mesh.topology import label_sums
     rng = np.random.default_rng(3)

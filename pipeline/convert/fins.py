@@ -44,7 +44,7 @@ class FinData:
 
 
 def build_fins(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices: np.ndarray,
-               fin_tiling: float) -> FinData:
+               fin_tiling: float, edges=None) -> FinData:
     """Build the fin arrays of a triangle mesh.
 
     Parameters
@@ -55,6 +55,7 @@ def build_fins(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices
         albedo is uniform)
     st_indices : (m, 3) int, or None
     fin_tiling : repeats of the fin texture per stage unit of edge length (> 0)
+    edges : sorted_edges(faces, len(points)), where the caller has them
 
     Returns
     -------
@@ -67,7 +68,7 @@ def build_fins(points: np.ndarray, faces: np.ndarray, st: np.ndarray, st_indices
         z = np.zeros((0, 2), np.int64)
         return FinData(z, z.copy(), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
     # One stable sort gives everything: groups of equal keys, in face order within a group.
-    a, b, key, order = sorted_edges(faces, len(points))
+    a, b, key, order = edges if edges is not None else sorted_edges(faces, len(points))
     ks = key[order]
     newgrp = np.empty(len(ks), bool)
     newgrp[0] = True

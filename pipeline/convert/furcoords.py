@@ -355,58 +355,116 @@ def _flatten(points, faces, chart, params: FurCoordParams, frames):
     return st, corners, vchart, vpoint, chart
 
 
+@dataclass(frozen=True)
+class Charts:
+    """fur_coordinates' first half: the points centred on their box (n, 3) float64, the faces
+    (m, 3) int64, their frames (normals (m, 3), areas (m,), centres (m, 3)), sorted_edges, the
+    face graph and the first charts (m,) int64, before the flattening's density rounds."""
+
+    points: np.ndarray
+    faces: np.ndarray
+    frames: tuple
+    edges: tuple
+    graph: object
+    chart: np.ndarray
+
+
+def first_charts(points, faces, params: FurCoordParams = FurCoordParams(), edges=None) -> Charts:
+    """The charts fur_coordinates grows before it flattens them (see Charts). edges :
+    sorted_edges(faces, len(points)), where the caller has them."""
+    faces = np.asarray(faces, np.int64)
+    pts = np.asarray(points, np.float64)
+    pts = pts - box_centre(pts) if len(pts) else pts   # float32 later
+    frames = _face_frames(pts, faces)
+    edges = edges if edges is not None else sorted_edges(faces, len(pts))
+    g = face_graph(pts, faces, frames[0], frames[2], params.bend_penalty, edges)
+    return Charts(pts, faces, frames, edges, g, chart_faces(pts, faces, params, graph=g, frames=frames))
+
+
+def seam_labels(chart) -> np.ndarray:
+    """(m, 3) int64, each corner's chart (charts (m,)). fur_coordinates numbers its coordinates
+    one per (chart, point), chart-major, so among one point's corners these labels differ and
+    order exactly as its st_indices do: what splits vertices at fur:st's seams
+    (mesh.topology.gpu_vertices, the levels of detail) may read them in place of st_indices,
+    before the charts are flattened."""
+    return np.repeat(np.asarray(chart, np.int64)[:, None], 3, axis=1)
+
+
 def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) -> FurCoords:
     """Fur coordinates of a triangle mesh: points (n, 3) float64, faces (m, 3) int.
+    first_charts, then flatten_first_charts."""
+    return flatten_first_charts(first_charts(points, faces, params), params)
+
+
+def flatten_first_charts(c: Charts, params: FurCoordParams = FurCoordParams()) -> FurCoords:
+    """fur_coordinates' second half: flatten the first charts.
 
     After the first flattening, a chart whose density still strays (more than
     params.density_share of its area off its mean by more than params.density_ratio) splits
     between its densest and its sparsest face, and only the split charts are solved again.
     """
-    faces = np.asarray(faces, np.int64)
-    pts = np.asarray(points, np.float64)
-    pts = pts - box_centre(pts) if len(pts) else pts   # float32 later
-    normals, area, centres = _face_frames(pts, faces)
-    edges = sorted_edges(faces, len(pts))
-    g = face_graph(pts, faces, normals, centres, params.bend_penalty, edges)
-    chart = chart_faces(pts, faces, params, graph=g, frames=(normals, area, centres))
-    flat = _flatten(pts, faces, chart, params, (normals, area, centres))
-    corner_st = np.take(flat[0], flat[1], axis=0)
+    pts, faces, g, chart = c.points, c.faces, c.graph, c.chart
+    normals, area, centres = c.frames
+    edges = c.edges
+    flat = _flatten(pts, faces, chart, params, c.frames)
+    sa = signed_areas(flat[0], flat[1])                        # the first flattening's, every face
+    corner_st = None                 # (m, 3, 2) every corner's st, made when a chart first splits
     todo = np.arange(len(faces))                               # faces whose charts were just solved
-    split = False
     for _ in range(params.density_rounds):
-        sub_chart = chart[todo]
-        _, lab = np.unique(sub_chart, return_inverse=True)
-        k = int(lab.max()) + 1 if len(lab) else 0
-        t = np.take(corner_st, todo, axis=0)
-        e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
-        d = np.abs(0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])) / np.maximum(area[todo], TOL.tiny)
-        ar, real = area[todo], area[todo] > 0
-        tot = np.maximum(np.bincount(lab, weights=ar, minlength=k), TOL.tiny)
-        rel = d / np.maximum((np.bincount(lab, weights=d * ar, minlength=k) / tot)[lab], TOL.tiny)
-        stray = real & ((rel > params.density_ratio) | (rel < 1.0 / params.density_ratio))
-        bad = (np.bincount(lab, weights=ar * stray, minlength=k) / tot > params.density_share) \
-            & (np.bincount(lab, minlength=k) > 1)
-        if not bad.any():
+        if corner_st is None:
+            d = np.abs(sa)
+        else:
+            t = np.take(corner_st, todo, axis=0)
+            e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+            d = np.abs(0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]))
+            del t, e1, e2
+        d /= np.maximum(area[todo], TOL.tiny)
+        strays = _straying(chart[todo], d, area[todo], params)
+        del d
+        if strays is None:
             break
-        split = True
-        keep = bad[lab]
+        keep, seeds = strays
+        if corner_st is None:
+            corner_st = np.take(flat[0], flat[1], axis=0)
         sel = todo[keep]                                        # faces of the charts that split
-        _, sel_lab = np.unique(lab[keep], return_inverse=True)
-        seeds = _halves(sel_lab, np.where(real[keep], np.log(np.maximum(rel[keep], TOL.tiny)), np.nan),
-                        np.ones(int(sel_lab.max()) + 1, bool))
         _, new = _grow(g[sel][:, sel], seeds)
         chart = chart.copy()
         chart[sel] = int(chart.max()) + 1 + new
         frames = (np.take(normals, sel, axis=0), area[sel], np.take(centres, sel, axis=0))
         corner_st[sel] = flatten_charts(pts, np.take(faces, sel, axis=0), chart[sel], params, frames=frames)
         todo = sel
+    split = corner_st is not None
     if split:
         _, chart = unique_inverse(chart)
         vchart, vpoint, corners = _chart_vertices(faces, chart, len(pts))
         st = np.zeros((len(vchart), 2))
         st[corners.reshape(-1)] = corner_st.reshape(-1, 2)
+        del corner_st
+        sa = None
     else:               # no chart split: the first flattening's vertices are the ones (0.5 s at 1M)
         st, corners, vchart, vpoint, chart = flat
+    del flat
     n_seam, seam_len = chart_seams(pts, edges, chart)
     return FurCoords(st, corners, chart, int(chart.max()) + 1 if len(chart) else 0, n_seam, seam_len,
-                     coordinate_quality(pts, faces, st, corners, areas=area))
+                     coordinate_quality(pts, faces, st, corners, areas=area, signed=sa))
+
+
+def _straying(chart, d, area, params: FurCoordParams):
+    """The density rounds' test over some faces: their charts (f,), coordinate densities (f,)
+    and areas (f,). None where no chart strays; else (the faces of the charts that split (f,)
+    bool, two seeds per such chart, positions among those faces)."""
+    _, lab = np.unique(chart, return_inverse=True)
+    k = int(lab.max()) + 1 if len(lab) else 0
+    real = area > 0
+    tot = np.maximum(np.bincount(lab, weights=area, minlength=k), TOL.tiny)
+    rel = d / np.maximum((np.bincount(lab, weights=d * area, minlength=k) / tot)[lab], TOL.tiny)
+    stray = real & ((rel > params.density_ratio) | (rel < 1.0 / params.density_ratio))
+    bad = (np.bincount(lab, weights=area * stray, minlength=k) / tot > params.density_share) \
+        & (np.bincount(lab, minlength=k) > 1)
+    if not bad.any():
+        return None
+    keep = bad[lab]
+    _, sel_lab = np.unique(lab[keep], return_inverse=True)
+    seeds = _halves(sel_lab, np.where(real[keep], np.log(np.maximum(rel[keep], TOL.tiny)), np.nan),
+                    np.ones(int(sel_lab.max()) + 1, bool))
+    return keep, seeds

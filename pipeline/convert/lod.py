@@ -27,7 +27,8 @@ def build_levels(mesh: MeshData, fur_st_indices: np.ndarray | None, fin_tiling: 
                  ratios=LOD_RATIOS) -> list[LodLevel]:
     """The coarser levels of a triangle mesh (points (n, 3), faces (m, 3), st indices (m, 3) or
     None; fur_st_indices (m, 3), or None where the fur uses st), coarsest last; fewer where a level
-    would not reduce."""
+    would not reduce. Only where fur:st's seams split a point's corners, and in which order,
+    counts: furcoords.seam_labels serve for fur_st_indices, and give the same levels."""
     import meshoptimizer as mo
     faces = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
     m = len(faces)

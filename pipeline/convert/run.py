@@ -138,8 +138,12 @@ def _build_geometries(src: Path, meshes: list, opts: ConvertOptions, tick, t: di
     if gp.tile_size is None:
         gp = dataclasses.replace(gp, tile_size=max(default_tile_size(m.points) for m in meshes))
     geos = []
-    for m in meshes:
-        g = build_geometry(m, gp, progress=tick, pool=lod_pool)
+    for i in range(len(meshes)):
+        # The input's arrays go once clean has copied them (70 MB of a 1M-face OBJ): convert keeps
+        # its names, albedo and time samples, and build_geometry holds the only reference.
+        raw = [meshes[i]]
+        meshes[i] = raw[0].without_geometry()
+        g = build_geometry(raw.pop(), gp, progress=tick, pool=lod_pool)
         for k, v in g.timings.items():
             t[k] = t.get(k, 0.0) + v
         geos.append(g)

@@ -8,17 +8,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..alloc import release_free
 from .clean import CleanReport, clean
 from ..errors import InputError
 from .fins import FinData, build_fins
 from .lod import LOD_RATIOS, build_levels
 from ..mesh.quality import coordinate_quality
-from .furcoords import FurCoords, fur_coordinates
+from .furcoords import FurCoords, first_charts, flatten_first_charts, seam_labels
 from ..mesh.data import MeshData
 from ..mesh.normals import vertex_normals
 from ..params import TOL, FurCoordParams, GeometryParams
 from .parameterize import UVReport, parameterize, st_tiling
-from ..mesh.topology import default_tile_size
+from ..mesh.topology import default_tile_size, sorted_edges, unique_inverse
 
 
 @dataclass
@@ -54,16 +55,15 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
                    pool: Executor | None = None) -> GeometryResult:
     """Run clean, parameterize, fur coordinates, normals, fins and levels of detail on one mesh.
 
-    The levels of detail run in a second thread beside the st report (parameterize), the
-    normals and the fins: meshoptimizer and numpy's large sorts release the GIL, and neither
-    side reads what the other makes. Only a forced xatlas unwrap changes the mesh after clean,
-    so otherwise the report waits: the levels need the cleaned mesh and the fur coordinates'
-    seams alone.
-
-    progress : optional callable(stage_name) called as each stage starts (in this thread).
-    pool : where given, the levels are built there and not waited for: the result's `levels`
-    and `levels_seconds` wait (convert writes the rest of the asset meanwhile), and its timings
-    lack them. Otherwise in a thread of their own, waited for here, and timed in timings.
+    A second thread (pool's) takes what does not wait for this one: the levels of detail, beside
+    the st report, normals and fins where the fur uses st (where it has its own coordinates:
+    _fur_coordinates_beside). meshoptimizer, SuperLU and numpy's large sorts release the GIL, and
+    neither side reads what the other makes; only a forced xatlas unwrap changes the mesh after
+    clean. progress : optional callable(stage_name), called as each stage starts in this thread
+    or as its result comes back from the other. pool : where given, the levels are built there
+    and not waited for: the result's `levels` and `levels_seconds` wait (convert writes the rest
+    of the asset meanwhile), and its timings lack them. Otherwise in a thread of their own,
+    waited for here, and timed in timings.
     """
     tick = progress or (lambda name: None)
     t = {}
@@ -94,26 +94,38 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
     report = {"st": st_q.as_dict() if st_q else None}
     if params.fur_on_st and not mesh.has_st:
         raise InputError(mesh.source, "--fur-coords st needs the mesh's own texture coordinates, and it has none")
-    if st_q is not None and (params.fur_on_st or even_enough(st_q, params.fur_coords)):
-        fc, tiling = None, st_tiling(mesh, tile)       # the input st already spreads the fur evenly
-        report["fur_st"] = {"source": "st", **st_q.as_dict()}
-    else:
-        fc = timed("fur coordinates", fur_coordinates, mesh.points, mesh.faces, params.fur_coords)
-        tiling = 1.0 / tile                           # fur:st is in stage units
-        report["fur_st"] = {"source": "fur coordinates", **fc.report()}
     fin_tiling = 1.0 / tile
+    ratios = LOD_RATIOS[:params.lod_levels]
     own = pool is None
     pool = ThreadPoolExecutor(max_workers=1) if own else pool
     try:
-        lod = None
-        if params.lod_levels:
-            tick("levels of detail")
-            lod = pool.submit(_timed_levels, mesh, fc.st_indices if fc is not None else None, fin_tiling,
-                              LOD_RATIOS[:params.lod_levels])
-        if uvrep is None:
-            mesh, uvrep = timed("parameterize", parameterize, mesh, False, params.clean)
-        nrm = timed("normals", vertex_normals, mesh.points, mesh.faces, mesh.up_axis)
-        fins = timed("fins", build_fins, mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling)
+        lod = side = None
+        if st_q is not None and (params.fur_on_st or even_enough(st_q, params.fur_coords)):
+            fc, tiling = None, st_tiling(mesh, tile)       # the input st already spreads the fur evenly
+            report["fur_st"] = {"source": "st", **st_q.as_dict()}
+            if ratios:
+                tick("levels of detail")
+                lod = pool.submit(_timed_levels, mesh, None, fin_tiling, ratios)
+        else:
+            fc, side, guess = timed("fur coordinates", _fur_coordinates_beside, mesh, params, fin_tiling, ratios, pool,
+                                    uvrep is None)
+            tiling = 1.0 / tile                           # fur:st is in stage units
+            report["fur_st"] = {"source": "fur coordinates", **fc.report()}
+            if guess is not None:
+                tick("levels of detail")
+                lod = pool.submit(_confirmed_levels, guess, mesh, fc, fin_tiling, ratios)
+        if side is not None and side.cancel():
+            side = None                # still queued behind another mesh's levels: run here instead
+        if side is not None:
+            mesh, uvrep, nrm, fins, side_t = side.result()
+            for k, v in side_t.items():
+                tick(k)
+                t[k] = v
+        else:
+            if uvrep is None:
+                mesh, uvrep = timed("parameterize", parameterize, mesh, False, params.clean)
+            nrm = timed("normals", vertex_normals, mesh.points, mesh.faces, mesh.up_axis)
+            fins = timed("fins", build_fins, mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling)
         if own and lod is not None:
             t["levels of detail"] = lod.result()[1]      # raises here what building them raised
     finally:
@@ -122,10 +134,62 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
     return GeometryResult(mesh, nrm, fins, tiling, fin_tiling, tile, rep, uvrep, fc, report, t, lod)
 
 
+def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, pool, side_stages: bool):
+    """(fur coordinates, the side stages' future or None, the guessed levels' future or None).
+
+    The fur coordinates take most of the time here, mostly in one thread. So the st report, the
+    normals and the fins (which do not read them) run beside them in pool, where side_stages,
+    and then the levels of detail, over the first charts' seams: where the density rounds split
+    no chart (the dense meshes measured: the 1M torus, the 1.31M blob) those are fur:st's seams
+    and the levels stand (_confirmed_levels); otherwise they are built again. The fins and the
+    face graph share one sort of the edges (72 MB at 1M faces)."""
+    edges = sorted_edges(mesh.faces, mesh.n_points)
+    side = pool.submit(_side_stages, mesh, params.clean, fin_tiling, edges) if side_stages else None
+    charts = first_charts(mesh.points, mesh.faces, params.fur_coords, edges)
+    guess = pool.submit(_guessed_levels, mesh, charts.chart, fin_tiling, ratios) if ratios else None
+    del edges
+    return flatten_first_charts(charts, params.fur_coords), side, guess
+
+
 def _timed_levels(mesh, fur_st_indices, fin_tiling, ratios) -> tuple[list, float]:
     t0 = time.perf_counter()
     levels = build_levels(mesh, fur_st_indices, fin_tiling, ratios)
     return levels, time.perf_counter() - t0
+
+
+def _guessed_levels(mesh, chart, fin_tiling, ratios) -> tuple[list, float, np.ndarray]:
+    """The levels over the first charts' seams (furcoords.seam_labels), and those charts."""
+    levels, seconds = _timed_levels(mesh, seam_labels(chart), fin_tiling, ratios)
+    release_free()          # this thread's arena keeps what they freed, for its own use only
+    return levels, seconds, chart
+
+
+def _confirmed_levels(guess: Future, mesh, fc: FurCoords, fin_tiling, ratios) -> tuple[list, float]:
+    """The guessed levels where fur:st's charts are the first charts (relabelled in order, as
+    the flattening does), else built again over fur:st's own seams; the seconds are both builds'."""
+    levels, seconds, first = guess.result()
+    if np.array_equal(unique_inverse(first)[1], fc.chart):
+        return levels, seconds
+    del levels
+    levels, again = _timed_levels(mesh, fc.st_indices, fin_tiling, ratios)
+    return levels, seconds + again
+
+
+def _side_stages(mesh, welded: bool, fin_tiling: float, edges):
+    """The stages that read only the cleaned mesh, run beside the fur coordinates: (mesh, the st
+    report, normals, fins, {stage: seconds}). edges : sorted_edges of its faces."""
+    t = {}
+    t0 = time.perf_counter()
+    mesh, uvrep = parameterize(mesh, False, welded)
+    t["parameterize"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    nrm = vertex_normals(mesh.points, mesh.faces, mesh.up_axis)
+    t["normals"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    fins = build_fins(mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling, edges)
+    t["fins"] = time.perf_counter() - t0
+    release_free()          # this thread's arena keeps what they freed, for its own use only
+    return mesh, uvrep, nrm, fins, t
 
 
 def even_enough(q, p: FurCoordParams) -> bool:

@@ -77,6 +77,12 @@ class MeshData:
     def with_(self, **changes) -> "MeshData":
         return replace(self, **changes)
 
+    def without_geometry(self) -> "MeshData":
+        """This mesh's names, albedo, units and time samples, with no points or faces: what convert
+        keeps of an input while the geometry stages hold their own (cleaned) arrays."""
+        return replace(self, points=np.zeros((0, 3)), faces=np.zeros((0, 3), np.int64), st=None,
+                       st_indices=None, normals=None, vertex_source=None)
+
     # measured once per MeshData (a new one, from with_, measures again): convert's quality
     # checks, st tiling and the report each read them
     @cached_property

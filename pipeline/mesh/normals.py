@@ -45,6 +45,7 @@ def vertex_normals(points: np.ndarray, faces: np.ndarray, up_axis: str = "Y", re
         q = points - centre  # relative coordinates keep precision far from the origin
         p = [np.take(q, faces[:, c], axis=0) for c in range(3)]    # contiguous corners (topology's gathers)
         e = [p[(c + 1) % 3] - p[c] for c in range(3)]
+        del p                # 72 MB at 1M faces, and the normals run beside the fur coordinates
         fn = np.cross(e[0], -e[2])
         fu, _ = _unit(fn)
         w = np.empty((len(faces), 3, 3))
