@@ -505,6 +505,21 @@ def test_unique_inverse_is_numpys():
         assert np.array_equal(u, want_u) and np.array_equal(inv, want_inv.reshape(-1)) and inv.dtype == np.int64
 
 
+def test_label_argmin_is_the_first_of_a_stable_sort():
+    from furpipe.mesh.topology import label_argmin
+    rng = np.random.default_rng(7)
+    for n, k in ((5000, 40), (300, 1), (50, 80)):
+        lab = rng.integers(0, k, n)
+        v = np.round(rng.normal(size=n), 1)                  # many ties
+        v[rng.random(n) < 0.1] = np.inf                      # and infinities, as zero-area faces get
+        o = np.lexsort((v, lab))
+        starts = np.flatnonzero(np.r_[True, lab[o][1:] != lab[o][:-1]])
+        want = np.full(k, -1)
+        want[lab[o][starts]] = o[starts]
+        assert np.array_equal(label_argmin(lab, v, k), want)   # a label with no rows: -1
+    assert label_argmin(np.zeros(0, np.int64), np.zeros(0), 3).tolist() == [-1, -1, -1]
+
+
 def test_morton_codes_interleave_the_axes():
     from furpipe.mesh.topology import morton_codes, quantize_box
     unit = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [1023, 1023, 1023]])

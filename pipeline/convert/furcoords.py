@@ -19,8 +19,8 @@ import numpy as np
 
 from ..params import TOL, FurCoordParams
 from ..mesh.quality import CoordQuality, coordinate_quality, signed_areas
-from ..mesh.topology import (bounds, box_centre, directed_edges, edge_keys, label_sums, normal_frames,
-                             sorted_edges, stable_order, triangle_normals, unique_inverse)
+from ..mesh.topology import (bounds, box_centre, directed_edges, edge_keys, label_argmin, label_sums,
+                             normal_frames, sorted_edges, stable_order, triangle_normals, unique_inverse)
 from ..mesh.vectors import row_norms, unit_rows
 
 SOLVE_THREADS = 4       # LSCM solves at once at most (each holds its factorization)
@@ -129,9 +129,8 @@ def _grid_seeds(centres, area, cell: float) -> np.ndarray:
     dims = qhi - qlo + 1
     key = (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
     dist = np.linalg.norm(centres - (lo + (q + 0.5) * cell), axis=1) + np.where(area > 0, 0.0, np.inf)
-    o = np.lexsort((dist, key))
-    first = np.concatenate([[True], key[o][1:] != key[o][:-1]])
-    return np.unique(o[first])
+    cells, cell_of = unique_inverse(key)
+    return np.sort(label_argmin(cell_of, dist, len(cells)))
 
 
 def _grow(g, seeds: np.ndarray) -> np.ndarray:
@@ -323,13 +322,11 @@ def _flatten(points, faces, chart, params: FurCoordParams, frames):
     wr, wi = _lscm_rows(points, np.take(faces, forder, axis=0), np.take(corners, forder, axis=0))   # rows in forder
     vgroup = group[vchart[vsel]]                               # ascending: charts are in order
     gstart = np.searchsorted(vgroup, np.arange(n_groups + 1))
-    # pins: per chart the vertices with the least and the greatest projected s
-    o = np.lexsort((proj[:, 0], vchart))
-    s0 = np.flatnonzero(np.concatenate([[True], vchart[o][1:] != vchart[o][:-1]]))
-    s1 = np.concatenate([s0[1:], [len(o)]]) - 1
+    # pins: per chart the vertices with the least and the greatest projected s (of equal ones,
+    # the first and the last)
     pin = np.zeros(len(vchart), bool)
-    pin[o[s0]] = True
-    pin[o[s1]] = True
+    pin[label_argmin(vchart, proj[:, 0], k)] = True
+    pin[len(vchart) - 1 - label_argmin(vchart[::-1], -proj[::-1, 0], k)] = True
     jobs = []                             # groups of charts, each solve vectorized
     for gi in range(n_groups):
         rows = slice(fstart[gi], fstart[gi + 1])
