@@ -408,7 +408,7 @@ def test_levels_built_in_a_callers_pool_are_the_levels_built_in_place():
 
 
 @pytest.mark.parametrize("shape", ["torus", "spot"])
-def test_levels_started_on_the_first_charts_are_the_levels_over_fur_st(shape):
+def test_levels_started_on_the_first_charts_are_the_levels_over_fur_st(shape, monkeypatch):
     """build_geometry starts the levels before the charts are flattened, over the first charts'
     seams. Where the density rounds split no chart (the torus) those levels are kept, else (spot)
     built again: either way they are the levels over fur:st's own seams, and the normals and
@@ -424,6 +424,7 @@ def test_levels_started_on_the_first_charts_are_the_levels_over_fur_st(shape):
         path = shared("spot_triangulated.obj")
         m = load(path)[0]
     cleaned, _ = clean(m)
+    monkeypatch.setattr("furpipe.convert.stages.GUESS_FACES", 0)     # guessed at any size here
     with ThreadPoolExecutor(max_workers=1) as pool:
         g = build_geometry(m, pool=pool)
         levels = g.levels

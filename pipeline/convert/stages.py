@@ -22,6 +22,12 @@ from .parameterize import UVReport, parameterize, st_tiling
 from ..mesh.topology import default_tile_size, sorted_edges, unique_inverse
 
 
+# The levels start on the first charts from this many faces. Below it they take little (0.17 s
+# at the skull's 100k faces), and the density rounds split charts on every shared mesh but the
+# vierbein, so the first build would be thrown away (the skull's convert took 4% longer).
+GUESS_FACES = 200_000
+
+
 @dataclass
 class GeometryResult:
     """A fur-ready mesh: cleaned, with st, extrusion normals and fins."""
@@ -56,14 +62,13 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
     """Run clean, parameterize, fur coordinates, normals, fins and levels of detail on one mesh.
 
     A second thread (pool's) takes what does not wait for this one: the levels of detail, beside
-    the st report, normals and fins where the fur uses st (where it has its own coordinates:
-    _fur_coordinates_beside). meshoptimizer, SuperLU and numpy's large sorts release the GIL, and
-    neither side reads what the other makes; only a forced xatlas unwrap changes the mesh after
-    clean. progress : optional callable(stage_name), called as each stage starts in this thread
-    or as its result comes back from the other. pool : where given, the levels are built there
-    and not waited for: the result's `levels` and `levels_seconds` wait (convert writes the rest
-    of the asset meanwhile), and its timings lack them. Otherwise in a thread of their own,
-    waited for here, and timed in timings.
+    the st report, normals and fins where the fur uses st (else see _fur_coordinates_beside).
+    meshoptimizer, SuperLU and numpy's large sorts release the GIL; neither side reads what the
+    other makes. progress : optional callable(stage_name), called as each stage starts in this
+    thread or as its result comes back from the other. pool : where given, the levels are built
+    there and not waited for: the result's `levels` and `levels_seconds` wait (convert writes
+    the rest meanwhile), and its timings lack them. Otherwise in a thread of their own, waited
+    for here, and timed in timings.
     """
     tick = progress or (lambda name: None)
     t = {}
@@ -111,7 +116,7 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
                                     uvrep is None)
             tiling = 1.0 / tile                           # fur:st is in stage units
             report["fur_st"] = {"source": "fur coordinates", **fc.report()}
-            if guess is not None:
+            if ratios:
                 tick("levels of detail")
                 lod = pool.submit(_confirmed_levels, guess, mesh, fc, fin_tiling, ratios)
         if side is not None and side.cancel():
@@ -141,12 +146,14 @@ def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, po
     normals and the fins (which do not read them) run beside them in pool, where side_stages,
     and then the levels of detail, over the first charts' seams: where the density rounds split
     no chart (the dense meshes measured: the 1M torus, the 1.31M blob) those are fur:st's seams
-    and the levels stand (_confirmed_levels); otherwise they are built again. The fins and the
-    face graph share one sort of the edges (72 MB at 1M faces)."""
+    and the levels stand (_confirmed_levels); otherwise they are built again. Only from
+    GUESS_FACES up: below, the levels are quick and the charts of most meshes split. The fins
+    and the face graph share one sort of the edges (72 MB at 1M faces)."""
     edges = sorted_edges(mesh.faces, mesh.n_points)
     side = pool.submit(_side_stages, mesh, params.clean, fin_tiling, edges) if side_stages else None
     charts = first_charts(mesh.points, mesh.faces, params.fur_coords, edges)
-    guess = pool.submit(_guessed_levels, mesh, charts.chart, fin_tiling, ratios) if ratios else None
+    guess = pool.submit(_guessed_levels, mesh, charts.chart, fin_tiling, ratios) \
+        if ratios and mesh.n_faces >= GUESS_FACES else None
     del edges
     return flatten_first_charts(charts, params.fur_coords), side, guess
 
@@ -164,11 +171,12 @@ def _guessed_levels(mesh, chart, fin_tiling, ratios) -> tuple[list, float, np.nd
     return levels, seconds, chart
 
 
-def _confirmed_levels(guess: Future, mesh, fc: FurCoords, fin_tiling, ratios) -> tuple[list, float]:
+def _confirmed_levels(guess: Future | None, mesh, fc: FurCoords, fin_tiling, ratios) -> tuple[list, float]:
     """The guessed levels where fur:st's charts are the first charts (relabelled in order, as
-    the flattening does), else built again over fur:st's own seams; the seconds are both builds'."""
-    levels, seconds, first = guess.result()
-    if np.array_equal(unique_inverse(first)[1], fc.chart):
+    the flattening does), else (or with no guess) built over fur:st's own seams; the seconds are
+    both builds'."""
+    levels, seconds, first = guess.result() if guess is not None else ([], 0.0, None)
+    if first is not None and np.array_equal(unique_inverse(first)[1], fc.chart):
         return levels, seconds
     del levels
     levels, again = _timed_levels(mesh, fc.st_indices, fin_tiling, ratios)
