@@ -158,10 +158,10 @@ def check_usdz(path: Path, limits: Limits | None = None) -> None:
 def check_memory(faces: int, texture_params, what: str = "convert", limits: Limits | None = None) -> int:
     """Estimate peak memory of a conversion; refuse one over the limit. Returns the estimate.
 
-    The geometry stages peaked at 1.0-1.25 GB at 1M faces (1.21-1.24 GB for the torus, whose
-    levels of detail are built beside its fur coordinates; 1.1 GB for the 1.31M blob): 1.1 KB per
-    face and 300 MB cover them. Textures need about four float32 copies of every channel of every
-    layer.
+    The geometry stages peaked at 1201-1235 MiB (1.26-1.30 GB) for the 1M-face torus, whose
+    levels of detail are built beside its fur coordinates, and at 1096-1127 MiB for the 1.31M
+    blob: 1.1 KB per face and 300 MiB (1.41 GB at 1M) cover them. Textures need about four
+    float32 copies of every channel of every layer.
     """
     lim = limits or Limits.from_env()
     p = texture_params
