@@ -22,7 +22,7 @@ out vec2 v_st;
 out vec2 v_fur_st;
 out vec4 v_jac;
 out vec3 v_t;
-flat out float v_sign;       // in_tangent.w: B = v_sign * cross(N, T)
+out vec3 v_b;
 out vec3 v_n;
 out vec3 v_world;
 flat out float v_layer;
@@ -40,7 +40,7 @@ void main() {
     vec3 t = safe_normalize(mat3(u_model) * in_tangent.xyz, vec3(1.0, 0.0, 0.0));
     v_n = n;
     v_t = t;
-    v_sign = in_tangent.w < 0.0 ? -1.0 : 1.0;
+    v_b = (in_tangent.w < 0.0 ? -1.0 : 1.0) * cross(n, safe_normalize(t - n * dot(n, t), t));
     v_st = in_texcoord_0;
     v_fur_st = in_texcoord_1;
 #ifdef FUR_ST_JACOBIAN
@@ -73,7 +73,7 @@ in vec2 v_st;
 in vec2 v_fur_st;
 in vec4 v_jac;
 in vec3 v_t;
-flat in float v_sign;
+in vec3 v_b;
 in vec3 v_n;
 in vec3 v_world;
 flat in float v_layer;
@@ -104,7 +104,7 @@ void main() {
 #endif
     vec3 n = safe_normalize(v_n, vec3(0.0, 0.0, 1.0));
     vec3 t = safe_normalize(v_t - n * dot(n, v_t), vec3(1.0, 0.0, 0.0));
-    vec3 bb = v_sign * cross(n, t);                 // n and t are unit and orthogonal
+    vec3 bb = safe_normalize(v_b, cross(n, t));
     vec3 hair = safe_normalize(t * a.x + bb * a.y + n * a.z, n);
     vec3 v = safe_normalize(u_eye - v_world, n);
     float occlusion = mix(0.35, 1.0, v_height);      // deep in the fur is darker
