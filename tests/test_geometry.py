@@ -421,8 +421,8 @@ def test_levels_started_on_the_first_charts_are_the_levels_over_fur_st(shape, mo
     if shape == "torus":
         m = torus(64, 32)
     else:
-        path = shared("spot_triangulated.obj")
-        m = load(path)[0]
+        from furpipe.convert.run import bundled_sample
+        m = load(bundled_sample())[0]          # spot: its density rounds split charts
     cleaned, _ = clean(m)
     monkeypatch.setattr("furpipe.convert.stages.GUESS_FACES", 0)     # guessed at any size here
     with ThreadPoolExecutor(max_workers=1) as pool:
@@ -466,7 +466,8 @@ def test_seam_labels_split_vertices_as_fur_st_does():
     vertices (what the levels simplify) are the same from either."""
     from furpipe.convert.furcoords import fur_coordinates, seam_labels
     from furpipe.mesh.topology import gpu_vertices
-    m, _ = clean(load(shared("spot_triangulated.obj"))[0])
+    from furpipe.convert.run import bundled_sample
+    m, _ = clean(load(bundled_sample())[0])
     fc = fur_coordinates(m.points, m.faces)
     for sets in ((m.st_indices,), ()):
         vp, *_, tris = gpu_vertices(m.faces, *sets, fc.st_indices)
