@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..params import TOL, FurCoordParams
-from ..mesh.quality import CoordQuality, coordinate_quality, signed_areas
+from ..mesh.quality import CoordQuality, coordinate_quality, corner_signed_areas, signed_areas
 from ..mesh.topology import (bounds, box_centre, directed_edges, edge_keys, label_argmin, label_sums,
                              normal_frames, sorted_edges, stable_order, triangle_normals, unique_inverse)
 from ..mesh.vectors import row_norms, unit_rows
@@ -408,13 +408,7 @@ def flatten_first_charts(c: Charts, params: FurCoordParams = FurCoordParams()) -
     corner_st = None                 # (m, 3, 2) every corner's st, made when a chart first splits
     todo = np.arange(len(faces))                               # faces whose charts were just solved
     for _ in range(params.density_rounds):
-        if corner_st is None:
-            d = np.abs(sa)
-        else:
-            t = np.take(corner_st, todo, axis=0)
-            e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
-            d = np.abs(0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]))
-            del t, e1, e2
+        d = np.abs(sa if corner_st is None else corner_signed_areas(np.take(corner_st, todo, axis=0)))
         d /= np.maximum(area[todo], TOL.tiny)
         strays = _straying(chart[todo], d, area[todo], params)
         del d
@@ -450,7 +444,7 @@ def _straying(chart, d, area, params: FurCoordParams):
     """The density rounds' test over some faces: their charts (f,), coordinate densities (f,)
     and areas (f,). None where no chart strays; else (the faces of the charts that split (f,)
     bool, two seeds per such chart, positions among those faces)."""
-    _, lab = np.unique(chart, return_inverse=True)
+    _, lab = unique_inverse(chart)
     k = int(lab.max()) + 1 if len(lab) else 0
     real = area > 0
     tot = np.maximum(np.bincount(lab, weights=area, minlength=k), TOL.tiny)
@@ -461,7 +455,7 @@ def _straying(chart, d, area, params: FurCoordParams):
     if not bad.any():
         return None
     keep = bad[lab]
-    _, sel_lab = np.unique(lab[keep], return_inverse=True)
+    _, sel_lab = unique_inverse(lab[keep])
     seeds = _halves(sel_lab, np.where(real[keep], np.log(np.maximum(rel[keep], TOL.tiny)), np.nan),
                     np.ones(int(sel_lab.max()) + 1, bool))
     return keep, seeds

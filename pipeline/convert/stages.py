@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from concurrent.futures import Executor, Future, ThreadPoolExecutor
+from functools import partial
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -72,13 +73,7 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
     """
     tick = progress or (lambda name: None)
     t = {}
-
-    def timed(name, fn, *a, **k):
-        tick(name)
-        t0 = time.perf_counter()
-        r = fn(*a, **k)
-        t[name] = time.perf_counter() - t0
-        return r
+    timed = partial(_timed, t, tick)
 
     if mesh.n_faces == 0:
         raise InputError(mesh.source, "the mesh has no faces")
@@ -123,14 +118,11 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
             side = None                # still queued behind another mesh's levels: run here instead
         if side is not None:
             mesh, uvrep, nrm, fins, side_t = side.result()
-            for k, v in side_t.items():
+            for k in side_t:                           # as their results come back
                 tick(k)
-                t[k] = v
         else:
-            if uvrep is None:
-                mesh, uvrep = timed("parameterize", parameterize, mesh, False, params.clean)
-            nrm = timed("normals", vertex_normals, mesh.points, mesh.faces, mesh.up_axis)
-            fins = timed("fins", build_fins, mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling)
+            mesh, uvrep, nrm, fins, side_t = _side_stages(mesh, params.clean, fin_tiling, uvrep, tick)
+        t.update(side_t)
         if own and lod is not None:
             t["levels of detail"] = lod.result()[1]      # raises here what building them raised
     finally:
@@ -150,9 +142,10 @@ def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, po
     GUESS_FACES up: below, the levels are quick and the charts of most meshes split. The fins
     and the face graph share one sort of the edges (72 MB at 1M faces)."""
     edges = sorted_edges(mesh.faces, mesh.n_points)
-    side = pool.submit(_side_stages, mesh, params.clean, fin_tiling, edges) if side_stages else None
+    side = pool.submit(_trimmed, _side_stages, mesh, params.clean, fin_tiling, None, None, edges) \
+        if side_stages else None
     charts = first_charts(mesh.points, mesh.faces, params.fur_coords, edges)
-    guess = pool.submit(_guessed_levels, mesh, charts.chart, fin_tiling, ratios) \
+    guess = pool.submit(_trimmed, _guessed_levels, mesh, charts.chart, fin_tiling, ratios) \
         if ratios and mesh.n_faces >= GUESS_FACES else None
     del edges
     return flatten_first_charts(charts, params.fur_coords), side, guess
@@ -166,9 +159,7 @@ def _timed_levels(mesh, fur_st_indices, fin_tiling, ratios) -> tuple[list, float
 
 def _guessed_levels(mesh, chart, fin_tiling, ratios) -> tuple[list, float, np.ndarray]:
     """The levels over the first charts' seams (furcoords.seam_labels), and those charts."""
-    levels, seconds = _timed_levels(mesh, seam_labels(chart), fin_tiling, ratios)
-    release_free()          # this thread's arena keeps what they freed, for its own use only
-    return levels, seconds, chart
+    return (*_timed_levels(mesh, seam_labels(chart), fin_tiling, ratios), chart)
 
 
 def _confirmed_levels(guess: Future | None, mesh, fc: FurCoords, fin_tiling, ratios) -> tuple[list, float]:
@@ -183,21 +174,35 @@ def _confirmed_levels(guess: Future | None, mesh, fc: FurCoords, fin_tiling, rat
     return levels, seconds + again
 
 
-def _side_stages(mesh, welded: bool, fin_tiling: float, edges):
-    """The stages that read only the cleaned mesh, run beside the fur coordinates: (mesh, the st
-    report, normals, fins, {stage: seconds}). edges : sorted_edges of its faces."""
+def _side_stages(mesh, welded: bool, fin_tiling: float, uvrep=None, tick=None, edges=None):
+    """The stages that read only the cleaned mesh: (mesh, the st report (parameterize's, where
+    uvrep is None), normals, fins, {stage: seconds}). tick(stage) as each starts, where given;
+    edges : sorted_edges of its faces, where the caller has them."""
     t = {}
-    t0 = time.perf_counter()
-    mesh, uvrep = parameterize(mesh, False, welded)
-    t["parameterize"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    nrm = vertex_normals(mesh.points, mesh.faces, mesh.up_axis)
-    t["normals"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    fins = build_fins(mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling, edges)
-    t["fins"] = time.perf_counter() - t0
-    release_free()          # this thread's arena keeps what they freed, for its own use only
+    timed = partial(_timed, t, tick)
+    if uvrep is None:
+        mesh, uvrep = timed("parameterize", parameterize, mesh, False, welded)
+    nrm = timed("normals", vertex_normals, mesh.points, mesh.faces, mesh.up_axis)
+    fins = timed("fins", build_fins, mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling, edges)
     return mesh, uvrep, nrm, fins, t
+
+
+def _timed(t: dict, tick, name: str, fn, *a, **k):
+    """fn(*a, **k), its seconds in t[name]; tick(name) first, where tick is given."""
+    if tick is not None:
+        tick(name)
+    t0 = time.perf_counter()
+    r = fn(*a, **k)
+    t[name] = time.perf_counter() - t0
+    return r
+
+
+def _trimmed(fn, *a):
+    """fn(*a) in a pool's thread, then release_free: glibc gave that thread an arena of its own,
+    which keeps what fn freed for that thread's use alone."""
+    r = fn(*a)
+    release_free()
+    return r
 
 
 def even_enough(q, p: FurCoordParams) -> bool:

@@ -51,7 +51,11 @@ def corner_angles(p: np.ndarray) -> np.ndarray:
 
 def signed_areas(st: np.ndarray, st_indices: np.ndarray) -> np.ndarray:
     """(m,) signed area of each face in a coordinate set (positive: counter-clockwise)."""
-    t = np.take(st, st_indices, axis=0)       # mesh.topology: np.take gathers rows faster
+    return corner_signed_areas(np.take(st, st_indices, axis=0))   # mesh.topology: np.take gathers rows faster
+
+
+def corner_signed_areas(t: np.ndarray) -> np.ndarray:
+    """(m,) signed area of each face from its corners' coordinates t (m, 3, 2)."""
     a, b = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
     return 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
 
