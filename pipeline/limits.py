@@ -16,6 +16,11 @@ from pathlib import Path
 from .errors import LimitError
 
 CHUNK = 64 << 20          # bytes read at a time when counting records in a text file
+# An OBJ up to this size is not streamed first: its reader counts the records as it splits the
+# lines, before it parses a number (ingest.obj), and refuses there. The stream was a second read
+# of the whole file (0.23 s of a 1M-face convert); at this size, reading it whole holds at most
+# about 0.8 GB (the bytes and the per-line arrays) before a refusal.
+OBJ_READ_WHOLE = 128 << 20
 
 
 def _ram_bytes() -> int:
@@ -78,7 +83,7 @@ def check_mesh_file(path: Path, limits: Limits | None = None) -> None:
     p = Path(path)
     ext = p.suffix.lower()
     faces = points = None
-    if ext == ".obj":
+    if ext == ".obj" and p.stat().st_size > OBJ_READ_WHOLE:
         faces, points = _count_obj_faces(p)
     elif ext == ".ply":
         head = p.open("rb").read(1 << 16)
@@ -98,10 +103,16 @@ def check_mesh_file(path: Path, limits: Limits | None = None) -> None:
             points, faces = int(toks[0]), int(toks[1])
     elif ext in (".glb", ".gltf"):
         faces, points = _gltf_counts(p)
+    check_counts(p, faces, points, lim)
+
+
+def check_counts(path, faces: int | None, points: int | None, limits: Limits | None = None) -> None:
+    """Refuse a mesh file whose face or point count (None: not known) is over the limits."""
+    lim = limits or Limits.from_env()
     if faces is not None and faces > lim.max_faces:
-        _refuse(p, "faces", faces, lim.max_faces, "max_faces")
+        _refuse(path, "faces", faces, lim.max_faces, "max_faces")
     if points is not None and points > lim.max_points:
-        _refuse(p, "points", points, lim.max_points, "max_points")
+        _refuse(path, "points", points, lim.max_points, "max_points")
 
 
 def _gltf_counts(p: Path):

@@ -594,3 +594,89 @@ def test_obj_floats_equal_a_correctly_rounding_parse_bit_for_bit(monkeypatch, ch
                              np.flatnonzero(~sep & np.r_[sep[1:], True]) + 1)
     want = np.fromstring(longs, dtype=np.float64, sep=" ")     # noqa: NPY201
     assert fast < len(got) // 2 and np.array_equal(got.view(np.int64), want.view(np.int64))
+
+
+def test_nearest_source_is_dijkstras_nearest_seed():
+    """Rounds of relaxation give the labels of scipy's multi-source dijkstra (min_only): on
+    random weighted graphs with components no seed reaches, and on a face graph."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+    from furpipe.convert.furcoords import _face_frames, face_graph
+    from furpipe.fixtures.shapes import torus
+    from furpipe.mesh.topology import nearest_source
+    rng = np.random.default_rng(8)
+    graphs = []
+    for n, e in ((3000, 6000), (500, 400), (40, 0)):           # sparse ones leave nodes unreached
+        i, j = rng.integers(0, n, e), rng.integers(0, n, e)
+        w = rng.random(e) + 1e-3
+        g = csr_matrix((np.r_[w, w], (np.r_[i, j], np.r_[j, i])), shape=(n, n))
+        graphs.append((g, np.unique(rng.integers(0, n, max(1, n // 50)))))
+    m = torus(64, 32)
+    frames = _face_frames(m.points, m.faces)
+    g = face_graph(m.points, m.faces, frames[0], frames[2], 2.0)
+    graphs.append((g, np.arange(0, m.n_faces, 97)))
+    for g, seeds in graphs:
+        _, _, src = dijkstra(g, directed=False, indices=seeds, min_only=True, return_predecessors=True)
+        want = np.where(src < 0, -1, np.searchsorted(seeds, src))
+        got = nearest_source(g, seeds)
+        assert got.dtype == np.int64 and np.array_equal(got, want)
+        assert (got < 0).any() == (src < 0).any()
+    assert (nearest_source(graphs[2][0], graphs[2][1]) >= 0).sum() == len(graphs[2][1])   # no edges: seeds only
+
+
+def _charting_threads(monkeypatch):
+    """Record the thread of every first_charts call build_geometry makes."""
+    import threading
+    from furpipe.convert import stages
+    calls, real = [], stages.first_charts
+
+    def counted(*a, **k):
+        calls.append(threading.current_thread() is threading.main_thread())
+        return real(*a, **k)
+    monkeypatch.setattr(stages, "first_charts", counted)
+    return calls
+
+
+@pytest.mark.parametrize("case", ["unchanged", "repaired", "queued"])
+def test_charts_grown_beside_clean_give_the_same_geometry(case, monkeypatch):
+    """The first charts grow in the pool while clean runs, on its guess that it changes nothing.
+    Where it does not (a torus), they are used and the fur coordinates, normals, fins and levels
+    are those of the path without them; where clean repairs the mesh (a duplicate face), or the
+    pool is still busy with another mesh, they are grown again here, with the same results."""
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+    from furpipe.fixtures.shapes import torus
+    m = torus(64, 32)
+    if case == "repaired":
+        m = m.with_(faces=np.r_[m.faces, m.faces[:1]], st_indices=np.r_[m.st_indices, m.st_indices[:1]])
+    monkeypatch.setattr("furpipe.convert.stages.EARLY_CHARTS_FACES", 10 ** 9)
+    monkeypatch.setattr("furpipe.convert.stages.GUESS_FACES", 0)
+    want = build_geometry(m)
+    want_levels = want.levels
+    monkeypatch.setattr("furpipe.convert.stages.EARLY_CHARTS_FACES", 0)
+    calls = _charting_threads(monkeypatch)
+    gate = threading.Event()
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        if case == "queued":
+            busy = pool.submit(gate.wait, 60)
+        g = build_geometry(m, pool=pool)
+        gate.set()
+        levels = g.levels
+    assert calls == {"unchanged": [False], "repaired": [False, True], "queued": [True]}[case]
+    a, b = g.fur_st, want.fur_st
+    assert np.array_equal(a.st, b.st) and np.array_equal(a.st_indices, b.st_indices) and np.array_equal(a.chart, b.chart)
+    assert np.array_equal(g.normals, want.normals) and np.array_equal(g.mesh.faces, want.mesh.faces)
+    assert np.array_equal(g.fins.edges, want.fins.edges) and np.array_equal(g.fins.albedo_dudv, want.fins.albedo_dudv)
+    assert g.uv_report == want.uv_report and {"parameterize", "normals", "fins"} <= set(g.timings)
+    for x, y in zip(levels, want_levels, strict=True):
+        assert np.array_equal(x.corners, y.corners) and x.error == y.error
+    if case == "queued":
+        assert busy.done()
+
+
+def test_no_charts_grow_beside_clean_where_the_fur_uses_st(monkeypatch):
+    monkeypatch.setattr("furpipe.convert.stages.EARLY_CHARTS_FACES", 0)
+    calls = _charting_threads(monkeypatch)
+    from furpipe.fixtures.shapes import torus
+    g = build_geometry(torus(64, 32), GeometryParams(fur_on_st=True))
+    assert g.fur_st is None and calls == []

@@ -53,6 +53,22 @@ def test_obj_face_count_is_streamed(tmp_path):
     assert _count_obj_faces(tmp_path / "t.obj") == (1600, 800)
 
 
+def test_small_obj_is_counted_as_it_is_read_and_a_large_one_streamed(tmp_path, monkeypatch):
+    from furpipe import limits
+    from furpipe.errors import LimitError
+    from furpipe.fixtures.shapes import torus, write_obj
+    from furpipe.ingest.obj import read_obj
+    p = tmp_path / "t.obj"
+    write_obj(torus(40, 20), p)                                   # 1600 faces, 800 points
+    monkeypatch.setenv("FURPIPE_MAX_POINTS", "500")
+    limits.check_mesh_file(p)                                     # small: not streamed first ...
+    with pytest.raises(LimitError, match="points: 800 is over the limit of 500"):
+        read_obj(p)                                               # ... the reader refuses it
+    monkeypatch.setattr(limits, "OBJ_READ_WHOLE", p.stat().st_size - 1)
+    with pytest.raises(LimitError, match="points: 800 is over the limit of 500"):
+        limits.check_mesh_file(p)                                 # large: refused from the stream
+
+
 def test_huge_texture_request_is_refused(tmp_path):
     r, peak = run("furtex", "-o", tmp_path / "tex", "--set", "resolution=65536")
     assert r.returncode == 2 and "8192" in r.stderr and peak < 2 << 30

@@ -312,16 +312,29 @@ def _weld_and_dedupe(rel: np.ndarray, faces: np.ndarray, orig: np.ndarray, weld_
     return _from_pymeshlab(ms)
 
 
+def _relative(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(points (n, 3) less their box centre, the centre (3,)): clean works relative to it, so
+    pymeshlab's float tolerances and the zero-area test are unaffected by a far-away origin; the
+    offset is added back in float64."""
+    centre = box_centre(points)
+    return points - centre, centre
+
+
+def unchanged(mesh: MeshData) -> tuple[np.ndarray, np.ndarray]:
+    """The points (n, 3) float64 and faces (m, 3) int64 that clean returns for a mesh (m > 0) it
+    finds nothing to change in: its own arithmetic, relative to the box centre and back, so the
+    bits are the same. What runs beside clean on its guess compares these with clean's output."""
+    rel, centre = _relative(mesh.points)
+    return rel + centre, mesh.faces.astype(np.int64)
+
+
 def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[MeshData, CleanReport]:
     """Clean a mesh; returns the new mesh and a report of every change."""
     rep = CleanReport()
     pts, faces = mesh.points, mesh.faces.astype(np.int64)
     if len(faces) == 0:
         return mesh, rep
-    # Relative to the box centre: pymeshlab's float tolerances and the zero-area test are then
-    # unaffected by a far-away origin; the offset is added back in float64.
-    centre = box_centre(pts)
-    rel = pts - centre
+    rel, centre = _relative(pts)
     r, z = degenerate_faces(rel, faces)
     rep.add("degenerate", "repeated-index faces removed", int(r.sum()))
     rep.add("degenerate", "zero-area faces removed", int(z.sum()))

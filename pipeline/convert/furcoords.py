@@ -19,7 +19,7 @@ import numpy as np
 
 from ..params import TOL, FurCoordParams
 from ..mesh.quality import CoordQuality, coordinate_quality, corner_signed_areas, signed_areas
-from ..mesh.topology import (bounds, box_centre, directed_edges, edge_keys, label_argmin, label_sums,
+from ..mesh.topology import (bounds, box_centre, directed_edges, edge_keys, label_argmin, label_sums, nearest_source,
                              normal_frames, sorted_edges, stable_order, triangle_normals, unique_inverse)
 from ..mesh.vectors import row_norms, unit_rows
 
@@ -135,13 +135,13 @@ def _grid_seeds(centres, area, cell: float) -> np.ndarray:
 
 def _grow(g, seeds: np.ndarray) -> np.ndarray:
     """Label (index into seeds) of each node of g: its nearest seed; every component gets one."""
-    from scipy.sparse.csgraph import connected_components, dijkstra
+    from scipy.sparse.csgraph import connected_components
     seeds = np.unique(seeds)
     while True:
-        _, _, src = dijkstra(g, directed=False, indices=seeds, min_only=True, return_predecessors=True)
-        lost = src < 0
+        lab = nearest_source(g, seeds)
+        lost = lab < 0
         if not lost.any():
-            return seeds, np.searchsorted(seeds, src)
+            return seeds, lab
         idx = np.flatnonzero(lost)
         _, comp = connected_components(g[idx][:, idx], directed=False)
         _, first = np.unique(comp, return_index=True)

@@ -2,15 +2,16 @@
 (parameterize), normals and fins, with the levels of detail beside them."""
 from __future__ import annotations
 
+import threading
 import time
 from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from functools import partial
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..alloc import release_free
-from .clean import CleanReport, clean
+from .clean import CleanReport, clean, unchanged
 from ..errors import InputError
 from .fins import FinData, build_fins
 from .lod import LOD_RATIOS, build_levels
@@ -27,6 +28,9 @@ from ..mesh.topology import default_tile_size, sorted_edges, unique_inverse
 # at the skull's 100k faces), and the density rounds split charts on every shared mesh but the
 # vierbein, so the first build would be thrown away (the skull's convert took 4% longer).
 GUESS_FACES = 200_000
+# The first charts grow beside clean, on its guess that it changes nothing, from this many faces
+# (below, clean and the charts together take a fraction of a second).
+EARLY_CHARTS_FACES = 200_000
 
 
 @dataclass
@@ -77,30 +81,35 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
 
     if mesh.n_faces == 0:
         raise InputError(mesh.source, "the mesh has no faces")
-    if params.clean:
-        mesh, rep = timed("clean", clean, mesh, params.weld_relative)
-    else:
-        rep = CleanReport()
-    if mesh.n_faces == 0:
-        raise InputError(mesh.source, "no faces are left after cleaning (all degenerate)")
-    uvrep = None
-    if params.force_xatlas:                        # the one parameterization that changes the mesh
-        mesh, uvrep = timed("parameterize", parameterize, mesh, params.force_xatlas, params.clean)
-    tile = params.tile_size if params.tile_size else default_tile_size(mesh.points)
-    if not (tile > 0 and np.isfinite(tile)):
-        raise InputError(mesh.source, f"tile size must be a positive number, got {tile}")
-    st_q = coordinate_quality(mesh.points, mesh.faces, mesh.st, mesh.st_indices, areas=mesh.face_areas,
-                              signed=mesh.st_areas) if mesh.has_st else None
-    report = {"st": st_q.as_dict() if st_q else None}
-    if params.fur_on_st and not mesh.has_st:
-        raise InputError(mesh.source, "--fur-coords st needs the mesh's own texture coordinates, and it has none")
-    fin_tiling = 1.0 / tile
-    ratios = LOD_RATIOS[:params.lod_levels]
     own = pool is None
     pool = ThreadPoolExecutor(max_workers=1) if own else pool
     try:
+        early = None
+        if params.clean and not params.force_xatlas and mesh.n_faces >= EARLY_CHARTS_FACES:
+            early = pool.submit(_trimmed, _charts_beside_clean, mesh, params)
+        if params.clean:
+            mesh, rep = timed("clean", clean, mesh, params.weld_relative)
+        else:
+            rep = CleanReport()
+        if mesh.n_faces == 0:
+            raise InputError(mesh.source, "no faces are left after cleaning (all degenerate)")
+        uvrep = None
+        if params.force_xatlas:                        # the one parameterization that changes the mesh
+            mesh, uvrep = timed("parameterize", parameterize, mesh, params.force_xatlas, params.clean)
+        tile = params.tile_size if params.tile_size else default_tile_size(mesh.points)
+        if not (tile > 0 and np.isfinite(tile)):
+            raise InputError(mesh.source, f"tile size must be a positive number, got {tile}")
+        st_q = st_quality(mesh)
+        report = {"st": st_q.as_dict() if st_q else None}
+        if params.fur_on_st and not mesh.has_st:
+            raise InputError(mesh.source, "--fur-coords st needs the mesh's own texture coordinates, and it has none")
+        fin_tiling = 1.0 / tile
+        ratios = LOD_RATIOS[:params.lod_levels]
         lod = side = None
-        if st_q is not None and (params.fur_on_st or even_enough(st_q, params.fur_coords)):
+        if fur_on_st(st_q, params):
+            if early is not None:
+                early.cancel()
+                early = None              # (a running one's charts are let go as it ends)
             fc, tiling = None, st_tiling(mesh, tile)       # the input st already spreads the fur evenly
             report["fur_st"] = {"source": "st", **st_q.as_dict()}
             if ratios:
@@ -108,7 +117,7 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
                 lod = pool.submit(_timed_levels, mesh, None, fin_tiling, ratios)
         else:
             fc, side, guess = timed("fur coordinates", _fur_coordinates_beside, mesh, params, fin_tiling, ratios, pool,
-                                    uvrep is None)
+                                    uvrep is None, early)
             tiling = 1.0 / tile                           # fur:st is in stage units
             report["fur_st"] = {"source": "fur coordinates", **fc.report()}
             if ratios:
@@ -131,7 +140,8 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
     return GeometryResult(mesh, nrm, fins, tiling, fin_tiling, tile, rep, uvrep, fc, report, t, lod)
 
 
-def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, pool, side_stages: bool):
+def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, pool, side_stages: bool,
+                            early: Future | None = None):
     """(fur coordinates, the side stages' future or None, the guessed levels' future or None).
 
     The fur coordinates take most of the time here, mostly in one thread. So the st report, the
@@ -140,15 +150,88 @@ def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, po
     no chart (the dense meshes measured: the 1M torus, the 1.31M blob) those are fur:st's seams
     and the levels stand (_confirmed_levels); otherwise they are built again. Only from
     GUESS_FACES up: below, the levels are quick and the charts of most meshes split. The fins
-    and the face graph share one sort of the edges (72 MB at 1M faces)."""
-    edges = sorted_edges(mesh.faces, mesh.n_points)
-    side = pool.submit(_trimmed, _side_stages, mesh, params.clean, fin_tiling, None, None, edges) \
-        if side_stages else None
-    charts = first_charts(mesh.points, mesh.faces, params.fur_coords, edges)
-    guess = pool.submit(_trimmed, _guessed_levels, mesh, charts.chart, fin_tiling, ratios) \
-        if ratios and mesh.n_faces >= GUESS_FACES else None
-    del edges
-    return flatten_first_charts(charts, params.fur_coords), side, guess
+    and the face graph share one sort of the edges (72 MB at 1M faces).
+
+    early : _charts_beside_clean's future, where the first charts grew beside clean. Then the
+    guessed levels follow them in pool (_levels_on_early_charts), at once where clean left the
+    mesh as they guessed, and the fins follow the levels there; the st report and the normals
+    run here meanwhile, and the fins too where they are still queued when the flattening ends."""
+    side = guess = fins = None
+    guessing = ratios and mesh.n_faces >= GUESS_FACES
+    if early is not None and early.cancel():
+        early = None                 # still queued behind another mesh's levels: taken back
+    if early is not None:
+        if guessing:
+            guess = pool.submit(_trimmed, _levels_on_early_charts, early, mesh, fin_tiling, ratios)
+        if side_stages:
+            fins = pool.submit(_trimmed, _fins_on_early_charts, early, mesh, fin_tiling)
+            side = _side_stages(mesh, params.clean, fin_tiling, fins=False)
+    charts = _early_charts(early, mesh)
+    if charts is None:
+        edges = sorted_edges(mesh.faces, mesh.n_points)
+        if side_stages and side is None:
+            side = pool.submit(_trimmed, _side_stages, mesh, params.clean, fin_tiling, None, None, edges)
+        charts = first_charts(mesh.points, mesh.faces, params.fur_coords, edges)
+        del edges
+        guess = pool.submit(_trimmed, _guessed_levels, mesh, charts.chart, fin_tiling, ratios) if guessing else None
+    fc = flatten_first_charts(charts, params.fur_coords)
+    if fins is not None:                     # the early charts' side stages, with their fins
+        m, uvrep, nrm, _, t = side
+        f, t["fins"] = _fins_on_early_charts(early, mesh, fin_tiling) if fins.cancel() else fins.result()
+        side = Future()
+        side.set_result((m, uvrep, nrm, f, t))
+    return fc, side, guess
+
+
+def _charts_beside_clean(mesh: MeshData, params: GeometryParams):
+    """The first charts of the mesh as clean returns it where it changes nothing (clean.unchanged),
+    grown in the pool while clean runs: an _EarlyCharts, or None where the input's st already
+    looks even enough for the fur (then it needs no coordinates of its own)."""
+    if fur_on_st(st_quality(mesh), params):
+        return None
+    points, faces = unchanged(mesh)
+    return _EarlyCharts(points, first_charts(points, faces, params.fur_coords, sorted_edges(faces, len(points))))
+
+
+class _EarlyCharts:
+    """The charts grown beside clean and the points they were grown on, until checked against
+    clean's output: then only the charts (over clean's own faces array) where it matched, and the
+    points (24 MB at 1M faces) and the guessed faces are let go either way."""
+
+    def __init__(self, points, charts):
+        self._points, self._charts, self._lock = points, charts, threading.Lock()
+
+    def confirmed(self, mesh: MeshData):
+        with self._lock:
+            if self._points is not None:
+                c = self._charts
+                same = np.array_equal(self._points, mesh.points) and np.array_equal(c.faces, mesh.faces)
+                self._points, self._charts = None, replace(c, faces=mesh.faces) if same else None
+            return self._charts
+
+
+def _fins_on_early_charts(early: Future, mesh, fin_tiling) -> tuple[FinData, float]:
+    """The fins (and their seconds), over the sorted edges of the charts grown beside clean where
+    clean left the mesh as they guessed."""
+    charts = _early_charts(early, mesh)
+    t0 = time.perf_counter()
+    fins = build_fins(mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling,
+                      charts.edges if charts is not None else None)
+    return fins, time.perf_counter() - t0
+
+
+def _levels_on_early_charts(early: Future, mesh, fin_tiling, ratios):
+    """_guessed_levels over the charts grown beside clean, where clean left the mesh as they
+    guessed; else no levels ([], 0.0, None: _confirmed_levels builds them)."""
+    charts = _early_charts(early, mesh)
+    return _guessed_levels(mesh, charts.chart, fin_tiling, ratios) if charts is not None else ([], 0.0, None)
+
+
+def _early_charts(early: Future | None, mesh: MeshData):
+    """The charts grown beside clean where clean returned the mesh they were grown on, else None
+    (then the work is lost). Waits for them while they grow."""
+    got = early.result() if early is not None else None
+    return got.confirmed(mesh) if got is not None else None
 
 
 def _timed_levels(mesh, fur_st_indices, fin_tiling, ratios) -> tuple[list, float]:
@@ -174,17 +257,18 @@ def _confirmed_levels(guess: Future | None, mesh, fc: FurCoords, fin_tiling, rat
     return levels, seconds + again
 
 
-def _side_stages(mesh, welded: bool, fin_tiling: float, uvrep=None, tick=None, edges=None):
+def _side_stages(mesh, welded: bool, fin_tiling: float, uvrep=None, tick=None, edges=None, fins: bool = True):
     """The stages that read only the cleaned mesh: (mesh, the st report (parameterize's, where
-    uvrep is None), normals, fins, {stage: seconds}). tick(stage) as each starts, where given;
-    edges : sorted_edges of its faces, where the caller has them."""
+    uvrep is None), normals, fins (None where not fins), {stage: seconds}). tick(stage) as each
+    starts, where given; edges : sorted_edges of its faces, where the caller has them."""
     t = {}
     timed = partial(_timed, t, tick)
     if uvrep is None:
         mesh, uvrep = timed("parameterize", parameterize, mesh, False, welded)
     nrm = timed("normals", vertex_normals, mesh.points, mesh.faces, mesh.up_axis)
-    fins = timed("fins", build_fins, mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling, edges)
-    return mesh, uvrep, nrm, fins, t
+    f = timed("fins", build_fins, mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling, edges) \
+        if fins else None
+    return mesh, uvrep, nrm, f, t
 
 
 def _timed(t: dict, tick, name: str, fn, *a, **k):
@@ -203,6 +287,18 @@ def _trimmed(fn, *a):
     r = fn(*a)
     release_free()
     return r
+
+
+def st_quality(mesh: MeshData):
+    """quality.CoordinateQuality of the mesh's st, or None without st."""
+    return coordinate_quality(mesh.points, mesh.faces, mesh.st, mesh.st_indices, areas=mesh.face_areas,
+                              signed=mesh.st_areas) if mesh.has_st else None
+
+
+def fur_on_st(st_q, params: GeometryParams) -> bool:
+    """Whether the fur uses the mesh's st (its quality st_q, None without st): where asked to, or
+    where it already spreads the fur evenly."""
+    return st_q is not None and (params.fur_on_st or even_enough(st_q, params.fur_coords))
 
 
 def even_enough(q, p: FurCoordParams) -> bool:

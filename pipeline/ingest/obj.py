@@ -15,6 +15,7 @@ import numpy as np
 
 from ..alloc import release_free
 from ..errors import InputError
+from ..limits import check_counts
 from ..mesh.topology import triangulate_polygons
 from .numbers import parse_floats, read_text
 
@@ -145,6 +146,9 @@ def read_obj(path: Path) -> ObjMesh:
     is_f = long1 & (c0 == ord("f")) & (c1 == _SP)
     notes: list[str] = []
     nflines = int(is_f.sum())
+    # limits.check_mesh_file streams only a large OBJ: a smaller one is counted here, before
+    # any number is parsed
+    check_counts(path, nflines, int(is_v.sum()))
     # The v and vt records are read in a second thread beside the face records: the integers'
     # np.fromstring and the byte masks release the GIL (1M faces: 0.6 s of v and vt beside 0.9 s
     # of faces). The faces, whose temporaries are the larger, stay in this thread, whose freed
