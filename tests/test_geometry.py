@@ -598,7 +598,7 @@ def test_obj_floats_equal_a_correctly_rounding_parse_bit_for_bit(monkeypatch, ch
 
 def test_nearest_source_is_dijkstras_nearest_seed():
     """Rounds of relaxation give the labels of scipy's multi-source dijkstra (min_only): on
-    random weighted graphs with components no seed reaches, and on a face graph."""
+    random weighted graphs with nodes no seed reaches, and on a face graph."""
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import dijkstra
     from furpipe.convert.furcoords import _face_frames, face_graph
@@ -618,10 +618,10 @@ def test_nearest_source_is_dijkstras_nearest_seed():
     for g, seeds in graphs:
         _, _, src = dijkstra(g, directed=False, indices=seeds, min_only=True, return_predecessors=True)
         want = np.where(src < 0, -1, np.searchsorted(seeds, src))
-        got = nearest_source(g, seeds)
-        assert got.dtype == np.int64 and np.array_equal(got, want)
-        assert (got < 0).any() == (src < 0).any()
-    assert (nearest_source(graphs[2][0], graphs[2][1]) >= 0).sum() == len(graphs[2][1])   # no edges: seeds only
+        for rounds_from in (0, 10 ** 9):                       # the rounds, and dijkstra itself
+            got = nearest_source(g, seeds, rounds_from)
+            assert got.dtype == np.int64 and np.array_equal(got, want)
+    assert (nearest_source(*graphs[2], 0) >= 0).sum() == len(graphs[2][1])   # no edges: the seeds only
 
 
 def _charting_threads(monkeypatch):

@@ -120,18 +120,29 @@ def edge_hops(edges: np.ndarray, n_points: int, seeds: np.ndarray, depth: int) -
     return np.minimum(hops[edges[:, 0]], hops[edges[:, 1]]) if len(edges) else np.zeros(0, np.int64)
 
 
-def nearest_source(g, sources: np.ndarray) -> np.ndarray:
+# nearest_source's relaxation rounds from this many nodes; scipy's dijkstra below. The rounds
+# hold the GIL only between numpy calls, where dijkstra holds it throughout, and from here on
+# they are also the faster: 1M faces' graphs 0.17-0.37 s against 0.45-0.60 s, 400k 0.07 s
+# against 0.13 s. Below, their fixed cost per round tells: the 100k-face skull's graphs, 0.30 s
+# in all against 0.13 s.
+ROUNDS_FROM = 250_000
+
+
+def nearest_source(g, sources: np.ndarray, rounds_from: int = ROUNDS_FROM) -> np.ndarray:
     """(n,) int64: for each node of g (a CSR (n, n) graph, symmetric, with positive weights) the
     index into sources (k,) int (ascending, distinct) of its nearest along the graph, -1 where
-    none reaches it. Multi-source shortest paths by rounds of relaxation from the nodes whose
-    distance fell in the round before, each round vectorized: it releases the GIL between numpy
-    calls, where scipy's dijkstra holds it throughout (a thread beside it stalls), and takes
-    0.33 s for 1M faces' graph against dijkstra's 0.58 s, with about one relaxation per edge.
+    none reaches it: multi-source shortest paths. From rounds_from nodes by rounds of relaxation
+    from the nodes whose distance fell in the round before, each round vectorized (about one
+    relaxation per edge on a face graph); below, by scipy's dijkstra (min_only).
 
-    The distances are the fixed point dijkstra reaches (each node's least sum over a neighbour,
-    in float64), so the labels are its labels (min_only, by return_predecessors' sources) but
-    for exact ties, where the earlier round, then the lower neighbour, wins.
+    The rounds reach the distances dijkstra does (each node's least sum over a neighbour, in
+    float64), so the labels are its labels but for exact ties, where the earlier round, then the
+    lower neighbour, wins: equal on the 12 meshes and the random graphs checked.
     """
+    if g.shape[0] < rounds_from:
+        from scipy.sparse.csgraph import dijkstra
+        _, _, src = dijkstra(g, directed=False, indices=sources, min_only=True, return_predecessors=True)
+        return np.where(src < 0, -1, np.searchsorted(sources, src)).astype(np.int64)
     n = g.shape[0]
     indptr = g.indptr.astype(np.int64)
     indices, weights = g.indices, g.data
