@@ -596,6 +596,42 @@ def test_obj_floats_equal_a_correctly_rounding_parse_bit_for_bit(monkeypatch, ch
     assert fast < len(got) // 2 and np.array_equal(got.view(np.int64), want.view(np.int64))
 
 
+@pytest.mark.parametrize("faces", [
+    "f 1/1 2/2 3/3\nf 1/1 3/3 4/4 5/5\nf -1/-1 -2/-2 -3/-3\n",              # v/t, a polygon, relative
+    "f 1/1/1 2/2/1 3/3/1\nf 4/4/2 5/5/2 1/1/2\n",                          # v/t/n
+    "f 1 2 3\nf 3 4 5\n",                                                # v alone
+    "f 1//1 2//1 3//1\n",                                                # v//n
+    "f 1/1 2/2 3/3\nf 3 4 5\n",                                          # v/t and v mixed
+    "f 1/1/1 2/2 3/3/1 4/4\nf 1/1 2/2 3/3\n",                            # two and three fields mixed
+    "f 1/1 2/2/ 3/3\n",                                                  # a trailing slash
+    "f 1/1 /2 3/3\n",                                                    # a leading one: no vertex
+    "f 1/1 2/2 3/x\n",                                                   # not a number
+    "f 1/1 2/2 0/3\n",                                                   # vertex 0
+])
+def test_obj_faces_read_by_stride_equal_the_counted_read(tmp_path, monkeypatch, faces):
+    """Where every vertex group has the same slashes ("v/t", "v/t/n") the reader takes the
+    numbers by stride: the same faces, st indices and notes as counting each group's fields,
+    and the same message where the file is bad."""
+    import furpipe.ingest.obj as obj
+    p = tmp_path / "m.obj"
+    p.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 2 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0 2\n"
+                 "vn 0 0 1\nvn 0 0 1\n" + faces)
+
+    def read():
+        try:
+            m = obj.read_obj(p)
+        except InputError as e:
+            return str(e)
+        return m.faces.tolist(), None if m.st_indices is None else m.st_indices.tolist(), m.notes
+    calls = []
+    real = obj._groups_counted
+    monkeypatch.setattr(obj, "_groups_counted", lambda *a: calls.append(1) or real(*a))
+    strided = read()
+    assert (not calls) == (faces.startswith(("f 1/1 2/2 3/3\nf 1/1 3", "f 1/1/1 2/2/1")) or "0/3" in faces)
+    monkeypatch.setattr(obj, "_slashes_each", lambda *a: 0)     # every group's fields counted
+    assert read() == strided and calls[-1:] == [1]
+
+
 def test_nearest_source_is_dijkstras_nearest_seed():
     """Rounds of relaxation give the labels of scipy's multi-source dijkstra (min_only): on
     random weighted graphs with nodes no seed reaches, and on a face graph."""

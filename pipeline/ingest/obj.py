@@ -76,13 +76,6 @@ def _not_numbers(path, what: str, near: int, expected: int) -> InputError:
                             f"near value {near} of {expected})")
 
 
-def _parse_ints(text: bytes, expected: int, path, what: str) -> np.ndarray:
-    vals = read_text(text, np.int64)
-    if vals.size != expected:
-        raise _not_numbers(path, what, vals.size + 1, expected)
-    return vals
-
-
 def _parse_floats(text: np.ndarray, starts: np.ndarray, ends: np.ndarray, path, what: str) -> np.ndarray:
     """The numbers of the tokens [starts, ends) of text (uint8): ingest.numbers."""
     try:
@@ -214,6 +207,41 @@ def _face_records(buf, starts, ends, is_f, is_v, is_vt, path):
     grp_start = np.flatnonzero(grp)
     groups_per_line = _per_span(grp_start, f_starts)
     slash = fsub == _SLASH
+    k = _slashes_each(slash, grp_start)
+    ftext = fsub
+    ftext[slash] = _SP
+    fv = read_text(ftext.tobytes(), np.int64)
+    if k and fv.size == (k + 1) * len(grp_start):
+        # every group is k + 1 numbers about k slashes ("v/t", "v/t/n"; no group can hold more,
+        # so the count says none holds fewer): read by stride, not counted group by group
+        # (that took 0.25 s of a 1M-face file's 0.7 s of face records)
+        vi, ti = fv[0::k + 1], fv[1::k + 1]
+        has_t = np.ones(len(vi), bool)
+    else:
+        vi, ti, has_t = _groups_counted(fv, sep, slash, grp, grp_start, path)
+    if np.any(vi == 0):
+        raise InputError(path, "a face uses vertex index 0 (OBJ indices start at 1)")
+    f_line = np.flatnonzero(is_f)
+    vi = _resolve(vi, is_v, f_line, groups_per_line)
+    ti = _resolve(ti, is_vt, f_line, groups_per_line)
+    return groups_per_line, vi, ti, has_t
+
+
+def _slashes_each(slash: np.ndarray, grp_start: np.ndarray) -> int:
+    """k (1 or 2) where every vertex group of the face text (slash (len,) bool, the groups' first
+    bytes grp_start (g,)) holds exactly k slashes, none its first byte; else 0."""
+    sp = np.flatnonzero(slash)
+    g = len(grp_start)
+    k = len(sp) // g if g and len(sp) in (g, 2 * g) else 0
+    if not k:
+        return 0
+    sp = sp.reshape(g, k)                  # the slashes in order: row i must lie in group i
+    return k if (sp[:, 0] > grp_start).all() and (sp[:-1, -1] < grp_start[1:]).all() else 0
+
+
+def _groups_counted(fv, sep, slash, grp, grp_start, path):
+    """_face_records' vertex and texture indices (1-based) and has-texture flags, per group, for
+    any layout of the groups: each group's fields counted. fv : every number of the records."""
     tok = np.flatnonzero(_token_mask(sep | slash))
     if not slash[grp_start].any():
         # each group opens with its first number, so the groups' first tokens, found by one
@@ -221,24 +249,17 @@ def _face_records(buf, starts, ends, is_f, is_v, is_vt, path):
         nfld = np.diff(np.flatnonzero(grp[tok]), append=len(tok)).astype(np.int64)
     else:                                          # "/5": a group may hold no number at all
         nfld = _per_span(tok, grp_start)
-    dbl = np.zeros(len(fsub), bool)
+    if fv.size != int(nfld.sum()):
+        raise _not_numbers(path, "face (f)", fv.size + 1, int(nfld.sum()))
+    dbl = np.zeros(len(slash), bool)
     np.logical_and(slash[:-1], slash[1:], out=dbl[:-1])
-    has_dbl = _per_span(np.flatnonzero(dbl), grp_start) > 0
-    ftext = fsub
-    ftext[slash] = _SP
-    fv = _parse_ints(ftext.tobytes(), int(nfld.sum()), path, "face (f)")
+    has_dbl = _per_span(np.flatnonzero(dbl), grp_start) > 0 if dbl.any() else np.zeros(len(grp_start), bool)
     goff = np.concatenate([[0], np.cumsum(nfld)[:-1]]).astype(np.int64)
     if np.any(nfld == 0):
         raise InputError(path, "a face record has an empty vertex reference")
-    f_line = np.flatnonzero(is_f)
-    vi = fv[goff]
-    if np.any(vi == 0):
-        raise InputError(path, "a face uses vertex index 0 (OBJ indices start at 1)")
     has_t = (nfld >= 2) & ~has_dbl
     ti = np.where(has_t, fv[np.minimum(goff + 1, fv.size - 1)], 0)
-    vi = _resolve(vi, is_v, f_line, groups_per_line)
-    ti = _resolve(ti, is_vt, f_line, groups_per_line)
-    return groups_per_line, vi, ti, has_t
+    return fv[goff], ti, has_t
 
 
 def _resolve(ix, is_rec, f_line, groups_per_line):
