@@ -704,6 +704,7 @@ def test_charts_grown_beside_clean_give_the_same_geometry(case, monkeypatch):
     assert np.array_equal(g.normals, want.normals) and np.array_equal(g.mesh.faces, want.mesh.faces)
     assert np.array_equal(g.fins.edges, want.fins.edges) and np.array_equal(g.fins.albedo_dudv, want.fins.albedo_dudv)
     assert g.uv_report == want.uv_report and {"parameterize", "normals", "fins"} <= set(g.timings)
+    assert g.fur_report == want.fur_report            # the st's quality too, measured beside clean or not
     for x, y in zip(levels, want_levels, strict=True):
         assert np.array_equal(x.corners, y.corners) and x.error == y.error
     if case == "queued":

@@ -84,9 +84,10 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
     own = pool is None
     pool = ThreadPoolExecutor(max_workers=1) if own else pool
     try:
-        early = None
+        guessed = early = None            # what the pool measures and grows beside clean (_Guess)
         if params.clean and not params.force_xatlas and mesh.n_faces >= EARLY_CHARTS_FACES:
-            early = pool.submit(_trimmed, _charts_beside_clean, mesh, params)
+            guessed = pool.submit(_trimmed, _Guess, mesh)
+            early = pool.submit(_trimmed, _grow_on_guess, guessed, params)
         if params.clean:
             mesh, rep = timed("clean", clean, mesh, params.weld_relative)
         else:
@@ -99,7 +100,10 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
         tile = params.tile_size if params.tile_size else default_tile_size(mesh.points)
         if not (tile > 0 and np.isfinite(tile)):
             raise InputError(mesh.source, f"tile size must be a positive number, got {tile}")
-        st_q = st_quality(mesh)
+        if guessed is not None and guessed.cancel():       # still queued behind another mesh's levels
+            early.cancel()
+            guessed = early = None
+        st_q = guessed.result().st_quality(mesh) if guessed is not None else st_quality(mesh)
         report = {"st": st_q.as_dict() if st_q else None}
         if params.fur_on_st and not mesh.has_st:
             raise InputError(mesh.source, "--fur-coords st needs the mesh's own texture coordinates, and it has none")
@@ -152,14 +156,12 @@ def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, po
     GUESS_FACES up: below, the levels are quick and the charts of most meshes split. The fins
     and the face graph share one sort of the edges (72 MB at 1M faces).
 
-    early : _charts_beside_clean's future, where the first charts grew beside clean. Then the
+    early : _grow_on_guess's future, where the first charts grew beside clean. Then the
     guessed levels follow them in pool (_levels_on_early_charts), at once where clean left the
     mesh as they guessed, and the fins follow the levels there; the st report and the normals
     run here meanwhile, and the fins too where they are still queued when the flattening ends."""
     side = guess = fins = None
     guessing = ratios and mesh.n_faces >= GUESS_FACES
-    if early is not None and early.cancel():
-        early = None                 # still queued behind another mesh's levels: taken back
     if early is not None:
         if guessing:
             guess = pool.submit(_trimmed, _levels_on_early_charts, early, mesh, fin_tiling, ratios)
@@ -183,31 +185,67 @@ def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, po
     return fc, side, guess
 
 
-def _charts_beside_clean(mesh: MeshData, params: GeometryParams):
-    """The first charts of the mesh as clean returns it where it changes nothing (clean.unchanged),
-    grown in the pool while clean runs: an _EarlyCharts, or None where the input's st already
-    looks even enough for the fur (then it needs no coordinates of its own)."""
-    if fur_on_st(st_quality(mesh), params):
-        return None
-    points, faces = unchanged(mesh)
-    return _EarlyCharts(points, first_charts(points, faces, params.fur_coords, sorted_edges(faces, len(points))))
+class _Guess:
+    """clean's output as clean.unchanged guesses it (the points and faces of a mesh it finds
+    nothing to change in), and what the pool measures and grows on it while clean runs: the st's
+    quality, then the first charts (_grow_on_guess). Checked once against clean's output; the
+    guessed points (24 MB at 1M faces) and the input's st are let go once checked and grown on."""
 
+    def __init__(self, mesh: MeshData):
+        self._points, self._faces = unchanged(mesh)
+        self._st = (mesh.st, mesh.st_indices) if mesh.has_st else None
+        self.st_q = coordinate_quality(self._points, self._faces, *self._st) if self._st else None
+        self._charts = None
+        self._same = self._taken = None
+        self._lock = threading.Lock()
 
-class _EarlyCharts:
-    """The charts grown beside clean and the points they were grown on, until checked against
-    clean's output: then only the charts (over clean's own faces array) where it matched, and the
-    points (24 MB at 1M faces) and the guessed faces are let go either way."""
-
-    def __init__(self, points, charts):
-        self._points, self._charts, self._lock = points, charts, threading.Lock()
-
-    def confirmed(self, mesh: MeshData):
+    def take(self):
+        """(points, faces) for the charts (_grow_on_guess), once."""
         with self._lock:
-            if self._points is not None:
-                c = self._charts
-                same = np.array_equal(self._points, mesh.points) and np.array_equal(c.faces, mesh.faces)
-                self._points, self._charts = None, replace(c, faces=mesh.faces) if same else None
+            got, self._taken = (self._points, self._faces), True
+            if self._same is not None:
+                self._points = self._faces = None
+            return got
+
+    def grown(self, charts) -> None:
+        self._charts = charts
+
+    def matches(self, mesh: MeshData) -> bool:
+        """Whether clean returned the guessed points and faces."""
+        with self._lock:
+            if self._same is None:
+                self._same = np.array_equal(self._points, mesh.points) and np.array_equal(self._faces, mesh.faces)
+                if self._taken:
+                    self._points = self._faces = None
+            return self._same
+
+    def charts_for(self, mesh: MeshData):
+        """The charts grown on the guess (once grown), over clean's own faces array, where clean
+        returned the guessed mesh; else None."""
+        if not self.matches(mesh):
+            return None
+        with self._lock:
+            if self._charts is not None and self._charts.faces is not mesh.faces:
+                self._charts = replace(self._charts, faces=mesh.faces)      # equal: one array, not two
             return self._charts
+
+    def st_quality(self, mesh: MeshData):
+        """st_quality(mesh): the one measured beside clean where clean changed neither the points,
+        the faces nor any corner's st (the same numbers from the same arrays)."""
+        st, self._st = self._st, None
+        same_st = st is not None and mesh.has_st and np.array_equal(st[1], mesh.st_indices) \
+            and np.array_equal(st[0], mesh.st)
+        return self.st_q if same_st and self.matches(mesh) else st_quality(mesh)
+
+
+def _grow_on_guess(guessed: Future, params: GeometryParams) -> _Guess:
+    """The first charts on clean's guessed output, where its st does not already look even
+    enough for the fur (then the fur needs no coordinates of its own)."""
+    g = guessed.result()
+    if not fur_on_st(g.st_q, params):
+        pts, faces = g.take()
+        g.grown(first_charts(pts, faces, params.fur_coords, sorted_edges(faces, len(pts))))
+    return g
 
 
 def _fins_on_early_charts(early: Future, mesh, fin_tiling) -> tuple[FinData, float]:
@@ -230,8 +268,7 @@ def _levels_on_early_charts(early: Future, mesh, fin_tiling, ratios):
 def _early_charts(early: Future | None, mesh: MeshData):
     """The charts grown beside clean where clean returned the mesh they were grown on, else None
     (then the work is lost). Waits for them while they grow."""
-    got = early.result() if early is not None else None
-    return got.confirmed(mesh) if got is not None else None
+    return early.result().charts_for(mesh) if early is not None else None
 
 
 def _timed_levels(mesh, fur_st_indices, fin_tiling, ratios) -> tuple[list, float]:
