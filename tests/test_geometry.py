@@ -717,3 +717,20 @@ def test_no_charts_grow_beside_clean_where_the_fur_uses_st(monkeypatch):
     from furpipe.fixtures.shapes import torus
     g = build_geometry(torus(64, 32), GeometryParams(fur_on_st=True))
     assert g.fur_st is None and calls == []
+
+
+def test_gpu_vertices_number_corners_as_a_sort_per_index_set():
+    """One sort over (point, index, ...) keys numbers the GPU vertices as sorting set by set
+    did, where the keys fit int64 and where they must be numbered between sets."""
+    from furpipe.mesh.topology import gpu_vertices, unique_inverse
+    rng = np.random.default_rng(9)
+    f = rng.integers(0, 900, (3000, 3))
+    for sets in ((rng.integers(0, 5, (3000, 3)),), (rng.integers(0, 5, (3000, 3)), rng.integers(0, 9000, (3000, 3))),
+                 (rng.integers(0, 2 ** 40, (3000, 3)), rng.integers(0, 2 ** 40, (3000, 3)))):   # the last overflows
+        inv = f.reshape(-1)
+        for ix in sets:
+            _, inv = unique_inverse(inv * (int(ix.max()) + 1) + ix.reshape(-1))
+        vp, *per_set, tris = gpu_vertices(f, *sets)
+        assert np.array_equal(tris.reshape(-1), inv) and np.array_equal(vp[tris], f)
+        for ix, v in zip(sets, per_set):
+            assert np.array_equal(v[tris], ix)
