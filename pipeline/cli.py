@@ -202,7 +202,8 @@ def _convert_summary(rep) -> None:
     out.print(tt)
     if "levels of detail" in rep.timings:
         out.print("(the levels of detail were built beside the other stages, and so were the st report, normals and "
-                  "fins where the fur has its own coordinates: those times overlap)", highlight=False)
+                  "fins where the fur has its own coordinates, and on large meshes the first charts beside clean: "
+                  "those times overlap)", highlight=False)
     out.print(f"root layer: {terminal(rep.root_layer)}" + (f"\nusdz: {terminal(rep.usdz)}" if rep.usdz else ""),
               highlight=False, soft_wrap=True)
 

@@ -169,15 +169,17 @@ def check_usdz(path: Path, limits: Limits | None = None) -> None:
 def check_memory(faces: int, texture_params, what: str = "convert", limits: Limits | None = None) -> int:
     """Estimate peak memory of a conversion; refuse one over the limit. Returns the estimate.
 
-    The geometry stages peaked at 1201-1235 MiB (1.26-1.30 GB) for the 1M-face torus, whose
-    levels of detail are built beside its fur coordinates, and at 1096-1127 MiB for the 1.31M
-    blob: 1.1 KB per face and 300 MiB (1.41 GB at 1M) cover them. Textures need about four
-    float32 copies of every channel of every layer.
+    The geometry stages peaked at 1264-1473 MiB (1.33-1.54 GB, by how the threads' work falls
+    together) for the 1M-face torus, whose first charts grow beside clean and whose levels of
+    detail are built beside the flattening; at 1582-1664 MiB for the 1.31M blob without st
+    (1658-1681 MiB before: over the 1.1 KB a face allowed then), and at 1104-1110 MiB with
+    even st: 1.3 KB per face and 300 MiB (1.61 GB at 1M) cover them. Textures need about four float32 copies
+    of every channel of every layer.
     """
     lim = limits or Limits.from_env()
     p = texture_params
     tex = p.shells * p.resolution ** 2 * 8 * 4 * 4 + p.fin_width * p.fin_height * 7 * 4 * 4
-    est = int(faces * 1100 + tex + (300 << 20))
+    est = int(faces * 1300 + tex + (300 << 20))
     if est > lim.memory:
         raise LimitError(None, f"{what} would need about {est / 2**30:.1f} GiB, over the limit of "
                                f"{lim.memory / 2**30:.1f} GiB (raise it with FURPIPE_MAX_MEMORY_BYTES=N, "

@@ -660,25 +660,29 @@ def test_nearest_source_is_dijkstras_nearest_seed():
     assert (nearest_source(*graphs[2], 0) >= 0).sum() == len(graphs[2][1])   # no edges: the seeds only
 
 
-def _charting_threads(monkeypatch):
-    """Record the thread of every first_charts call build_geometry makes."""
+def _charting_threads(monkeypatch, fail_beside: bool = False):
+    """Record the thread of every first_charts call build_geometry makes (True: this one); with
+    fail_beside, those in the pool raise."""
     import threading
     from furpipe.convert import stages
     calls, real = [], stages.first_charts
 
     def counted(*a, **k):
         calls.append(threading.current_thread() is threading.main_thread())
+        if fail_beside and not calls[-1]:
+            raise MemoryError("a failure beside clean")
         return real(*a, **k)
     monkeypatch.setattr(stages, "first_charts", counted)
     return calls
 
 
-@pytest.mark.parametrize("case", ["unchanged", "repaired", "queued"])
+@pytest.mark.parametrize("case", ["unchanged", "repaired", "queued", "failed"])
 def test_charts_grown_beside_clean_give_the_same_geometry(case, monkeypatch):
     """The first charts grow in the pool while clean runs, on its guess that it changes nothing.
     Where it does not (a torus), they are used and the fur coordinates, normals, fins and levels
-    are those of the path without them; where clean repairs the mesh (a duplicate face), or the
-    pool is still busy with another mesh, they are grown again here, with the same results."""
+    are those of the path without them; where clean repairs the mesh (a duplicate face), the
+    pool is still busy with another mesh, or the work beside clean fails, they are grown again
+    here, with the same results."""
     import threading
     from concurrent.futures import ThreadPoolExecutor
     from furpipe.fixtures.shapes import torus
@@ -690,7 +694,7 @@ def test_charts_grown_beside_clean_give_the_same_geometry(case, monkeypatch):
     want = build_geometry(m)
     want_levels = want.levels
     monkeypatch.setattr("furpipe.convert.stages.EARLY_CHARTS_FACES", 0)
-    calls = _charting_threads(monkeypatch)
+    calls = _charting_threads(monkeypatch, fail_beside=case == "failed")
     gate = threading.Event()
     with ThreadPoolExecutor(max_workers=1) as pool:
         if case == "queued":
@@ -698,7 +702,7 @@ def test_charts_grown_beside_clean_give_the_same_geometry(case, monkeypatch):
         g = build_geometry(m, pool=pool)
         gate.set()
         levels = g.levels
-    assert calls == {"unchanged": [False], "repaired": [False, True], "queued": [True]}[case]
+    assert calls == {"unchanged": [False], "repaired": [False, True], "queued": [True], "failed": [False, True]}[case]
     a, b = g.fur_st, want.fur_st
     assert np.array_equal(a.st, b.st) and np.array_equal(a.st_indices, b.st_indices) and np.array_equal(a.chart, b.chart)
     assert np.array_equal(g.normals, want.normals) and np.array_equal(g.mesh.faces, want.mesh.faces)

@@ -1,5 +1,6 @@
 """The geometry half of the pipeline: ingest -> clean -> fur coordinates -> the st report
-(parameterize), normals and fins, with the levels of detail beside them."""
+(parameterize), normals and fins, with the levels of detail beside them, and on large meshes
+the first charts grown beside clean, on its guess that it changes nothing (_Guess)."""
 from __future__ import annotations
 
 import threading
@@ -66,11 +67,13 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
                    pool: Executor | None = None) -> GeometryResult:
     """Run clean, parameterize, fur coordinates, normals, fins and levels of detail on one mesh.
 
-    A second thread (pool's) takes what does not wait for this one: the levels of detail, beside
-    the st report, normals and fins where the fur uses st (else see _fur_coordinates_beside).
-    meshoptimizer, SuperLU and numpy's large sorts release the GIL; neither side reads what the
-    other makes. progress : optional callable(stage_name), called as each stage starts in this
-    thread or as its result comes back from the other. pool : where given, the levels are built
+    A second thread (pool's) takes what does not wait for this one: from EARLY_CHARTS_FACES, the
+    st's quality and the first charts while clean runs (_Guess, used where clean left the mesh as
+    guessed); the levels of detail, beside the st report, normals and fins where the fur uses st
+    (else see _fur_coordinates_beside). meshoptimizer, SuperLU and numpy's large operations
+    release the GIL; neither side reads what the other makes. progress : optional
+    callable(stage_name), called as each stage starts in this thread or as its result comes
+    back from the other. pool : where given, the levels are built
     there and not waited for: the result's `levels` and `levels_seconds` wait (convert writes
     the rest meanwhile), and its timings lack them. Otherwise in a thread of their own, waited
     for here, and timed in timings.
@@ -84,10 +87,7 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
     own = pool is None
     pool = ThreadPoolExecutor(max_workers=1) if own else pool
     try:
-        guessed = early = None            # what the pool measures and grows beside clean (_Guess)
-        if params.clean and not params.force_xatlas and mesh.n_faces >= EARLY_CHARTS_FACES:
-            guessed = pool.submit(_trimmed, _Guess, mesh)
-            early = pool.submit(_trimmed, _grow_on_guess, guessed, params)
+        guessed, early = _guess_beside_clean(pool, mesh, params)
         if params.clean:
             mesh, rep = timed("clean", clean, mesh, params.weld_relative)
         else:
@@ -100,10 +100,8 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
         tile = params.tile_size if params.tile_size else default_tile_size(mesh.points)
         if not (tile > 0 and np.isfinite(tile)):
             raise InputError(mesh.source, f"tile size must be a positive number, got {tile}")
-        if guessed is not None and guessed.cancel():       # still queued behind another mesh's levels
-            early.cancel()
-            guessed = early = None
-        st_q = guessed.result().st_quality(mesh) if guessed is not None else st_quality(mesh)
+        g, early = _taken_guess(guessed, early)
+        st_q = g.st_quality(mesh) if g is not None else st_quality(mesh)
         report = {"st": st_q.as_dict() if st_q else None}
         if params.fur_on_st and not mesh.has_st:
             raise InputError(mesh.source, "--fur-coords st needs the mesh's own texture coordinates, and it has none")
@@ -238,6 +236,25 @@ class _Guess:
         return self.st_q if same_st and self.matches(mesh) else st_quality(mesh)
 
 
+def _guess_beside_clean(pool, mesh: MeshData, params: GeometryParams):
+    """(the _Guess job, its charts job), submitted to pool before clean runs, from
+    EARLY_CHARTS_FACES where clean runs and no xatlas unwrap changes the mesh; else (None, None)."""
+    if not (params.clean and not params.force_xatlas and mesh.n_faces >= EARLY_CHARTS_FACES):
+        return None, None
+    guessed = pool.submit(_trimmed, _Guess, mesh)
+    return guessed, pool.submit(_trimmed, _grow_on_guess, guessed, params)
+
+
+def _taken_guess(guessed: Future | None, early: Future | None):
+    """After clean: (the _Guess or None, its charts job or None). Jobs still queued behind
+    another mesh's levels are taken back; a failed guess is None (its work is done again)."""
+    if guessed is not None and guessed.cancel():
+        early.cancel()
+        return None, None
+    g = _guess_of(guessed)
+    return g, early if g is not None else None
+
+
 def _grow_on_guess(guessed: Future, params: GeometryParams) -> _Guess:
     """The first charts on clean's guessed output, where its st does not already look even
     enough for the fur (then the fur needs no coordinates of its own)."""
@@ -268,7 +285,18 @@ def _levels_on_early_charts(early: Future, mesh, fin_tiling, ratios):
 def _early_charts(early: Future | None, mesh: MeshData):
     """The charts grown beside clean where clean returned the mesh they were grown on, else None
     (then the work is lost). Waits for them while they grow."""
-    return early.result().charts_for(mesh) if early is not None else None
+    g = _guess_of(early)
+    return g.charts_for(mesh) if g is not None else None
+
+
+def _guess_of(job: Future | None):
+    """A _Guess job's result; None where there is none or it failed. The guess is work done
+    ahead on the input as it came, before clean: whatever stops it there, the stages after clean
+    do that work again on the cleaned mesh, and say what is wrong themselves."""
+    try:
+        return job.result() if job is not None else None
+    except Exception:                  # noqa: BLE001 (see the docstring)
+        return None
 
 
 def _timed_levels(mesh, fur_st_indices, fin_tiling, ratios) -> tuple[list, float]:
@@ -327,7 +355,7 @@ def _trimmed(fn, *a):
 
 
 def st_quality(mesh: MeshData):
-    """quality.CoordinateQuality of the mesh's st, or None without st."""
+    """quality.CoordQuality of the mesh's st, or None without st."""
     return coordinate_quality(mesh.points, mesh.faces, mesh.st, mesh.st_indices, areas=mesh.face_areas,
                               signed=mesh.st_areas) if mesh.has_st else None
 
