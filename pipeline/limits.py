@@ -173,8 +173,8 @@ def check_memory(faces: int, texture_params, what: str = "convert", limits: Limi
     together) for the 1M-face torus, whose first charts grow beside clean and whose levels of
     detail are built beside the flattening; at 1582-1664 MiB for the 1.31M blob without st
     (1658-1681 MiB before: over the 1.1 KB a face allowed then), and at 1104-1110 MiB with
-    even st: 1.3 KB per face and 300 MiB (1.61 GB at 1M) cover them. Textures need about four float32 copies
-    of every channel of every layer.
+    even st: 1.3 KB per face and 300 MiB (1.61 GB at 1M) cover them. Textures need about four
+    float32 copies of every channel of every layer.
     """
     lim = limits or Limits.from_env()
     p = texture_params

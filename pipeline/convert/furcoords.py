@@ -4,11 +4,11 @@ The fur tile repeats, so its coordinates need no packing and may overlap: they o
 locally isometric, so hair density and thickness are the same everywhere. Charts grow from
 evenly spaced seeds over the face graph (multi-source shortest paths, mesh.topology's
 nearest_source: each face joins its nearest seed, the distance weighted up where the surface
-bends), and a chart whose normals spread past
-a cone splits. Every chart is then flattened by a least-squares conformal map (LSCM, Levy et
-al. 2002), all charts in block-diagonal sparse solves, and scaled so its area in fur:st equals
-its area on the surface: one unit of fur:st is one stage unit everywhere. Linear in the face
-count (every step is a sort, a graph search or a sparse solve of bounded blocks).
+bends), and a chart whose normals spread past a cone splits. Every chart is then flattened by
+a least-squares conformal map (LSCM, Levy et al. 2002), all charts in block-diagonal sparse
+solves, and scaled so its area in fur:st equals its area on the surface: one unit of fur:st is
+one stage unit everywhere. Linear in the face count (every step is a sort, a graph search or a
+sparse solve of bounded blocks).
 """
 from __future__ import annotations
 
