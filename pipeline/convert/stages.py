@@ -206,15 +206,19 @@ class _Guess:
             return got
 
     def grown(self, charts) -> None:
-        self._charts = charts
+        with self._lock:           # (charts on a guess already found wrong are not kept)
+            self._charts = charts if self._same is not False else None
 
     def matches(self, mesh: MeshData) -> bool:
-        """Whether clean returned the guessed points and faces."""
+        """Whether clean returned the guessed points and faces; where not, the charts grown on
+        them (250 MB at 1M faces) go at once, not when the stages end."""
         with self._lock:
             if self._same is None:
                 self._same = np.array_equal(self._points, mesh.points) and np.array_equal(self._faces, mesh.faces)
                 if self._taken:
                     self._points = self._faces = None
+                if not self._same:
+                    self._charts = None
             return self._same
 
     def charts_for(self, mesh: MeshData):
