@@ -147,19 +147,23 @@ print(json.dumps([in_heap, big_mapped, kept]))
 """
 
 
+def _require_glibc():
+    """The C library (furpipe.alloc's own test for glibc), or skip: these probes are glibc's."""
+    from furpipe.alloc import _glibc
+    libc = _glibc()
+    if libc is None:
+        pytest.skip("not glibc")
+    return libc
+
+
 @pytest.mark.skipif(sys.platform != "linux", reason="glibc's allocator")
 def test_the_tuned_allocator_keeps_temporaries_up_to_32_mib_in_the_heap():
     """furpipe.alloc: a 24 MB block comes from the heap and stays there when freed, a 48 MB one
     is still mapped. glibc with its first threshold (128 KiB, fixed here so that nothing before
     the probe can have raised it) maps the 24 MB block too."""
     import os
-    try:
-        if not os.confstr("CS_GNU_LIBC_VERSION").startswith("glibc"):
-            pytest.skip("not glibc")
-    except (ValueError, OSError):
-        pytest.skip("not glibc")
-    import ctypes
-    if not hasattr(ctypes.CDLL(None), "mallinfo2"):
+    libc = _require_glibc()
+    if not hasattr(libc, "mallinfo2"):
         pytest.skip("glibc before 2.33 has no mallinfo2")
 
     def probe(mode, **env):
@@ -167,7 +171,6 @@ def test_the_tuned_allocator_keeps_temporaries_up_to_32_mib_in_the_heap():
                                          check=True, env={**os.environ, **env}).stdout)
     assert probe("tuned") == [True, True, True]
     assert probe("plain", MALLOC_MMAP_THRESHOLD_="131072")[:2] == [False, True]
-
 
 
 RELEASE_PROBE = """
@@ -196,12 +199,7 @@ def test_release_free_gives_back_what_another_thread_freed():
     """furpipe.alloc.release_free: under the tuned thresholds the 200 MB a thread freed stay
     resident in its arena until released (the OBJ reader's v records' thread); most of them go
     (120 MB here: glibc keeps the top of each 64 MB heap)."""
-    import os
-    try:
-        if not os.confstr("CS_GNU_LIBC_VERSION").startswith("glibc"):
-            pytest.skip("not glibc")
-    except (ValueError, OSError):
-        pytest.skip("not glibc")
+    _require_glibc()
     ok, freed = json.loads(subprocess.run([sys.executable, "-c", RELEASE_PROBE], capture_output=True, text=True,
                                           check=True).stdout)
     assert ok and freed > 80e6

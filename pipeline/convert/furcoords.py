@@ -189,15 +189,16 @@ def _split(g, seeds, normals, area, params: FurCoordParams):
 def _halves(lab, score, bad):
     """Seeds that split each bad chart in two: its face of the highest score and of the lowest
     (NaN scores are never chosen). Returns positions into lab."""
-    lo_s = np.where(np.isnan(score), np.inf, score)
-    hi_s = np.where(np.isnan(score), -np.inf, score)
-    o = np.lexsort((lo_s, lab))
-    starts = np.flatnonzero(np.concatenate([[True], lab[o][1:] != lab[o][:-1]]))
-    lowest = o[starts]
-    o2 = np.lexsort((hi_s, lab))
-    ends = np.concatenate([starts[1:], [len(lab)]]) - 1
-    highest = o2[ends]
+    lowest, _ = _extremes(lab, np.where(np.isnan(score), np.inf, score), len(bad))
+    _, highest = _extremes(lab, np.where(np.isnan(score), -np.inf, score), len(bad))
     return np.unique(np.concatenate([highest[bad], lowest[bad]]))
+
+
+def _extremes(lab, values, k):
+    """((k,), (k,)) int64: per label in [0, k), every one present, the row of its least value
+    (the first of equal ones) and of its greatest (the last of equal ones): what a stable sort
+    by (label, value) puts first and last in each label's run, without the sort."""
+    return label_argmin(lab, values, k), len(lab) - 1 - label_argmin(lab[::-1], -values[::-1], k)
 
 
 def chart_faces(points, faces, params: FurCoordParams = FurCoordParams(), graph=None, frames=None) -> np.ndarray:
@@ -326,8 +327,7 @@ def _flatten(points, faces, chart, params: FurCoordParams, frames):
     # pins: per chart the vertices with the least and the greatest projected s (of equal ones,
     # the first and the last)
     pin = np.zeros(len(vchart), bool)
-    pin[label_argmin(vchart, proj[:, 0], k)] = True
-    pin[len(vchart) - 1 - label_argmin(vchart[::-1], -proj[::-1, 0], k)] = True
+    pin[np.concatenate(_extremes(vchart, proj[:, 0], k))] = True
     jobs = []                             # groups of charts, each solve vectorized
     for gi in range(n_groups):
         rows = slice(fstart[gi], fstart[gi + 1])

@@ -73,10 +73,9 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
     (else see _fur_coordinates_beside). meshoptimizer, SuperLU and numpy's large operations
     release the GIL; neither side reads what the other makes. progress : optional
     callable(stage_name), called as each stage starts in this thread or as its result comes
-    back from the other. pool : where given, the levels are built
-    there and not waited for: the result's `levels` and `levels_seconds` wait (convert writes
-    the rest meanwhile), and its timings lack them. Otherwise in a thread of their own, waited
-    for here, and timed in timings.
+    back from the other. pool : where given, the levels are built there and not waited for: the
+    result's `levels` and `levels_seconds` wait (convert writes the rest meanwhile), and its
+    timings lack them. Otherwise in a thread of their own, waited for here, and timed in timings.
     """
     tick = progress or (lambda name: None)
     t = {}
@@ -273,10 +272,10 @@ def _fins_on_early_charts(early: Future, mesh, fin_tiling) -> tuple[FinData, flo
     """The fins (and their seconds), over the sorted edges of the charts grown beside clean where
     clean left the mesh as they guessed."""
     charts = _early_charts(early, mesh)
-    t0 = time.perf_counter()
-    fins = build_fins(mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling,
-                      charts.edges if charts is not None else None)
-    return fins, time.perf_counter() - t0
+    t = {}
+    fins = _timed(t, None, "fins", build_fins, mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling,
+                  charts.edges if charts is not None else None)
+    return fins, t["fins"]
 
 
 def _levels_on_early_charts(early: Future, mesh, fin_tiling, ratios):
