@@ -27,7 +27,8 @@ from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
 
 from ..mesh.data import MeshData
 from ..params import TOL
-from ..mesh.topology import (bbox_diagonal, bounds, box_centre, face_areas_doubled, face_components, stable_order,
+from ..mesh.vectors import cross3
+from ..mesh.topology import (bbox_diagonal, bounds, box_centre, face_areas_doubled, face_components,
                              unique_edges, weld_st, zero_area)
 
 __all__ = ["CleanReport", "clean", "degenerate_faces", "orientation_conflicts", "face_components",
@@ -73,12 +74,13 @@ class _Manifold:
 
 
 def _manifold_pairs(faces: np.ndarray, n_points: int, topo=None) -> _Manifold:
-    edges, inv = topo if topo is not None else unique_edges(faces, n_points)
+    """topo : unique_edges(faces, n_points, order=True), where the caller has it."""
+    edges, inv, o = topo if topo is not None else unique_edges(faces, n_points, order=True)
     cnt = np.bincount(inv, minlength=len(edges))
     start = faces.reshape(-1)          # the first point of directed edge 3f + c is corner c of face f
-    rows = np.flatnonzero(cnt[inv] == 2)
-    order = stable_order(inv[rows])
-    pair = rows[order].reshape(-1, 2)
+    # the two-face edges' directed edges by edge, then by row: the edges' own stable order,
+    # filtered (a second sort of them cost 70 ms at 1M faces)
+    pair = o[cnt[inv[o]] == 2].reshape(-1, 2)
     fa, fb = pair[:, 0] // 3, pair[:, 1] // 3
     same = start[pair[:, 0]] == start[pair[:, 1]]
     ok = fa != fb
@@ -168,7 +170,7 @@ def orient_outward(points: np.ndarray, faces: np.ndarray, report: CleanReport,
 
     Returns (faces, (m,) bool of faces flipped).
     """
-    ncomp, lab = face_components(faces, len(points))
+    ncomp, lab = face_components(faces, len(points), ordered=False)     # (sums by component alone)
     report.components = ncomp
     flipped = np.zeros(len(faces), bool)
     if ncomp == 0:
@@ -180,7 +182,7 @@ def orient_outward(points: np.ndarray, faces: np.ndarray, report: CleanReport,
     c = box_centre(points)
     q = points - c  # relative to the centre: keeps precision far from the origin
     a, b, d = (np.take(q, faces[:, k], axis=0) for k in range(3))   # contiguous corners (mesh.topology)
-    vol = np.einsum("ij,ij->i", a, np.cross(b, d))
+    vol = np.einsum("ij,ij->i", a, cross3(b, d))
     comp_vol = np.bincount(lab, weights=vol, minlength=ncomp)
     flip = closed & (comp_vol < 0)
     report.flipped_components = int(flip.sum())
@@ -344,12 +346,12 @@ def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[Mes
         return mesh.with_(faces=faces, st=None, st_indices=None), rep
 
     v, f, src = _weld_and_dedupe(rel, faces, orig, weld_relative, rep)
-    topo = unique_edges(f, len(v))
-    v2, f2, nsplit = split_nonmanifold_edges(v, f, topo)
+    topo = unique_edges(f, len(v), order=True)
+    v2, f2, nsplit = split_nonmanifold_edges(v, f, topo[:2])
     if nsplit:
         rep.add("non-manifold edges", "edges split", nsplit)
         rep.add("non-manifold edges", "vertices added", len(v2) - len(v))
-    mp = _manifold_pairs(f2, len(v2), topo if not nsplit else unique_edges(f2, len(v2)))
+    mp = _manifold_pairs(f2, len(v2), topo if not nsplit else None)
     out_pts, out_faces, src_face = v2, f2, src
     if vertex_fans(f2, len(v2), mp) != len(v2):     # every point is used by now: one fan each, or a repair
         ms = _pymeshlab_mesh(v2, f2, src)        # pymeshlab's repair, where there is one to make

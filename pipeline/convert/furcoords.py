@@ -22,7 +22,7 @@ from ..params import TOL, FurCoordParams
 from ..mesh.quality import CoordQuality, coordinate_quality, corner_signed_areas, signed_areas
 from ..mesh.topology import (bounds, box_centre, directed_edges, edge_keys, label_argmin, label_sums, nearest_source,
                              normal_frames, sorted_edges, stable_order, triangle_normals, unique_inverse)
-from ..mesh.vectors import row_norms, unit_rows
+from ..mesh.vectors import cross3, row_norms, unit_rows
 
 SOLVE_THREADS = 4       # LSCM solves at once at most (each holds its factorization)
 
@@ -247,7 +247,7 @@ def _lscm_rows(points, faces, corners):
     e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
     ex, l1 = unit_rows(e1)
     x3 = np.einsum("ij,ij->i", e2, ex)
-    y3 = row_norms(np.cross(ex, e2))
+    y3 = row_norms(cross3(ex, e2))
     a2 = l1 * y3
     w = np.divide(1.0, np.sqrt(a2), out=np.zeros(m), where=a2 > TOL.tiny)
     z = np.zeros(m)

@@ -41,7 +41,7 @@ def st_quality(mesh: MeshData, welded: bool = False) -> tuple[UVReport, bool, st
     m = mesh.n_faces
     sa = mesh.st_areas        # welding keeps every corner's value, so the areas are the mesh's
     deg = np.abs(sa) <= TOL.uv_zero_area
-    ncharts, lab = face_components(si, len(st))
+    ncharts, lab = face_components(si, len(st), ordered=False)
     pos = np.bincount(lab, weights=(sa > 0) & ~deg, minlength=ncharts)
     neg = np.bincount(lab, weights=(sa < 0) & ~deg, minlength=ncharts)
     mirrored = int((neg > pos).sum())

@@ -16,13 +16,13 @@ from .clean import CleanReport, clean, unchanged
 from ..errors import InputError
 from .fins import FinData, build_fins
 from .lod import LOD_RATIOS, build_levels
-from ..mesh.quality import coordinate_quality
+from ..mesh.quality import coordinate_quality, signed_areas
 from .furcoords import FurCoords, first_charts, flatten_first_charts, seam_labels
 from ..mesh.data import MeshData
 from ..mesh.normals import vertex_normals
 from ..params import TOL, FurCoordParams, GeometryParams
 from .parameterize import UVReport, parameterize, st_tiling
-from ..mesh.topology import default_tile_size, sorted_edges, unique_inverse
+from ..mesh.topology import default_tile_size, face_areas_doubled, is_renumbering, sorted_edges
 
 
 # The levels start on the first charts from this many faces. Below it they take little (0.17 s
@@ -191,7 +191,11 @@ class _Guess:
     def __init__(self, mesh: MeshData):
         self._points, self._faces = unchanged(mesh)
         self._st = (mesh.st, mesh.st_indices) if mesh.has_st else None
-        self.st_q = coordinate_quality(self._points, self._faces, *self._st) if self._st else None
+        self.st_q = self._measures = None
+        if self._st:        # MeshData's own formulas: a matching mesh takes them (st_quality)
+            self._measures = (0.5 * face_areas_doubled(self._points, self._faces), signed_areas(*self._st))
+            self.st_q = coordinate_quality(self._points, self._faces, *self._st, areas=self._measures[0],
+                                           signed=self._measures[1])
         self._charts = None
         self._same = self._taken = None
         self._lock = threading.Lock()
@@ -232,11 +236,16 @@ class _Guess:
 
     def st_quality(self, mesh: MeshData):
         """st_quality(mesh): the one measured beside clean where clean changed neither the points,
-        the faces nor any corner's st (the same numbers from the same arrays)."""
-        st, self._st = self._st, None
+        the faces nor any corner's st (the same numbers from the same arrays); the mesh then
+        takes the face and st areas measured for it (MeshData.take_measures: the UV report and
+        the st tiling read them)."""
+        (st, self._st), (measures, self._measures) = (self._st, None), (self._measures, None)
         same_st = st is not None and mesh.has_st and np.array_equal(st[1], mesh.st_indices) \
             and np.array_equal(st[0], mesh.st)
-        return self.st_q if same_st and self.matches(mesh) else st_quality(mesh)
+        if not (same_st and self.matches(mesh)):
+            return st_quality(mesh)
+        mesh.take_measures(*measures)
+        return self.st_q
 
 
 def _guess_beside_clean(pool, mesh: MeshData, params: GeometryParams):
@@ -318,7 +327,7 @@ def _confirmed_levels(guess: Future | None, mesh, fc: FurCoords, fin_tiling, rat
     the flattening does), else (or with no guess) built over fur:st's own seams; the seconds are
     both builds'."""
     levels, seconds, first = guess.result() if guess is not None else ([], 0.0, None)
-    if first is not None and np.array_equal(unique_inverse(first)[1], fc.chart):
+    if first is not None and is_renumbering(first, fc.chart):
         return levels, seconds
     del levels
     levels, again = _timed_levels(mesh, fc.st_indices, fin_tiling, ratios)

@@ -33,9 +33,12 @@ def _select_lines(buf: np.ndarray, starts, ends, sel, skip: int) -> tuple[np.nda
     i0, i1 = (int(np.argmax(sel)), len(sel) - int(np.argmax(sel[::-1]))) if any_on else (0, 0)
     # the mask spans the selected lines' block only (a file's v, vt and f records mostly come in
     # blocks): 0.45x the file's size for the v records of a 1M-face file, not 1x
-    mask = np.repeat(sel[i0:i1], lens[i0:i1])
     lo = int(starts[i0]) if any_on else 0
-    sub = buf[lo:lo + mask.size][mask]
+    if any_on and sel[i0:i1].all():                # one block: a copy of it, not a gather by a mask
+        sub = buf[lo:int(ends[i1 - 1]) + 1].copy()
+    else:
+        mask = np.repeat(sel[i0:i1], lens[i0:i1])
+        sub = buf[lo:lo + mask.size][mask]
     sel_lens = lens[sel]
     sub_starts = np.zeros(len(sel_lens), np.int64)
     np.cumsum(sel_lens[:-1], out=sub_starts[1:])
@@ -123,8 +126,12 @@ def read_obj(path: Path) -> ObjMesh:
     buf[:-1] = np.frombuffer(data, np.uint8)
     buf[-1] = _NL
     mtllib = _mtllibs(data)
+    # most files hold neither: a byte search finds that, where masking the bytes cost three
+    # fresh masks of the file's size (0.13 s of a 70 MB file)
+    blanks = [c for c in (b"\r", b"\t") if c in data]
     del data                                       # the file is buf now: 1x its size, not 2x
-    buf[(buf == 13) | (buf == 9)] = _SP
+    for c in blanks:
+        buf[buf == ord(c)] = _SP
     nl = np.flatnonzero(buf == _NL)
     starts = np.concatenate([[0], nl[:-1] + 1])
     ends = nl

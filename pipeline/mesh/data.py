@@ -83,6 +83,16 @@ class MeshData:
         return replace(self, points=np.zeros((0, 3)), faces=np.zeros((0, 3), np.int64), st=None,
                        st_indices=None, normals=None, vertex_source=None)
 
+    def take_measures(self, face_areas: np.ndarray, st_areas: np.ndarray | None) -> None:
+        """Keep face_areas and st_areas as this mesh's own, where a caller measured them by the
+        same functions on arrays equal to this mesh's (so the same bits): they are not measured
+        again. Like the cached properties below, this fills the mesh's cache and changes no field."""
+        for name, a in (("face_areas", face_areas), ("st_areas", st_areas)):
+            if a is not None:
+                a = np.asarray(a)
+                a.flags.writeable = False
+                self.__dict__[name] = a
+
     # measured once per MeshData (a new one, from with_, measures again): convert's quality
     # checks, st tiling and the report each read them
     @cached_property

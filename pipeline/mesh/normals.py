@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from .topology import box_centre, label_sums
-from .vectors import row_norms, unit_rows
+from .vectors import cross3, row_norms, unit_rows
 
 
 def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -46,12 +46,12 @@ def vertex_normals(points: np.ndarray, faces: np.ndarray, up_axis: str = "Y", re
         p = [np.take(q, faces[:, c], axis=0) for c in range(3)]    # contiguous corners (topology's gathers)
         e = [p[(c + 1) % 3] - p[c] for c in range(3)]
         del p                # 72 MB at 1M faces, and the normals run beside the fur coordinates
-        fn = np.cross(e[0], -e[2])
+        fn = cross3(e[0], -e[2])
         fu, _ = _unit(fn)
         w = np.empty((len(faces), 3, 3))
         for c in range(3):  # three corners, each vectorized over all faces
             a, b = e[c], -e[(c + 2) % 3]
-            ang = np.arctan2(row_norms(np.cross(a, b)), np.einsum("ij,ij->i", a, b))
+            ang = np.arctan2(row_norms(cross3(a, b)), np.einsum("ij,ij->i", a, b))
             w[:, c] = fu * ang[:, None]
         # every corner at once, a bincount per component over the corners' points: the sums of one
         # bincount over (point, component) pairs, in the same order, without its (m, 3, 3) index

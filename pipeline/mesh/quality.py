@@ -8,7 +8,7 @@ import numpy as np
 
 from ..params import TOL
 from .topology import face_areas_doubled, zero_area
-from .vectors import row_norms
+from .vectors import cross3, row_norms
 
 
 @dataclass(frozen=True)
@@ -44,7 +44,7 @@ def corner_angles(p: np.ndarray) -> np.ndarray:
     for c in range(3):
         a = p[:, (c + 1) % 3] - p[:, c]
         b = p[:, (c + 2) % 3] - p[:, c]
-        cr = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]) if p.shape[2] == 2 else row_norms(np.cross(a, b))
+        cr = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]) if p.shape[2] == 2 else row_norms(cross3(a, b))
         out[:, c] = np.arctan2(cr, np.einsum("ij,ij->i", a, b))
     return out
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import TOL
-from .vectors import unit_rows
+from .vectors import cross3, unit_rows
 from .topology import edge_hops, face_components, normal_frames, unique_edges
 
 
@@ -15,10 +15,10 @@ def transport(v: np.ndarray, n_from: np.ndarray, n_to: np.ndarray) -> np.ndarray
     """(k, 3): vectors v carried from the tangent planes of n_from to those of n_to by the least
     rotation (about n_from x n_to); unchanged where the normals agree, reversed where they are
     opposite (no axis: the plane is the same)."""
-    k = np.cross(n_from, n_to)
+    k = cross3(n_from, n_to)
     ku, sn = unit_rows(k)
     th = np.arctan2(sn, np.einsum("ij,ij->i", n_from, n_to))[:, None]
-    return (np.cos(th) * v + np.sin(th) * np.cross(ku, v)
+    return (np.cos(th) * v + np.sin(th) * cross3(ku, v)
             + (1.0 - np.cos(th)) * ku * np.einsum("ij,ij->i", ku, v)[:, None])
 
 

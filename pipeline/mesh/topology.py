@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import TOL
-from .vectors import row_norms, unit_rows
+from .vectors import cross3, row_norms, unit_rows
 
 
 def triangulate_polygons(counts: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -88,7 +88,7 @@ def sorted_edges(faces: np.ndarray, n_points: int):
     return a, b, key, stable_order(key)
 
 
-def unique_edges(faces: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarray]:
+def unique_edges(faces: np.ndarray, n_points: int, order: bool = False):
     """Unique undirected edges of a triangle mesh.
 
     Returns
@@ -97,11 +97,14 @@ def unique_edges(faces: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarr
         Sorted pairs (lo, hi), ordered by key lo * n + hi.
     inverse : (3m,) int64
         Unique-edge index of each directed edge; row 3f + c is face f's edge from corner c to c + 1.
+    order : (3m,) int64, with order=True
+        The stable order of the directed edges by inverse (sorted_edges' order): the sort the
+        unique edges come from, for callers that group the directed edges by edge.
     """
     n = np.int64(max(n_points, 1))
-    uk, inverse = unique_inverse(edge_keys(*directed_edges(faces), n_points))
+    uk, inverse, o = _unique_sorted(edge_keys(*directed_edges(faces), n_points))
     edges = np.stack([uk // n, uk % n], axis=1)
-    return edges, inverse
+    return (edges, inverse, o) if order else (edges, inverse)
 
 
 def edge_hops(edges: np.ndarray, n_points: int, seeds: np.ndarray, depth: int) -> np.ndarray:
@@ -168,8 +171,11 @@ def nearest_source(g, sources: np.ndarray, rounds_from: int = ROUNDS_FROM) -> np
     return label
 
 
-def face_components(faces: np.ndarray, n_points: int) -> tuple[int, np.ndarray]:
-    """Connected components through shared points: (count, (m,) int64 label per face)."""
+def face_components(faces: np.ndarray, n_points: int, ordered: bool = True) -> tuple[int, np.ndarray]:
+    """Connected components through shared points: (count, (m,) int64 label per face), numbered
+    in the order of their first faces. ordered=False: numbered as the search met them, in
+    [0, n_points) (the count is still of the components with faces), for callers that only
+    group or sum by them (the renumbering is a sort: 22 ms at 1M faces)."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
     m = len(faces)
@@ -180,6 +186,9 @@ def face_components(faces: np.ndarray, n_points: int) -> tuple[int, np.ndarray]:
     cols = np.concatenate([f[:, 1], f[:, 2]])
     g = coo_matrix((np.ones(2 * m, np.int8), (rows, cols)), shape=(n_points, n_points))
     _, lab = connected_components(g, directed=False)
+    if not ordered:
+        lab_f = lab[f[:, 0]].astype(np.int64)
+        return int(np.count_nonzero(np.bincount(lab_f))), lab_f
     _, lab_f = unique_inverse(lab[f[:, 0]])
     return int(lab_f.max()) + 1, lab_f.astype(np.int64)
 
@@ -188,8 +197,8 @@ def normal_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(T, B) (n, 3) each: a right-handed unit frame of the plane of each unit normal (T x B = n),
     T across the axis the normal is least along; 0 where the normal is 0."""
     a = np.where(np.abs(normals[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
-    t = unit_rows(np.cross(normals, a), 0.0)[0]
-    return t, np.cross(normals, t)
+    t = unit_rows(cross3(normals, a), 0.0)[0]
+    return t, cross3(normals, t)
 
 
 def _corners(points: np.ndarray, faces: np.ndarray):
@@ -199,13 +208,13 @@ def _corners(points: np.ndarray, faces: np.ndarray):
 def face_areas_doubled(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(m,) float64: twice the area of each triangle."""
     a, b, c = _corners(points, faces)
-    return row_norms(np.cross(b - a, c - a))
+    return row_norms(cross3(b - a, c - a))
 
 
 def triangle_normals(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Triangles by their corners a, b, c (m, 3) each: (m, 3) unit normals (0 where a triangle
     has no area) and (m,) twice their areas (0 there too). For callers that hold the corners."""
-    return unit_rows(np.cross(b - a, c - a))
+    return unit_rows(cross3(b - a, c - a))
 
 
 def face_normals(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -255,6 +264,29 @@ def unique_inverse(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """np.unique(key, return_inverse=True) for (n,) int keys: the sorted distinct values (u,) and
     (n,) int64 the place of each key among them. Through stable_order, 2x faster (0.16 s against
     0.34 s for 3.9M corner keys); any order that sorts the keys gives the same answer."""
+    return _unique_sorted(key)[:2]
+
+
+def is_renumbering(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether b (n,) int equals unique_inverse(a)[1] for a (n,) int: a's values renumbered
+    0, 1, ... in their order. A table from a's values, not a sort (10 ms against 0.1 s at 1M)."""
+    a, b = np.asarray(a).reshape(-1), np.asarray(b).reshape(-1)
+    if a.shape != b.shape:
+        return False
+    if not len(a):
+        return True
+    lo, hi = int(a.min()), int(a.max())
+    if lo < 0 or hi > 4 * len(a) + 1024:               # sparse values: the sort itself
+        return bool(np.array_equal(unique_inverse(a)[1], b))
+    table = np.full(hi + 1, -1, np.int64)
+    table[a] = b                                        # one of each value's b: all of them, if consistent
+    used = table[table >= 0] if int(b.min()) >= 0 else table[:0]
+    return bool(np.array_equal(table[a], b) and np.count_nonzero(np.bincount(a, minlength=hi + 1)) == len(used)
+                and np.array_equal(used, np.arange(len(used))))
+
+
+def _unique_sorted(key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """unique_inverse's two arrays and the stable order (n,) int64 they come from."""
     key = np.asarray(key).reshape(-1)
     o = stable_order(key)
     ks = key[o]
@@ -264,7 +296,7 @@ def unique_inverse(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         np.not_equal(ks[1:], ks[:-1], out=new[1:])
     inverse = np.empty(len(ks), np.int64)
     inverse[o] = np.cumsum(new) - 1
-    return ks[new], inverse
+    return ks[new], inverse, o
 
 
 def default_tile_size(points: np.ndarray) -> float:

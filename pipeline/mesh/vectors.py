@@ -1,4 +1,5 @@
-"""The one guarded normalize: rows of vectors scaled to unit length, never NaN or Inf.
+"""The one guarded normalize: rows of vectors scaled to unit length, never NaN or Inf; and the
+row-wise norms and cross products it and the stages share.
 
 Every stage that normalizes vectors comes here, each keeping its own threshold (where a
 direction stops being one) and its own fallback for the rows that have none.
@@ -21,6 +22,22 @@ def row_norms(v: np.ndarray) -> np.ndarray:
     for j in range(1, v.shape[1]):
         s += v[:, j] * v[:, j]
     return np.sqrt(s, out=s)
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(k, 3) row-wise cross products of a, b (k, 3) each: np.cross's arithmetic, column by
+    column in the same order, so the same bits, without its axis moves and broadcasting (8x
+    faster at 100k rows, 1.6x at 1M). Other shapes go to np.cross itself."""
+    a, b = np.asarray(a), np.asarray(b)
+    if a.ndim != 2 or a.shape[1] != 3 or a.shape != b.shape:
+        return np.cross(a, b)
+    out = np.empty(a.shape, np.result_type(a, b))
+    t = np.empty(len(a), out.dtype)
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):     # out_i = a_j b_k - a_k b_j
+        np.multiply(a[:, j], b[:, k], out=out[:, i])
+        np.multiply(a[:, k], b[:, j], out=t)
+        out[:, i] -= t
+    return out
 
 
 def unit_rows(v: np.ndarray, tiny: float | np.ndarray = TOL.tiny) -> tuple[np.ndarray, np.ndarray]:

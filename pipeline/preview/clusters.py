@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..mesh.topology import morton_codes, quantize_box, triangle_normals
-from ..mesh.vectors import unit_rows
+from ..mesh.vectors import cross3, unit_rows
 
 CLUSTER_FACES = 128        # docs/benchmarks/culling.md: 64-256 measured; culled share against draws
 DIRECTIONS = 32            # normal bins: cones of about 25 degrees half-angle
@@ -94,7 +94,7 @@ def build_clusters(points: np.ndarray, normals: np.ndarray, tris: np.ndarray, le
     L = float(np.nextafter(np.float32(abs(length)), np.float32(np.inf))) if np.isfinite(length) else 0.0
     for h in SHELL_HEIGHTS:                 # a few heights, each vectorized over the triangles
         q = corners + (h * L) * vn[t]
-        sn, sl = unit_rows(np.cross(q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]))
+        sn, sl = unit_rows(cross3(q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]))
         cos = np.where(sl > 0, np.einsum("ij,ij->i", sn, axis[cid]), 1.0)
         cos_min = np.minimum(cos_min, np.minimum.reduceat(cos, starts))
     half = np.arccos(np.clip(cos_min, -1.0, 1.0)) + CONE_MARGIN

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..params import TOL
 from ..mesh.topology import face_normals, normal_frames, st_gradients
-from ..mesh.vectors import unit_rows
+from ..mesh.vectors import cross3, unit_rows
 
 
 def st_jacobian(st, st_indices, fur_st, fur_st_indices, tris, n_verts: int) -> np.ndarray:
@@ -57,7 +57,7 @@ def tangent_frames(points, faces, st, st_indices, normals, vert_point, tris) -> 
     # along N leaves ~1e-16 of itself, which normalizes to a vector along N)
     T, ln = unit_rows(T - N * np.einsum("ij,ij->i", N, T)[:, None], np.maximum(TOL.tiny * 1e10, 1e-6 * full))
     T = np.where((ln > 0)[:, None], T, normal_frames(N)[0])     # fallback: a direction orthogonal to N
-    w = np.where(np.einsum("ij,ij->i", np.cross(N, T), B) < 0, -1.0, 1.0)
+    w = np.where(np.einsum("ij,ij->i", cross3(N, T), B) < 0, -1.0, 1.0)
     return np.concatenate([T, w[:, None]], 1).astype(np.float32)
 
 
