@@ -709,6 +709,10 @@ def test_charts_grown_beside_clean_give_the_same_geometry(case, monkeypatch):
     assert np.array_equal(g.fins.edges, want.fins.edges) and np.array_equal(g.fins.albedo_dudv, want.fins.albedo_dudv)
     assert g.uv_report == want.uv_report and {"parameterize", "normals", "fins"} <= set(g.timings)
     assert g.fur_report == want.fur_report            # the st's quality too, measured beside clean or not
+    from furpipe.mesh.quality import signed_areas
+    from furpipe.mesh.topology import face_areas_doubled
+    assert np.array_equal(g.mesh.face_areas, 0.5 * face_areas_doubled(g.mesh.points, g.mesh.faces))  # taken or not
+    assert np.array_equal(g.mesh.st_areas, signed_areas(g.mesh.st, g.mesh.st_indices))
     for x, y in zip(levels, want_levels, strict=True):
         assert np.array_equal(x.corners, y.corners) and x.error == y.error
     if case == "queued":
@@ -738,3 +742,82 @@ def test_gpu_vertices_number_corners_as_a_sort_per_index_set():
         assert np.array_equal(tris.reshape(-1), inv) and np.array_equal(vp[tris], f)
         for ix, v in zip(sets, per_set):
             assert np.array_equal(v[tris], ix)
+
+
+def test_is_renumbering_is_unique_inverse_compared():
+    """is_renumbering(a, b) says whether b is unique_inverse(a)[1], by a table where a's values
+    are dense and by the sort where they are sparse or negative."""
+    from furpipe.mesh.topology import is_renumbering, unique_inverse
+    rng = np.random.default_rng(10)
+    for _ in range(400):
+        n = int(rng.integers(0, 40))
+        a = rng.integers(-3 if rng.random() < 0.1 else 0, int(rng.choice([5, 30, 10 ** 6])), n)
+        b = unique_inverse(a)[1]
+        cases = [b]
+        if n:
+            c = b.copy()
+            c[rng.integers(0, n)] += int(rng.choice([-1, 1, 2]))
+            cases += [c, rng.permutation(int(b.max()) + 1)[b], b - 1, b[::-1]]
+        for c in cases:
+            assert is_renumbering(a, c) == np.array_equal(b, c)
+    assert not is_renumbering(np.zeros(3, int), np.zeros(2, int))
+
+
+def test_unordered_components_count_and_group_as_the_ordered():
+    """face_components(ordered=False) skips the renumbering: the same count (unused points
+    are no component) and the same faces together."""
+    from furpipe.mesh.topology import face_components
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        n = int(rng.integers(3, 200))
+        f = rng.integers(0, n, (int(rng.integers(1, 60)), 3))
+        k, lab = face_components(f, n + 7)                 # seven unused points at the end
+        k2, lab2 = face_components(f, n + 7, ordered=False)
+        assert k == k2 and len(np.unique(np.stack([lab, lab2], 1), axis=0)) == k
+    assert face_components(np.zeros((0, 3), int), 4, ordered=False)[0] == 0
+
+
+def test_manifold_pairs_from_the_edges_order_equal_a_sort_of_them():
+    """clean pairs each two-face edge's directed edges from unique_edges' stable order: the
+    pairs a stable sort of those directed edges by edge gives, on meshes with boundaries,
+    non-manifold edges and repeated faces."""
+    from furpipe.convert.clean import _manifold_pairs
+    from furpipe.fixtures.shapes import torus
+    from furpipe.mesh.topology import stable_order, unique_edges
+    rng = np.random.default_rng(12)
+    t = torus(24, 12)
+    for f in (t.faces, t.faces[:-40], np.r_[t.faces, t.faces[:5], t.faces[3:9, ::-1]], rng.integers(0, 30, (200, 3))):
+        n = int(f.max()) + 1
+        edges, inv = unique_edges(f, n)
+        cnt = np.bincount(inv, minlength=len(edges))
+        rows = np.flatnonzero(cnt[inv] == 2)
+        pair = rows[stable_order(inv[rows])].reshape(-1, 2)
+        ok = pair[:, 0] // 3 != pair[:, 1] // 3
+        mp = _manifold_pairs(f, n)
+        assert np.array_equal(mp.rows, pair[ok]) and np.array_equal(mp.fa, pair[ok, 0] // 3)
+
+
+@pytest.mark.parametrize("layout", ["blocks", "interleaved", "crlf and tabs"])
+def test_obj_layouts_read_the_same_arrays(tmp_path, layout):
+    """The reader copies a block of records whole and masks records spread between others;
+    CR and tab bytes are blanks. Each layout reads the arrays of the plain one."""
+    from furpipe.fixtures.shapes import torus
+    from furpipe.ingest.obj import read_obj
+    m = torus(6, 4)
+    v = ["v " + " ".join(map(repr, map(float, q))) for q in m.points]
+    vt = ["vt " + " ".join(map(repr, map(float, q))) for q in m.st]
+    f = [f"f {a + 1}/{d + 1} {b + 1}/{e + 1} {c + 1}/{g + 1}" for (a, b, c), (d, e, g) in zip(m.faces, m.st_indices)]
+    plain = tmp_path / "plain.obj"
+    plain.write_text("\n".join(v + vt + f) + "\n")
+    if layout == "blocks":
+        text = "# blocks\n" + "\n".join(v + vt + ["o x"] + f) + "\n"
+    elif layout == "interleaved":
+        text = "\n".join(sum(([a, "# c"] for a in v), []) + sum(([a, "g g"] for a in vt), []) + f) + "\n"
+    else:
+        text = "\r\n".join(line.replace(" ", "\t", 1) for line in v + vt + f) + "\r\n"
+    other = tmp_path / "other.obj"
+    other.write_bytes(text.encode())
+    a, b = read_obj(plain), read_obj(other)
+    for x, y in ((a.points, b.points), (a.faces, b.faces), (a.st, b.st), (a.st_indices, b.st_indices)):
+        assert x.dtype == y.dtype and np.array_equal(x, y)
+    assert np.array_equal(a.points, m.points) and np.array_equal(a.faces, m.faces)

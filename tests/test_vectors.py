@@ -49,3 +49,22 @@ def test_row_norms_are_numpys_bit_for_bit():
                 v[6, 0] = np.inf
                 want, got = np.linalg.norm(v, axis=1), row_norms(v)
             assert got.dtype == want.dtype and np.array_equal(got.view(np.uint8), want.view(np.uint8))
+
+
+def test_cross3_is_numpys_cross_bit_for_bit():
+    """cross3 does np.cross's products and differences in its order: the same bits in either
+    float, through overflow, NaN and Inf; shapes it does not take go to np.cross itself."""
+    from furpipe.mesh.vectors import cross3
+    rng = np.random.default_rng(3)
+    for dt in (np.float64, np.float32):
+        with np.errstate(all="ignore"):
+            a = (rng.normal(size=(4000, 3)) * 10.0 ** rng.integers(-200, 200, (4000, 1))).astype(dt)
+            b = (rng.normal(size=(4000, 3)) * 10.0 ** rng.integers(-200, 200, (4000, 1))).astype(dt)
+            a[7], b[8, 1] = np.nan, np.inf
+            want, got = np.cross(a, b), cross3(a, b)
+        assert got.dtype == want.dtype and np.array_equal(got.view(np.uint8), want.view(np.uint8))
+    a = rng.normal(size=(5, 3))
+    assert np.array_equal(cross3(a, a[:1]), np.cross(a, a[:1]))           # broadcast: np.cross
+    assert cross3(a[:, :2], a[:, :2]).shape == (5,)                        # 2-vectors: np.cross's z
+    assert cross3(np.zeros((0, 3)), np.zeros((0, 3))).shape == (0, 3)
+    assert cross3(a.astype(np.float32), a).dtype == np.float64            # promoted as np.cross does
