@@ -98,9 +98,10 @@ def vertex_fans(faces: np.ndarray, n_points: int, mp: _Manifold | None = None) -
         return 0
     mp = mp or _manifold_pairs(faces, n_points)
     ra, rb = mp.rows[:, 0], mp.rows[:, 1]
-    # directed edge 3f + c runs from corner c to c + 1: the corners at its two ends
-    a0, a1 = ra, ra - ra % 3 + (ra % 3 + 1) % 3
-    b0, b1 = rb, rb - rb % 3 + (rb % 3 + 1) % 3
+    # directed edge 3f + c runs from corner c to c + 1 (c + 1 = 3 is corner 0): the corners at
+    # its two ends
+    a0, a1 = ra, np.where(ra % 3 == 2, ra - 2, ra + 1)
+    b0, b1 = rb, np.where(rb % 3 == 2, rb - 2, rb + 1)
     u = np.concatenate([a0, a1])
     w = np.concatenate([np.where(mp.same, b0, b1), np.where(mp.same, b1, b0)])
     g = coo_matrix((np.ones(len(u), np.int8), (u, w)), shape=(3 * m, 3 * m))

@@ -122,16 +122,19 @@ def read_obj(path: Path) -> ObjMesh:
         raise InputError(path, "file is empty")
     if b"\x00" in data[:4096]:
         raise InputError(path, "not a text OBJ file (binary data)")
-    buf = np.empty(len(data) + 1, np.uint8)        # the file and a closing newline, one copy
-    buf[:-1] = np.frombuffer(data, np.uint8)
-    buf[-1] = _NL
     mtllib = _mtllibs(data)
     # most files hold neither: a byte search finds that, where masking the bytes cost three
     # fresh masks of the file's size (0.13 s of a 70 MB file)
     blanks = [c for c in (b"\r", b"\t") if c in data]
+    if data.endswith(b"\n") and not blanks:
+        buf = np.frombuffer(data, np.uint8)        # the file itself, read only: what follows copies what it changes
+    else:
+        buf = np.empty(len(data) + 1, np.uint8)    # the file and a closing newline, one copy
+        buf[:-1] = np.frombuffer(data, np.uint8)
+        buf[-1] = _NL
+        for c in blanks:
+            buf[buf == ord(c)] = _SP
     del data                                       # the file is buf now: 1x its size, not 2x
-    for c in blanks:
-        buf[buf == ord(c)] = _SP
     nl = np.flatnonzero(buf == _NL)
     starts = np.concatenate([[0], nl[:-1] + 1])
     ends = nl
