@@ -328,7 +328,7 @@ def unchanged(mesh: MeshData) -> tuple[np.ndarray, np.ndarray]:
     finds nothing to change in: its own arithmetic, relative to the box centre and back, so the
     bits are the same. What runs beside clean on its guess compares these with clean's output."""
     rel, centre = _relative(mesh.points)
-    return rel + centre, mesh.faces.astype(np.int64)
+    return rel + centre, np.asarray(mesh.faces, np.int64)      # (equal to clean's, not a copy)
 
 
 def clean(mesh: MeshData, weld_relative: float = TOL.weld_relative) -> tuple[MeshData, CleanReport]:

@@ -92,9 +92,14 @@ def chart_seams(points, edges, chart) -> tuple[int, float]:
 # -- charting ----------------------------------------------------------------------------------
 
 def _face_frames(points, faces):
-    p = np.take(points, faces, axis=0)    # one gather: the normals and the centres (mesh.topology's np.take)
-    nu, a2 = triangle_normals(p[:, 0], p[:, 1], p[:, 2])
-    return nu, 0.5 * a2, (p[:, 0] + p[:, 1] + p[:, 2]) / 3.0    # p.mean(axis=1)'s bits, 4x faster
+    # three contiguous corner gathers (mesh.topology's np.take), not one (m, 3, 3): the same
+    # values, a third faster at 1M faces
+    p0, p1, p2 = (np.take(points, faces[:, k], axis=0) for k in range(3))
+    nu, a2 = triangle_normals(p0, p1, p2)
+    p0 += p1
+    p0 += p2
+    p0 /= 3.0                                               # p.mean(axis=1)'s bits, 4x faster
+    return nu, 0.5 * a2, p0
 
 
 def face_graph(points, faces, normals, centres, penalty: float, edges=None):
@@ -129,7 +134,7 @@ def _grid_seeds(centres, area, cell: float) -> np.ndarray:
     q -= qlo
     dims = qhi - qlo + 1
     key = (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
-    dist = np.linalg.norm(centres - (lo + (q + 0.5) * cell), axis=1) + np.where(area > 0, 0.0, np.inf)
+    dist = row_norms(centres - (lo + (q + 0.5) * cell)) + np.where(area > 0, 0.0, np.inf)   # np.linalg.norm's bits
     cells, cell_of = unique_inverse(key)
     return np.sort(label_argmin(cell_of, dist, len(cells)))
 
@@ -174,7 +179,7 @@ def _split(g, seeds, normals, area, params: FurCoordParams):
             bad[:] = False
         good = ~bad[lab]
         if good.any():
-            _, relabel = np.unique(lab[good], return_inverse=True)
+            _, relabel = unique_inverse(lab[good])
             chart[pos[good]] = n_charts + relabel
             n_charts += int(relabel.max()) + 1
         if not bad.any():
