@@ -83,7 +83,9 @@ def _manifold_pairs(faces: np.ndarray, n_points: int, topo=None) -> _Manifold:
     pair = o[cnt[inv[o]] == 2].reshape(-1, 2)
     fa, fb = pair[:, 0] // 3, pair[:, 1] // 3
     same = start[pair[:, 0]] == start[pair[:, 1]]
-    ok = fa != fb
+    ok = fa != fb               # (a face can hold an edge twice only with a repeated point)
+    if ok.all():
+        return _Manifold(fa, fb, same, cnt, inv, pair)
     return _Manifold(fa[ok], fb[ok], same[ok], cnt, inv, pair[ok])
 
 
@@ -259,8 +261,10 @@ def _has_duplicate_faces(faces: np.ndarray, n_points: int) -> bool:
     True where the key would overflow (the filter then looks)."""
     if n_points ** 3 >= 2 ** 62:
         return True
-    s = np.sort(faces, axis=1)
-    key = (s[:, 0] * n_points + s[:, 1]) * n_points + s[:, 2]
+    a, b, c = (np.asarray(faces[:, k], np.int64) for k in range(3))
+    lo, hi = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
+    mid = a + b + c - lo - hi                   # the rows sorted, 3x faster than np.sort(axis=1)
+    key = (lo * n_points + mid) * n_points + hi
     key.sort()
     return bool((key[1:] == key[:-1]).any())
 
