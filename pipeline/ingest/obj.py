@@ -169,15 +169,16 @@ def read_obj(path: Path) -> ObjMesh:
     if isinstance(frec, InputError):
         raise frec
     groups_per_line, vi, ti, has_t = frec
-    corners, _ = triangulate_polygons(groups_per_line, vi)
-    faces = vi[corners]
+    # every record a triangle (the commonest file): the corners are the groups in order
+    corners = None if bool((groups_per_line == 3).all()) else triangulate_polygons(groups_per_line, vi)[0]
+    faces = vi.reshape(-1, 3) if corners is None else vi[corners]
     if faces.size and (faces.min() < 0 or faces.max() >= len(points)):
         bad = faces.max() + 1 if faces.max() >= len(points) else faces.min() + 1
         raise InputError(path, f"face index out of range: vertex {bad} referenced, "
                                f"but the file has {len(points)} vertices")
     st_indices = None
     if st is not None and has_t.all():
-        st_indices = ti[corners]
+        st_indices = ti.reshape(-1, 3) if corners is None else ti[corners]
         if st_indices.size and (st_indices.min() < 0 or st_indices.max() >= len(st)):
             raise InputError(path, f"texture index out of range (the file has {len(st)} vt records)")
     elif st is not None and has_t.any():
