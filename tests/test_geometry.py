@@ -821,3 +821,25 @@ def test_obj_layouts_read_the_same_arrays(tmp_path, layout):
     for x, y in ((a.points, b.points), (a.faces, b.faces), (a.st, b.st), (a.st_indices, b.st_indices)):
         assert x.dtype == y.dtype and np.array_equal(x, y)
     assert np.array_equal(a.points, m.points) and np.array_equal(a.faces, m.faces)
+
+
+def test_fur_coordinates_measures_are_made_beside(monkeypatch):
+    """build_geometry's flattening leaves its report's measures (seams, quality) to the pool,
+    after the levels; they equal those fur_coordinates makes at once. A Later is made once."""
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+    from furpipe.convert import furcoords
+    from furpipe.fixtures.shapes import torus
+    here = []
+    real = furcoords.coordinate_quality
+    monkeypatch.setattr(furcoords, "coordinate_quality",
+                        lambda *a, **k: here.append(threading.current_thread() is threading.main_thread()) or real(*a, **k))
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        g = build_geometry(torus(64, 32), pool=pool)
+        g.levels
+    assert here == [False]
+    want = furcoords.fur_coordinates(g.mesh.points, g.mesh.faces)
+    assert here == [False, True] and g.fur_st.report() == want.report() and g.fur_report["fur_st"]["charts"] == want.charts
+    calls = []
+    later = furcoords.Later(lambda: calls.append(1) or len(calls))
+    assert [later(), later()] == [1, 1] and calls == [1]

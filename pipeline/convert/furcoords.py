@@ -13,6 +13,7 @@ sparse solve of bounded blocks).
 from __future__ import annotations
 
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -27,22 +28,50 @@ from ..mesh.vectors import cross3, row_norms, unit_rows
 SOLVE_THREADS = 4       # LSCM solves at once at most (each holds its factorization)
 
 
+class Later:
+    """A value made once, by whoever asks first: a pool's job (Later is callable) or a reader
+    that would otherwise wait for that job to start; a second asker waits for the first."""
+
+    def __init__(self, fn):
+        self._fn, self._value, self._lock = fn, None, threading.Lock()
+
+    def __call__(self):
+        with self._lock:
+            if self._fn is not None:
+                self._value, self._fn = self._fn(), None     # (the arrays fn held go with it)
+            return self._value
+
+
 @dataclass(frozen=True)
 class FurCoords:
     """st (k, 2) float64 stage units; st_indices (m, 3) int64; chart (m,) int64 per face;
-    seams: edges where two faces meet with different coordinates, and their total length."""
+    measures: (seam edges, where two faces meet with different coordinates; their total length;
+    the coordinates' CoordQuality), or a Later that makes them (flatten_first_charts' later)."""
 
     st: np.ndarray
     st_indices: np.ndarray
     chart: np.ndarray
     charts: int
-    seam_edges: int
-    seam_length: float
-    quality: CoordQuality
+    measures: tuple | Later
+
+    def _measured(self) -> tuple:
+        return self.measures() if isinstance(self.measures, Later) else self.measures
+
+    @property
+    def seam_edges(self) -> int:
+        return self._measured()[0]
+
+    @property
+    def seam_length(self) -> float:
+        return self._measured()[1]
+
+    @property
+    def quality(self) -> CoordQuality:
+        return self._measured()[2]
 
     def report(self) -> dict:
-        return {"charts": self.charts, "seam_edges": self.seam_edges, "seam_length": self.seam_length,
-                **self.quality.as_dict()}
+        n_seam, seam_len, q = self._measured()
+        return {"charts": self.charts, "seam_edges": n_seam, "seam_length": seam_len, **q.as_dict()}
 
 
 def seams(points, faces, st_indices) -> tuple[int, float]:
@@ -399,12 +428,14 @@ def fur_coordinates(points, faces, params: FurCoordParams = FurCoordParams()) ->
     return flatten_first_charts(first_charts(points, faces, params), params)
 
 
-def flatten_first_charts(c: Charts, params: FurCoordParams = FurCoordParams()) -> FurCoords:
+def flatten_first_charts(c: Charts, params: FurCoordParams = FurCoordParams(), later: bool = False) -> FurCoords:
     """fur_coordinates' second half: flatten the first charts.
 
     After the first flattening, a chart whose density still strays (more than
     params.density_share of its area off its mean by more than params.density_ratio) splits
     between its densest and its sparsest face, and only the split charts are solved again.
+    later : the measures (seams, quality: a report, read by nothing the flattening gives) come
+    as a Later, for a pool to make while this thread goes on (0.3 s at 1M faces).
     """
     pts, faces, g, chart = c.points, c.faces, c.graph, c.chart
     normals, area, centres = c.frames
@@ -441,9 +472,11 @@ def flatten_first_charts(c: Charts, params: FurCoordParams = FurCoordParams()) -
     else:               # no chart split: the first flattening's vertices are the ones (0.5 s at 1M)
         st, corners, vchart, vpoint, chart = flat
     del flat
-    n_seam, seam_len = chart_seams(pts, edges, chart)
-    return FurCoords(st, corners, chart, int(chart.max()) + 1 if len(chart) else 0, n_seam, seam_len,
-                     coordinate_quality(pts, faces, st, corners, areas=area, signed=sa))
+
+    def measures():
+        return (*chart_seams(pts, edges, chart), coordinate_quality(pts, faces, st, corners, areas=area, signed=sa))
+    return FurCoords(st, corners, chart, int(chart.max()) + 1 if len(chart) else 0,
+                     Later(measures) if later else measures())
 
 
 def _straying(chart, d, area, params: FurCoordParams):

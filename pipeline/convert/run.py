@@ -100,6 +100,8 @@ def convert(src: str | Path, out_dir: str | Path, opts: ConvertOptions = Convert
             fallback_bytes = sum((tmp / f).stat().st_size for f in files if fallback_file(f))
             total_bytes = sum((tmp / f).stat().st_size for f in files)
         t["usd"] = time.perf_counter() - t0
+        for row, g in zip(mesh_info, geos):    # the fur coordinates' measures, made beside the writer
+            row["density"] = g.fur_report
         if opts.lod_levels:     # by now built: fins.usdc holds them
             t["levels of detail"] = sum(g.levels_seconds for g in geos)
         return ConvertReport(final, final / info.root.name, final / usdz.name if usdz else None, mesh_info,
@@ -173,7 +175,7 @@ def _asset_mesh(m, g, a, opts: ConvertOptions, maps: dict, used: set, timed):
     info = {"name": nm, "source": m.source, "points": g.mesh.n_points, "faces": g.mesh.n_faces,
             "fins": g.fins.count, "tiling": g.tiling, "fin_tiling": g.fin_tiling,
             "uv": dataclasses.asdict(g.uv_report), "cleaning": g.clean_report.as_dict(),
-            "albedo": a.source, "notes": list(m.notes), "density": g.fur_report,
+            "albedo": a.source, "notes": list(m.notes), "density": None,    # (after the writer: convert)
             "comb": comb_info,
             "length_scale": None if length_scale is None else
             {"min": float(length_scale.min()), "max": float(length_scale.max())}}

@@ -47,9 +47,17 @@ class GeometryResult:
     clean_report: CleanReport
     uv_report: UVReport
     fur_st: FurCoords | None     # the fur's own coordinates; None: the input st already is even
-    fur_report: dict = field(default_factory=dict)    # density of st and of the fur's coordinates
+    report: dict = field(default_factory=dict)    # the st's density, and the fur's where it is st's
     timings: dict = field(default_factory=dict)
     pending_levels: Future | None = field(default=None, repr=False)   # (levels, seconds), convert.lod's
+
+    @property
+    def fur_report(self) -> dict:
+        """The density of st and of the fur's coordinates: where the fur has its own, their
+        measures wait where the pool still makes them (build_geometry)."""
+        if self.fur_st is None:
+            return self.report
+        return {**self.report, "fur_st": {"source": "fur coordinates", **self.fur_st.report()}}
 
     @property
     def levels(self) -> list:
@@ -120,10 +128,10 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
             fc, side, guess = timed("fur coordinates", _fur_coordinates_beside, mesh, params, fin_tiling, ratios, pool,
                                     uvrep is None, early)
             tiling = 1.0 / tile                           # fur:st is in stage units
-            report["fur_st"] = {"source": "fur coordinates", **fc.report()}
             if ratios:
                 tick("levels of detail")
                 lod = pool.submit(_confirmed_levels, guess, mesh, fc, fin_tiling, ratios)
+            pool.submit(_trimmed, fc.measures)            # after the levels: the writer waits for those
         if side is not None and side.cancel():
             side = None                # still queued behind another mesh's levels: run here instead
         if side is not None:
@@ -176,7 +184,7 @@ def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, po
         charts = first_charts(mesh.points, mesh.faces, params.fur_coords, edges)
         del edges
         guess = pool.submit(_trimmed, _guessed_levels, mesh, charts.chart, fin_tiling, ratios) if guessing else None
-    fc = flatten_first_charts(charts, params.fur_coords)
+    fc = flatten_first_charts(charts, params.fur_coords, later=True)
     if fins is not None:                     # the early charts' side stages, with their fins
         m, uvrep, nrm, _, t = side
         f, t["fins"] = _fins_on_early_charts(early, mesh, fin_tiling) if fins.cancel() else fins.result()
