@@ -843,3 +843,46 @@ def test_fur_coordinates_measures_are_made_beside(monkeypatch):
     calls = []
     later = furcoords.Later(lambda: calls.append(1) or len(calls))
     assert [later(), later()] == [1, 1] and calls == [1]
+
+
+OBJ_CASES = [
+    "f 1/1 2/2 3/3\nf 1/1 3/3 4/4 5/5\nf -1/-1 -2/-2 -3/-3\n",
+    "f 1/1/1 2/2/1 3/3/1\nf 4/4/2 5/5/2 1/1/2\n",
+    "f 1 2 3\nf 3 4 5\n",
+    "f 1//1 2//1 3//1\n",
+    "f 1/1 2/2 3/3\nf 3 4 5\n",
+    "f 1/1/1 2/2 3/3/1 4/4\nf 1/1 2/2 3/3\n",
+    "f 1/1 2/2/ 3/3\n",
+    "f 1/1 /2 3/3\n",
+    "f 1/1 2/2 3/x\n",
+    "f 1/1 2/2 0/3\n",
+    "f / / /\nf 1 2 3\n",
+    "f / / /\n",
+    "f \nf 1 2 3\nf \n",
+    "v 9 9\nf 1 2 3\n",
+    "vt 0.5\nf 1/1 2/2 3/3\n",
+    "v 1 2 nan\nf 1 2 3\n",
+    "v 1e400 0 0\nv 0 x 0\nf 1 2 3\n",
+]
+
+
+@pytest.mark.parametrize("faces", OBJ_CASES)
+def test_obj_read_in_spans_equals_the_whole_read(tmp_path, monkeypatch, faces):
+    """The reader scans and reads its records a few MB of whole lines at a time (_SCAN). Spans
+    of a few bytes give the arrays, notes and messages of one span for the whole file."""
+    import furpipe.ingest.obj as obj
+    p = tmp_path / "m.obj"
+    body = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 2 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0 2\n"
+    p.write_text(body + "# a comment\n" + faces * 3 + body.replace("v", "v", 1))
+
+    def read():
+        try:
+            m = obj.read_obj(p)
+        except InputError as e:
+            return str(e)
+        return [None if a is None else (a.dtype.str, a.shape, a.tobytes()) for a in (m.points, m.faces, m.st, m.st_indices)], \
+            m.notes
+    whole = read()
+    for scan in (1, 7, 64):
+        monkeypatch.setattr(obj, "_SCAN", scan)
+        assert read() == whole, scan

@@ -74,6 +74,65 @@ def _token_ends(sep_mask: np.ndarray) -> np.ndarray:
     return np.flatnonzero(end)
 
 
+_SCAN = 1 << 22        # bytes of whole lines scanned at a time: the byte masks stay 4 MB, and are reused
+
+
+def _spans(n: int, line_starts: np.ndarray) -> list[tuple[int, int]]:
+    """[lo, hi) spans of whole lines, about _SCAN bytes each, of a text of n bytes whose lines
+    start at line_starts (ascending, the first at 0)."""
+    at = np.searchsorted(line_starts, np.arange(_SCAN, n, _SCAN))
+    cuts = np.unique(np.r_[0, line_starts[at[at < len(line_starts)]], n]).tolist()
+    return list(zip(cuts[:-1], cuts[1:]))
+
+
+def _scan_tokens(text: np.ndarray, line_starts: np.ndarray, ends: bool = False, slashes: bool = False):
+    """(token starts (t,) int64, the positions just past each token (t,) or None, the slashes'
+    positions or None) of text (uint8, whole lines ending in '\n'; a token runs between blanks
+    and newlines), as _token_mask and _token_ends find them over the whole text. Scanned a few
+    MB of whole lines at a time with reused masks: over the whole text each mask was a fresh
+    block of its size (the face records of a 1M-face file: 270 MB of pages faulted in).
+    slashes : the slashes' positions too, each slash blanked in text (in place) once the tokens
+    are found, so that a vertex group's numbers ("v/t/n") read as numbers."""
+    spans = _spans(len(text), line_starts)
+    width = max((hi - lo for lo, hi in spans), default=0)
+    sep, mark = np.empty(width, bool), np.empty(width, bool)
+    out = ([], [], [])
+    for lo, hi in spans:       # (each span follows a newline: a separator, as the whole text's scan sees it)
+        c, n = text[lo:hi], hi - lo
+        s, m = sep[:n], mark[:n]
+        np.equal(c, _SP, out=s)
+        np.logical_or(s, np.equal(c, _NL, out=m), out=s)
+        m[0] = not s[0]
+        np.greater(s[:-1], s[1:], out=m[1:])          # separator, then not
+        out[0].append(np.flatnonzero(m) + lo)
+        if ends:
+            m[0] = False
+            np.greater(s[1:], s[:-1], out=m[1:])      # not, then separator
+            out[1].append(np.flatnonzero(m) + lo)
+        if slashes:
+            np.equal(c, _SLASH, out=s)
+            out[2].append(np.flatnonzero(s) + lo)
+            np.copyto(c, _SP, where=s)
+    cat = [np.concatenate(x) if x else np.zeros(0, np.int64) for x in out]
+    return cat[0], cat[1] if ends else None, cat[2] if slashes else None
+
+
+def _read_ints(text: np.ndarray, line_starts: np.ndarray) -> np.ndarray:
+    """read_text(text.tobytes(), np.int64), span by span (_spans) with no copy of the whole
+    text: the same numbers, or none where one is not a number, as the whole text's read (a
+    blank span gives np.fromstring a 0 of its own, so blank spans are skipped; an all-blank text
+    reads as np.fromstring reads it)."""
+    parts = []
+    for lo, hi in _spans(len(text), line_starts):
+        c = text[lo:hi]
+        if np.count_nonzero((c != _SP) & (c != _NL)):
+            got = read_text(c.tobytes(), np.int64)
+            if not got.size:
+                return got                             # a token that is not a number: none
+            parts.append(got)
+    return np.concatenate(parts) if parts else read_text(text.tobytes(), np.int64)
+
+
 def _not_numbers(path, what: str, near: int, expected: int) -> InputError:
     return InputError(path, f"could not parse the {what} records (a value is not a number, "
                             f"near value {near} of {expected})")
@@ -93,10 +152,9 @@ def _numbers_per_line(buf, starts, ends, sel, skip, path, what):
     if nlines == 0:
         return np.zeros(0), np.zeros(0, np.int64)
     sub, sub_starts = _select_lines(buf, starts, ends, sel, skip)
-    sep = (sub == _SP) | (sub == _NL)
-    tok = np.flatnonzero(_token_mask(sep))
+    tok, tok_ends, _ = _scan_tokens(sub, sub_starts, ends=True)
     per_line = _per_span(tok, sub_starts)
-    vals = _parse_floats(sub, tok, _token_ends(sep), path, what)
+    vals = _parse_floats(sub, tok, tok_ends, path, what)
     return vals, per_line
 
 
@@ -135,7 +193,7 @@ def read_obj(path: Path) -> ObjMesh:
         for c in blanks:
             buf[buf == ord(c)] = _SP
     del data                                       # the file is buf now: 1x its size, not 2x
-    nl = np.flatnonzero(buf == _NL)
+    nl = np.concatenate([np.flatnonzero(buf[i:i + _SCAN] == _NL) + i for i in range(0, len(buf), _SCAN)])  # (4 MB masks)
     starts = np.concatenate([[0], nl[:-1] + 1])
     ends = nl
     n = len(buf) - 1
@@ -213,23 +271,21 @@ def _face_records(buf, starts, ends, is_f, is_v, is_vt, path):
     (g,), has a texture index (g,) bool); 1-based and negative (relative) indices resolved
     against the records seen so far."""
     fsub, f_starts = _select_lines(buf, starts, ends, is_f, 1)
-    sep = (fsub == _SP) | (fsub == _NL)
-    grp = _token_mask(sep)
-    grp_start = np.flatnonzero(grp)
+    grp_start, _, sp = _scan_tokens(fsub, f_starts, slashes=True)     # (the slashes blanked in fsub)
     groups_per_line = _per_span(grp_start, f_starts)
-    slash = fsub == _SLASH
-    k = _slashes_each(slash, grp_start)
-    ftext = fsub
-    ftext[slash] = _SP
-    fv = read_text(ftext.tobytes(), np.int64)
+    k = _slashes_each(sp, grp_start)
+    fv = _read_ints(fsub, f_starts)
     if k and fv.size == (k + 1) * len(grp_start):
         # every group is k + 1 numbers about k slashes ("v/t", "v/t/n"; no group can hold more,
         # so the count says none holds fewer): read by stride, not counted group by group
         # (that took 0.25 s of a 1M-face file's 0.7 s of face records)
         vi, ti = fv[0::k + 1], fv[1::k + 1]
         has_t = np.ones(len(vi), bool)
-    else:
-        vi, ti, has_t = _groups_counted(fv, sep, slash, grp, grp_start, path)
+    else:                                              # the whole text's masks, for the count
+        slash = np.zeros(len(fsub), bool)
+        slash[sp] = True
+        sep = ((fsub == _SP) | (fsub == _NL)) & ~slash
+        vi, ti, has_t = _groups_counted(fv, sep, slash, _token_mask(sep), grp_start, path)
     if np.any(vi == 0):
         raise InputError(path, "a face uses vertex index 0 (OBJ indices start at 1)")
     f_line = np.flatnonzero(is_f)
@@ -238,10 +294,9 @@ def _face_records(buf, starts, ends, is_f, is_v, is_vt, path):
     return groups_per_line, vi, ti, has_t
 
 
-def _slashes_each(slash: np.ndarray, grp_start: np.ndarray) -> int:
-    """k (1 or 2) where every vertex group of the face text (slash (len,) bool, the groups' first
-    bytes grp_start (g,)) holds exactly k slashes, none its first byte; else 0."""
-    sp = np.flatnonzero(slash)
+def _slashes_each(sp: np.ndarray, grp_start: np.ndarray) -> int:
+    """k (1 or 2) where every vertex group of the face text (its slashes at sp (s,) ascending,
+    the groups' first bytes grp_start (g,)) holds exactly k slashes, none its first byte; else 0."""
     g = len(grp_start)
     k = len(sp) // g if g and len(sp) in (g, 2 * g) else 0
     if not k:
