@@ -66,14 +66,6 @@ def _per_span(positions: np.ndarray, span_starts: np.ndarray) -> np.ndarray:
     return np.diff(np.searchsorted(positions, span_starts), append=len(positions)).astype(np.int64)
 
 
-def _token_ends(sep_mask: np.ndarray) -> np.ndarray:
-    """Ascending positions just past each token (a non-separator before a separator); the text
-    ends in a separator, so every token has one."""
-    end = np.zeros(len(sep_mask), bool)
-    np.greater(sep_mask[1:], sep_mask[:-1], out=end[1:])      # non-sep then sep
-    return np.flatnonzero(end)
-
-
 _SCAN = 1 << 22        # bytes of whole lines scanned at a time: the byte masks stay 4 MB, and are reused
 
 
@@ -88,7 +80,7 @@ def _spans(n: int, line_starts: np.ndarray) -> list[tuple[int, int]]:
 def _scan_tokens(text: np.ndarray, line_starts: np.ndarray, ends: bool = False, slashes: bool = False):
     """(token starts (t,) int64, the positions just past each token (t,) or None, the slashes'
     positions or None) of text (uint8, whole lines ending in '\n'; a token runs between blanks
-    and newlines), as _token_mask and _token_ends find them over the whole text. Scanned a few
+    and newlines), as _token_mask finds them over the whole text. Scanned a few
     MB of whole lines at a time with reused masks: over the whole text each mask was a fresh
     block of its size (the face records of a 1M-face file: 270 MB of pages faulted in).
     slashes : the slashes' positions too, each slash blanked in text (in place) once the tokens
