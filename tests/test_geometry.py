@@ -825,7 +825,8 @@ def test_obj_layouts_read_the_same_arrays(tmp_path, layout):
 
 def test_fur_coordinates_measures_are_made_beside(monkeypatch):
     """build_geometry's flattening leaves its report's measures (seams, quality) to the pool,
-    after the levels; they equal those fur_coordinates makes at once. A Later is made once."""
+    after the levels, or makes them itself where the pool is still on the levels: once, in one
+    thread or the other, equal to those fur_coordinates makes at once. A Later is made once."""
     import threading
     from concurrent.futures import ThreadPoolExecutor
     from furpipe.convert import furcoords
@@ -834,12 +835,16 @@ def test_fur_coordinates_measures_are_made_beside(monkeypatch):
     real = furcoords.coordinate_quality
     monkeypatch.setattr(furcoords, "coordinate_quality",
                         lambda *a, **k: here.append(threading.current_thread() is threading.main_thread()) or real(*a, **k))
+    with ThreadPoolExecutor(max_workers=1) as pool:           # no levels: the pool is free for them
+        build_geometry(torus(64, 32), GeometryParams(lod_levels=0), pool=pool)
+    assert here == [False]
+    here.clear()
     with ThreadPoolExecutor(max_workers=1) as pool:
         g = build_geometry(torus(64, 32), pool=pool)
         g.levels
-    assert here == [False]
+    assert len(here) == 1
     want = furcoords.fur_coordinates(g.mesh.points, g.mesh.faces)
-    assert here == [False, True] and g.fur_st.report() == want.report() and g.fur_report["fur_st"]["charts"] == want.charts
+    assert len(here) == 2 and g.fur_st.report() == want.report() and g.fur_report["fur_st"]["charts"] == want.charts
     calls = []
     later = furcoords.Later(lambda: calls.append(1) or len(calls))
     assert [later(), later()] == [1, 1] and calls == [1]

@@ -132,6 +132,8 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
                 tick("levels of detail")
                 lod = pool.submit(_confirmed_levels, guess, mesh, fc, fin_tiling, ratios)
             pool.submit(_trimmed, fc.measures)            # after the levels: the writer waits for those
+            if lod is not None and not lod.done():
+                fc.measures()       # the pool is still on the levels, which the writer will wait for: here
         if side is not None and side.cancel():
             side = None                # still queued behind another mesh's levels: run here instead
         if side is not None:
