@@ -163,20 +163,19 @@ def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, po
     GUESS_FACES up: below, the levels are quick and the charts of most meshes split. The fins
     and the face graph share one sort of the edges (72 MB at 1M faces).
 
-    early : _grow_on_guess's future, where the first charts grew beside clean. Then the fins
-    and the guessed levels (_levels_on_early_charts) follow them in pool, at once where clean
-    left the mesh as they guessed; the st report and the normals run here meanwhile, and the
-    fins too where they are still queued when the flattening ends."""
+    early : _grow_on_guess's future, where the first charts grew beside clean. Then the
+    guessed levels follow them in pool (_levels_on_early_charts), at once where clean left the
+    mesh as they guessed, and the fins follow the levels there (fins first kept their 170 MB
+    through the levels: the 1.31M blob's peak rose by 100 MB, for no time measured); the st
+    report and the normals run here meanwhile, and the fins too where they are still queued
+    when the flattening ends."""
     side = guess = fins = None
     guessing = ratios and mesh.n_faces >= GUESS_FACES
     if early is not None:
-        # the fins first: the flattening waits for them as it ends, the levels only the writer
-        # does, and only at fins.usdc, its last layer (the 1M torus: 0.1-0.3 s less waiting)
-        if side_stages:
-            fins = pool.submit(_trimmed, _fins_on_early_charts, early, mesh, fin_tiling)
         if guessing:
             guess = pool.submit(_trimmed, _levels_on_early_charts, early, mesh, fin_tiling, ratios)
         if side_stages:
+            fins = pool.submit(_trimmed, _fins_on_early_charts, early, mesh, fin_tiling)
             side = _side_stages(mesh, params.clean, fin_tiling, fins=False)
     charts = _early_charts(early, mesh)
     if charts is None:
