@@ -65,6 +65,6 @@ def test_cross3_is_numpys_cross_bit_for_bit():
         assert got.dtype == want.dtype and np.array_equal(got.view(np.uint8), want.view(np.uint8))
     a = rng.normal(size=(5, 3))
     assert np.array_equal(cross3(a, a[:1]), np.cross(a, a[:1]))           # broadcast: np.cross
-    assert cross3(a[:, :2], a[:, :2]).shape == (5,)                        # 2-vectors: np.cross's z
+    assert np.array_equal(cross3(a[0], a[1]), np.cross(a[0], a[1]))        # one vector each: np.cross
     assert cross3(np.zeros((0, 3)), np.zeros((0, 3))).shape == (0, 3)
     assert cross3(a.astype(np.float32), a).dtype == np.float64            # promoted as np.cross does
