@@ -891,3 +891,19 @@ def test_obj_read_in_spans_equals_the_whole_read(tmp_path, monkeypatch, faces):
     for scan in (1, 7, 64):
         monkeypatch.setattr(obj, "_SCAN", scan)
         assert read() == whole, scan
+
+
+def test_signed_areas_by_columns_are_the_corner_gathers_bit_for_bit():
+    """signed_areas takes corner_signed_areas' arithmetic one column at a time: the same bits
+    in either float, through NaN and overflow, and integer coordinates measured as floats."""
+    from furpipe.mesh.quality import corner_signed_areas, signed_areas
+    rng = np.random.default_rng(13)
+    for dt in (np.float64, np.float32):
+        with np.errstate(all="ignore"):
+            st = (rng.normal(size=(400, 2)) * 10.0 ** rng.integers(-150, 150, (400, 1))).astype(dt)
+            st[3] = np.nan
+            idx = rng.integers(0, 400, (3000, 3))
+            got, want = signed_areas(st, idx), corner_signed_areas(np.take(st, idx, axis=0))
+        assert got.dtype == want.dtype and np.array_equal(got.view(np.uint8), want.view(np.uint8))
+    assert signed_areas(np.array([[0, 0], [2, 0], [0, 2]]), np.array([[0, 1, 2]])).tolist() == [2.0]
+    assert signed_areas(np.zeros((0, 2)), np.zeros((0, 3), int)).shape == (0,)
