@@ -907,3 +907,41 @@ def test_signed_areas_by_columns_are_the_corner_gathers_bit_for_bit():
         assert got.dtype == want.dtype and np.array_equal(got.view(np.uint8), want.view(np.uint8))
     assert signed_areas(np.array([[0, 0], [2, 0], [0, 2]]), np.array([[0, 1, 2]])).tolist() == [2.0]
     assert signed_areas(np.zeros((0, 2)), np.zeros((0, 3), int)).shape == (0,)
+
+
+def test_fins_made_here_while_the_charts_grow(monkeypatch):
+    """Where the charts beside clean still grow when the st report and the normals are done,
+    this thread makes the fins over the charts' sorted edges (the pool goes on to the levels):
+    the fins, fur coordinates and levels of the path without the guess."""
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+    from furpipe.convert import stages
+    from furpipe.fixtures.shapes import torus
+    m = torus(64, 32)
+    monkeypatch.setattr(stages, "EARLY_CHARTS_FACES", 10 ** 9)
+    monkeypatch.setattr(stages, "GUESS_FACES", 0)
+    want = build_geometry(m)
+    want_levels = want.levels
+    monkeypatch.setattr(stages, "EARLY_CHARTS_FACES", 0)
+    gate, here = threading.Event(), []
+    real_charts, real_fins = stages.first_charts, stages.build_fins
+
+    def charts(*a, **k):
+        gate.wait(30)                    # the charts grow until the fins are made
+        return real_charts(*a, **k)
+
+    def fins(*a, **k):
+        here.append(threading.current_thread() is threading.main_thread())
+        out = real_fins(*a, **k)
+        gate.set()
+        return out
+    monkeypatch.setattr(stages, "first_charts", charts)
+    monkeypatch.setattr(stages, "build_fins", fins)
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        g = build_geometry(m, pool=pool)
+        levels = g.levels
+    assert here == [True]
+    assert np.array_equal(g.fins.edges, want.fins.edges) and np.array_equal(g.fins.st, want.fins.st)
+    assert np.array_equal(g.fins.albedo_dudv, want.fins.albedo_dudv) and np.array_equal(g.fur_st.st, want.fur_st.st)
+    for x, y in zip(levels, want_levels, strict=True):
+        assert np.array_equal(x.corners, y.corners)

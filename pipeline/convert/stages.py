@@ -126,14 +126,16 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
                 lod = pool.submit(_timed_levels, mesh, None, fin_tiling, ratios)
         else:
             fc, side, guess = timed("fur coordinates", _fur_coordinates_beside, mesh, params, fin_tiling, ratios, pool,
-                                    uvrep is None, early)
+                                    uvrep is None, early, g)
             tiling = 1.0 / tile                           # fur:st is in stage units
             if ratios:
                 tick("levels of detail")
                 lod = pool.submit(_confirmed_levels, guess, mesh, fc, fin_tiling, ratios)
             pool.submit(_trimmed, fc.measures)            # after the levels: the writer waits for those
-            if lod is not None and not lod.done():
-                fc.measures()       # the pool is still on the levels, which the writer will wait for: here
+            # the pool still on the levels (the writer will wait for them): the measures here; the
+            # confirmation after the guessed levels is quick, and alone it leaves the pool free
+            if lod is not None and not (guess.done() if guess is not None else lod.done()):
+                fc.measures()
         if side is not None and side.cancel():
             side = None                # still queued behind another mesh's levels: run here instead
         if side is not None:
@@ -152,7 +154,7 @@ def build_geometry(mesh: MeshData, params: GeometryParams = GeometryParams(), pr
 
 
 def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, pool, side_stages: bool,
-                            early: Future | None = None):
+                            early: Future | None = None, g: "_Guess | None" = None):
     """(fur coordinates, the side stages' future or None, the guessed levels' future or None).
 
     The fur coordinates take most of the time here, mostly in one thread. So the st report, the
@@ -163,12 +165,12 @@ def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, po
     GUESS_FACES up: below, the levels are quick and the charts of most meshes split. The fins
     and the face graph share one sort of the edges (72 MB at 1M faces).
 
-    early : _grow_on_guess's future, where the first charts grew beside clean. Then the
-    guessed levels follow them in pool (_levels_on_early_charts), at once where clean left the
-    mesh as they guessed, and the fins follow the levels there (fins first kept their 170 MB
-    through the levels: the 1.31M blob's peak rose by 100 MB, for no time measured); the st
-    report and the normals run here meanwhile, and the fins too where they are still queued
-    when the flattening ends."""
+    early : _grow_on_guess's future, where the first charts grew beside clean (g: its _Guess).
+    Then the guessed levels follow them in pool (_levels_on_early_charts), at once where clean
+    left the mesh as they guessed, and the fins follow the levels there (fins first kept their
+    170 MB through the levels: the 1.31M blob's peak rose by 100 MB, for no time measured); the
+    st report and the normals run here meanwhile, then the fins too where the charts still grow
+    (over their sorted edges) or where the fins are still queued when the flattening ends."""
     side = guess = fins = None
     guessing = ratios and mesh.n_faces >= GUESS_FACES
     if early is not None:
@@ -177,6 +179,15 @@ def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, po
         if side_stages:
             fins = pool.submit(_trimmed, _fins_on_early_charts, early, mesh, fin_tiling)
             side = _side_stages(mesh, params.clean, fin_tiling, fins=False)
+            edges = g.edges_for(mesh) if g is not None and not early.done() else None
+            if edges is not None and fins.cancel():
+                # the charts still grow: the fins here meanwhile, over their sorted edges, and
+                # the pool goes from the charts to the levels (the 1M torus waited 0.1-0.2 s here)
+                done, t_fins = Future(), {}
+                done.set_result((_timed(t_fins, None, "fins", build_fins, mesh.points, mesh.faces, mesh.st,
+                                        mesh.st_indices, fin_tiling, edges), t_fins["fins"]))
+                fins = done
+            del edges
     charts = _early_charts(early, mesh)
     if charts is None:
         edges = sorted_edges(mesh.faces, mesh.n_points)
@@ -208,9 +219,19 @@ class _Guess:
             self._measures = (0.5 * face_areas_doubled(self._points, self._faces), signed_areas(*self._st))
             self.st_q = coordinate_quality(self._points, self._faces, *self._st, areas=self._measures[0],
                                            signed=self._measures[1])
-        self._charts = None
+        self._charts = self._edges = None
         self._same = self._taken = None
         self._lock = threading.Lock()
+
+    def sorted(self, edges) -> None:
+        """The guessed faces' sorted_edges, as the charts start to grow on them."""
+        with self._lock:
+            self._edges = edges if self._same is not False else None
+
+    def edges_for(self, mesh: MeshData):
+        """The guessed faces' sorted_edges where clean returned the guessed mesh and the charts
+        have started on them; else None. Does not wait for the charts."""
+        return self._edges if self.matches(mesh) else None
 
     def take(self):
         """(points, faces) for the charts (_grow_on_guess), once."""
@@ -233,7 +254,7 @@ class _Guess:
                 if self._taken:
                     self._points = self._faces = None
                 if not self._same:
-                    self._charts = None
+                    self._charts = self._edges = None
             return self._same
 
     def charts_for(self, mesh: MeshData):
@@ -285,7 +306,9 @@ def _grow_on_guess(guessed: Future, params: GeometryParams) -> _Guess:
     g = guessed.result()
     if not fur_on_st(g.st_q, params):
         pts, faces = g.take()
-        g.grown(first_charts(pts, faces, params.fur_coords, sorted_edges(faces, len(pts))))
+        edges = sorted_edges(faces, len(pts))
+        g.sorted(edges)
+        g.grown(first_charts(pts, faces, params.fur_coords, edges))
     return g
 
 
