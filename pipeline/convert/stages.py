@@ -208,7 +208,8 @@ def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, po
 class _Guess:
     """clean's output as clean.unchanged guesses it (the points and faces of a mesh it finds
     nothing to change in), and what the pool measures and grows on it while clean runs: the st's
-    quality, then the first charts (_grow_on_guess). Checked once against clean's output; the
+    quality, then the first charts and their sorted edges (_grow_on_guess; the edges as soon as
+    they are sorted, for fins made while the charts grow). Checked once against clean's output; the
     guessed points (24 MB at 1M faces) and the input's st are let go once checked and grown on."""
 
     def __init__(self, mesh: MeshData):
