@@ -28,7 +28,7 @@ from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
 from ..mesh.data import MeshData
 from ..params import TOL
 from ..mesh.vectors import cross3
-from ..mesh.topology import (bbox_diagonal, bounds, box_centre, face_areas_doubled, face_components,
+from ..mesh.topology import (bbox_diagonal, bounds, box_centre, corner_rows, face_areas_doubled, face_components,
                              unique_edges, weld_st, zero_area)
 
 __all__ = ["CleanReport", "clean", "degenerate_faces", "orientation_conflicts", "face_components",
@@ -184,7 +184,7 @@ def orient_outward(points: np.ndarray, faces: np.ndarray, report: CleanReport,
     closed = np.bincount(lab, weights=open_face, minlength=ncomp) == 0
     c = box_centre(points)
     q = points - c  # relative to the centre: keeps precision far from the origin
-    a, b, d = (np.take(q, faces[:, k], axis=0) for k in range(3))   # contiguous corners (mesh.topology)
+    a, b, d = corner_rows(q, faces)
     vol = np.einsum("ij,ij->i", a, cross3(b, d))
     comp_vol = np.bincount(lab, weights=vol, minlength=ncomp)
     flip = closed & (comp_vol < 0)

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..params import TOL, FurCoordParams
 from ..mesh.quality import CoordQuality, coordinate_quality, corner_signed_areas, signed_areas
-from ..mesh.topology import (bounds, box_centre, directed_edges, edge_keys, label_argmin, label_sums, nearest_source,
+from ..mesh.topology import (bounds, box_centre, corner_rows, directed_edges, edge_keys, label_argmin, label_sums, nearest_source,
                              normal_frames, sorted_edges, stable_order, triangle_normals, unique_inverse)
 from ..mesh.vectors import cross3, row_norms, unit_rows
 
@@ -121,9 +121,7 @@ def chart_seams(points, edges, chart) -> tuple[int, float]:
 # -- charting ----------------------------------------------------------------------------------
 
 def _face_frames(points, faces):
-    # three contiguous corner gathers (mesh.topology's np.take), not one (m, 3, 3): the same
-    # values, a third faster at 1M faces
-    p0, p1, p2 = (np.take(points, faces[:, k], axis=0) for k in range(3))
+    p0, p1, p2 = corner_rows(points, faces)     # not one (m, 3, 3) gather: a third faster at 1M faces
     nu, a2 = triangle_normals(p0, p1, p2)
     p0 += p1
     p0 += p2

@@ -183,10 +183,9 @@ def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, po
             if edges is not None and fins.cancel():
                 # the charts still grow: the fins here meanwhile, over their sorted edges, and
                 # the pool goes from the charts to the levels (the 1M torus waited 0.1-0.2 s here)
-                done, t_fins = Future(), {}
-                done.set_result((_timed(t_fins, None, "fins", build_fins, mesh.points, mesh.faces, mesh.st,
-                                        mesh.st_indices, fin_tiling, edges), t_fins["fins"]))
-                fins = done
+                t_fins = {}
+                fins = _done((_timed(t_fins, None, "fins", build_fins, mesh.points, mesh.faces, mesh.st,
+                                     mesh.st_indices, fin_tiling, edges), t_fins["fins"]))
             del edges
     charts = _early_charts(early, mesh)
     if charts is None:
@@ -200,8 +199,7 @@ def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, po
     if fins is not None:                     # the early charts' side stages, with their fins
         m, uvrep, nrm, _, t = side
         f, t["fins"] = _fins_on_early_charts(early, mesh, fin_tiling) if fins.cancel() else fins.result()
-        side = Future()
-        side.set_result((m, uvrep, nrm, f, t))
+        side = _done((m, uvrep, nrm, f, t))
     return fc, side, guess
 
 
@@ -392,6 +390,13 @@ def _timed(t: dict, tick, name: str, fn, *a, **k):
     r = fn(*a, **k)
     t[name] = time.perf_counter() - t0
     return r
+
+
+def _done(value) -> Future:
+    """A Future that already holds value: work done here, where the callers expect a job's."""
+    f = Future()
+    f.set_result(value)
+    return f
 
 
 def _trimmed(fn, *a):

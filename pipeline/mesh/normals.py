@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .topology import box_centre, label_sums
+from .topology import box_centre, corner_rows, label_sums
 from .vectors import cross3, row_norms, unit_rows
 
 
@@ -43,7 +43,7 @@ def vertex_normals(points: np.ndarray, faces: np.ndarray, up_axis: str = "Y", re
     fn = None
     if len(faces):
         q = points - centre  # relative coordinates keep precision far from the origin
-        p = [np.take(q, faces[:, c], axis=0) for c in range(3)]    # contiguous corners (topology's gathers)
+        p = list(corner_rows(q, faces))
         e = [p[(c + 1) % 3] - p[c] for c in range(3)]
         del p                # 72 MB at 1M faces, and the normals run beside the fur coordinates
         fn = cross3(e[0], -e[2])

@@ -54,7 +54,7 @@ def signed_areas(st: np.ndarray, st_indices: np.ndarray) -> np.ndarray:
     corner_signed_areas' arithmetic over one column at a time, so the same bits without the
     (m, 3, 2) gather (2x faster at 1M faces)."""
     st = np.asarray(st)
-    st = st if st.dtype.kind == "f" else st.astype(np.float64)        # (in place below)
+    st = st if st.dtype.kind == "f" else st.astype(np.float64)        # (the differences in place below)
     s, t = np.ascontiguousarray(st[:, 0]), np.ascontiguousarray(st[:, 1])
     i = np.asarray(st_indices)
     s0, t0 = np.take(s, i[:, 0]), np.take(t, i[:, 0])
@@ -64,17 +64,19 @@ def signed_areas(st: np.ndarray, st_indices: np.ndarray) -> np.ndarray:
     ay -= t0
     bx -= s0
     by -= t0
-    ax *= by
-    ay *= bx
-    ax -= ay
-    ax *= 0.5
-    return ax
+    return _half_cross(ax, ay, bx, by)
 
 
 def corner_signed_areas(t: np.ndarray) -> np.ndarray:
     """(m,) signed area of each face from its corners' coordinates t (m, 3, 2)."""
     a, b = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
-    return 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+    return _half_cross(a[:, 0], a[:, 1], b[:, 0], b[:, 1])
+
+
+def _half_cross(ax, ay, bx, by) -> np.ndarray:
+    """The signed area of triangles with edges a and b (their components, (m,) each): the one
+    formula both signed_areas and corner_signed_areas use."""
+    return 0.5 * (ax * by - ay * bx)
 
 
 def coordinate_quality(points, faces, st, st_indices, sample: int = TOL.stat_sample, *,

@@ -201,13 +201,16 @@ def normal_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t, cross3(normals, t)
 
 
-def _corners(points: np.ndarray, faces: np.ndarray):
-    return (np.take(points, faces[:, k], axis=0) for k in range(3))    # contiguous corners: cross is faster
+def corner_rows(points: np.ndarray, faces: np.ndarray):
+    """The faces' (m, 3) first, second and third corners over points (n, d), three contiguous
+    gathers (a generator): the cross products and sums over them run faster than over the
+    strided columns of one (m, 3, d) gather, with the same values."""
+    return (np.take(points, faces[:, k], axis=0) for k in range(3))
 
 
 def face_areas_doubled(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(m,) float64: twice the area of each triangle."""
-    a, b, c = _corners(points, faces)
+    a, b, c = corner_rows(points, faces)
     return row_norms(cross3(b - a, c - a))
 
 
@@ -219,7 +222,7 @@ def triangle_normals(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.nd
 
 def face_normals(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """triangle_normals of the faces (m, 3) over points (n, 3)."""
-    return triangle_normals(*_corners(points, faces))
+    return triangle_normals(*corner_rows(points, faces))
 
 
 def morton_codes(q: np.ndarray) -> np.ndarray:
