@@ -256,6 +256,46 @@ def test_vertex_fans_find_the_points_pymeshlab_repairs():
         assert vertex_fans(c.faces, c.n_points) == len(np.unique(c.faces)), name
 
 
+def test_vertex_fans_walk_counts_as_the_graph_search():
+    """vertex_fans walks round each point where every point may have one fan, and searches the
+    corners' graph where one may not: both count the fans of the search, on seeded soups of few
+    points (non-manifold points, edges of three faces, opposite windings), on closed and open
+    meshes, and on a fan of more corners than a walk takes (left to the search)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from furpipe.convert.clean import _FAN_WALK, _corner_links, _manifold_pairs, _one_fan_each, vertex_fans
+
+    def searched(f, n):          # the corners joined across two-face edges, searched
+        m = len(f)
+        out, inc = _corner_links(_manifold_pairs(f, n), m)
+        u = np.concatenate([np.arange(3 * m)[out >= 0], np.arange(3 * m)[inc >= 0]])
+        w = np.concatenate([out[out >= 0], inc[inc >= 0]])
+        return connected_components(coo_matrix((np.ones(len(u)), (u, w)), shape=(3 * m, 3 * m)), directed=False)[0]
+
+    rng = np.random.default_rng(7)
+    cases = []
+    for n in (4, 5, 6, 8, 12):
+        for _ in range(40):
+            f = rng.integers(0, n, size=(int(rng.integers(1, 3 * n)), 3))
+            cases.append(f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])])
+    cases += [uv_sphere(12, 6)[1], grid(3)[1], uv_sphere(12, 6)[1][:-5]]
+    k = _FAN_WALK + 8            # a disc of k triangles round point 0
+    ring = np.arange(k)
+    cases.append(np.stack([np.zeros(k, np.int64), 1 + ring, 1 + (ring + 1) % k], 1))
+    singles = 0
+    for f in cases:
+        if not len(f):
+            continue
+        n = int(f.max()) + 1
+        used = len(np.unique(f))
+        got, want = vertex_fans(f, n), searched(f, n)
+        assert got == want, f.tolist()
+        one = _one_fan_each(f, _corner_links(_manifold_pairs(f, n), len(f)))
+        assert one == (want == used) or (not one and np.bincount(f.reshape(-1)).max() > _FAN_WALK)
+        singles += one
+    assert 10 < singles < len(cases) - 10          # both kinds were met
+
+
 def test_open_strip_has_boundary_fins():
     p, f, st = grid(1)
     p = np.concatenate([p, [[2, 0, 0], [2, 1, 0]]])

@@ -99,15 +99,62 @@ def vertex_fans(faces: np.ndarray, n_points: int, mp: _Manifold | None = None) -
     if m == 0:
         return 0
     mp = mp or _manifold_pairs(faces, n_points)
-    ra, rb = mp.rows[:, 0], mp.rows[:, 1]
-    # directed edge 3f + c runs from corner c to c + 1 (c + 1 = 3 is corner 0): the corners at
-    # its two ends
-    a0, a1 = ra, np.where(ra % 3 == 2, ra - 2, ra + 1)
-    b0, b1 = rb, np.where(rb % 3 == 2, rb - 2, rb + 1)
-    u = np.concatenate([a0, a1])
-    w = np.concatenate([np.where(mp.same, b0, b1), np.where(mp.same, b1, b0)])
-    g = coo_matrix((np.ones(len(u), np.int8), (u, w)), shape=(3 * m, 3 * m))
+    out, inc = links = _corner_links(mp, m)
+    if _one_fan_each(faces, links):     # the common case: a walk round each point, no graph search
+        return int(np.count_nonzero(np.bincount(faces.reshape(-1), minlength=n_points)))
+    u = np.concatenate([np.flatnonzero(out >= 0), np.flatnonzero(inc >= 0)])
+    g = coo_matrix((np.ones(len(u), np.int8), (u, np.concatenate([out[out >= 0], inc[inc >= 0]]))), shape=(3 * m, 3 * m))
     return int(connected_components(g, directed=False)[0])
+
+
+def _corner_links(mp: _Manifold, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """((3m,), (3m,)) int64: each corner's neighbour in its fan across its outgoing edge and
+    across its incoming edge, -1 where that edge has no second face. Corner c of face f starts
+    directed edge 3f + c and ends 3f + c - 1 (mod 3 in the face); each directed edge is in one
+    pair at most, so no slot is written twice, and both ends of a link are corners of one point."""
+    ra, rb = mp.rows[:, 0], mp.rows[:, 1]
+    a1 = ra + 1 - 3 * (ra % 3 == 2)                # the corners at the edges' ends
+    b1 = rb + 1 - 3 * (rb % 3 == 2)
+    out, inc = np.full(3 * m, -1, np.int64), np.full(3 * m, -1, np.int64)
+    out[ra] = np.where(mp.same, rb, b1)            # the same way round: start meets start
+    inc[a1] = np.where(mp.same, b1, rb)
+    out[rb] = np.where(mp.same, ra, a1)
+    inc[b1] = np.where(mp.same, a1, ra)
+    return out, inc
+
+
+_FAN_WALK = 1024        # steps the walks take at most: a point with more corners is left to the search
+
+
+def _one_fan_each(faces: np.ndarray, links) -> bool:
+    """True where every used point's corners (links: _corner_links) form one fan; False where
+    one does not, or a point has more than _FAN_WALK corners. A corner has two links at most, so
+    a point's corners are paths and cycles, and one walk from each point (from a path's end
+    where it has one) visits all its corners exactly when they are one path or one cycle."""
+    out, inc = links
+    point = faces.reshape(-1)
+    corners = np.bincount(point)
+    ends = np.flatnonzero((out < 0) | (inc < 0))   # corners with a link missing: paths' ends
+    # each link-less slot is half a path's two ends: more than two at a point is a second path
+    if len(ends) and (np.bincount(point[ends], weights=(out[ends] < 0) + 1.0 * (inc[ends] < 0)) > 2.5).any():
+        return False
+    start = np.full(len(corners), -1, np.int64)
+    start[point] = np.arange(len(point))
+    start[point[ends]] = ends                      # a path's end, where the point has a path
+    start = start[corners > 0]
+    need = corners[corners > 0]
+    cur, prev, seen = start, np.full(len(start), -1, np.int64), 1
+    for _ in range(min(int(need.max()), _FAN_WALK)):
+        n0 = np.take(out, cur)
+        nxt = np.where(n0 != prev, n0, np.take(inc, cur))     # on, not back (a two-corner cycle goes back)
+        go = (nxt >= 0) & (nxt != start)
+        if (need[~go] != seen).any():
+            return False
+        keep = np.flatnonzero(go)
+        if not len(keep):
+            return True
+        cur, prev, start, need, seen = nxt[keep], cur[keep], start[keep], need[keep], seen + 1
+    return False
 
 
 def orientation_conflicts(faces: np.ndarray, n_points: int) -> int:
