@@ -275,8 +275,9 @@ def _lscm_rows(points, faces, corners):
     """The LSCM energy of every face: rows (2m,) x columns of (u | v) as COO triplets, over the
     chart vertices named by corners (m, 3). Zero-area faces get weight 0."""
     m = len(faces)
-    p = np.take(points, faces, axis=0)
-    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    p0, p1, p2 = corner_rows(points, faces)
+    e1, e2 = p1 - p0, p2 - p0
+    del p0, p1, p2
     ex, l1 = unit_rows(e1)
     x3 = np.einsum("ij,ij->i", e2, ex)
     y3 = row_norms(cross3(ex, e2))
