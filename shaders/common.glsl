@@ -9,6 +9,50 @@ vec3 safe_normalize(vec3 v, vec3 fallback) {
 
 float safe_sqrt(float x) { return sqrt(max(x, 0.0)); }
 
+// x (0 to 1) to the specular exponent: pow with the uniform; or, where the program fixes the
+// exponent (FUR_SPEC_EXPONENT: a whole number, 8 bits), by squaring: its products alone (6 for
+// 40; the squarings past its top bit are dead code), where llvmpipe's pow is a log and an exp
+// polynomial.
+float spec_power(float x, float exponent) {
+#ifdef FUR_SPEC_EXPONENT
+    float r = 1.0;
+#if (FUR_SPEC_EXPONENT & 1) != 0
+    r *= x;
+#endif
+    x *= x;
+#if (FUR_SPEC_EXPONENT & 2) != 0
+    r *= x;
+#endif
+    x *= x;
+#if (FUR_SPEC_EXPONENT & 4) != 0
+    r *= x;
+#endif
+    x *= x;
+#if (FUR_SPEC_EXPONENT & 8) != 0
+    r *= x;
+#endif
+    x *= x;
+#if (FUR_SPEC_EXPONENT & 16) != 0
+    r *= x;
+#endif
+    x *= x;
+#if (FUR_SPEC_EXPONENT & 32) != 0
+    r *= x;
+#endif
+    x *= x;
+#if (FUR_SPEC_EXPONENT & 64) != 0
+    r *= x;
+#endif
+    x *= x;
+#if (FUR_SPEC_EXPONENT & 128) != 0
+    r *= x;
+#endif
+    return r;
+#else
+    return pow(x, max(exponent, 1.0));
+#endif
+}
+
 // Heidrich & Seidel 1999: a strand with unit tangent t lit from l, seen from v.
 // Diffuse: sin(t, l). Specular: cos(beta - alpha) ^ exponent, from the cosines with t.
 vec2 strand_lighting(vec3 t, vec3 l, vec3 v, float exponent) {
@@ -16,7 +60,7 @@ vec2 strand_lighting(vec3 t, vec3 l, vec3 v, float exponent) {
     float vt = clamp(dot(v, t), -1.0, 1.0);
     float sl = safe_sqrt(1.0 - lt * lt);
     float sv = safe_sqrt(1.0 - vt * vt);
-    float spec = pow(clamp(sl * sv - lt * vt, 0.0, 1.0), max(exponent, 1.0));
+    float spec = spec_power(clamp(sl * sv - lt * vt, 0.0, 1.0), exponent);
     return vec2(sl, spec);
 }
 

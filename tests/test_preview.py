@@ -346,17 +346,22 @@ def test_the_window_uses_the_shared_controls():
 def test_programs_carry_only_what_the_asset_uses_and_draw_the_same(ctx, assets, tmp_path):
     """A torus of one colour: programs with no albedo fetch and no colour-sourcing offsets (their
     samplers compiled out), bending nothing; spot: the albedo map and the Jacobian. A comb and a
-    length map add their features. Each draws what the general programs draw."""
+    length map add their features. A whole specular exponent (the schema's 40) is fixed in the
+    program (no pow, no uniform); one that is not (37.5) is read as the uniform. Each draws
+    what the general programs draw."""
     from furpipe.preview.gl import RenderOptions
     from furpipe.preview.programs import ALL
-    cases = {"torus": [], "spot": ["FUR_ALBEDO_MAP", "FUR_ST_JACOBIAN"],
-             "torus_v1": [], "spot_v1": ["FUR_ALBEDO_MAP"]}
+    spec = "FUR_SPEC_EXPONENT=40"
+    cases = {"torus": [spec], "spot": ["FUR_ALBEDO_MAP", "FUR_ST_JACOBIAN", spec],
+             "torus_v1": [spec], "spot_v1": ["FUR_ALBEDO_MAP", spec]}
     rep = convert(assets / "torus.obj", tmp_path, ConvertOptions(name="combed", set=SMALL, fur_color=(0.7, 0.5, 0.3),
                                                                 comb=(0.0, 0.0, -1.0)))
-    for name, want in [*cases.items(), ("combed", ["FUR_BEND"])]:
-        r = renderer(ctx, rep.asset if name == "combed" else assets / name / f"{name}.usda")
+    glossy = convert(assets / "torus.obj", tmp_path, ConvertOptions(name="glossy", set=SMALL, fur_color=(0.7, 0.5, 0.3),
+                                                                   specular_exponent=37.5))
+    for name, want in [*cases.items(), ("combed", ["FUR_BEND", spec]), ("glossy", [])]:
+        r = renderer(ctx, {"combed": rep.asset, "glossy": glossy.asset}.get(name, assets / name / f"{name}.usda"))
         p = next(iter(r.index.prims.values()))
-        assert sorted(p.features()) == want, name
+        assert sorted(p.features()) == sorted(want), name
         cam = r.default_camera(35.0)
         own = r.render(cam, (128, 128))
         general = r.render(cam, (128, 128), RenderOptions(specialize=False))
@@ -365,8 +370,23 @@ def test_programs_carry_only_what_the_asset_uses_and_draw_the_same(ctx, assets, 
         assert ("u_albedo" in shell) == ("FUR_ALBEDO_MAP" in want), name
         assert ("u_shell_b" in shell) == ("FUR_ALBEDO_MAP" in want), name     # no sourcing, no thinning
         assert ("u_gravity" in shell) == ("FUR_BEND" in want), name
-        assert all(k in r.delegate.program("shell", ALL) for k in ("u_albedo", "u_shell_b", "u_gravity"))
+        assert ("u_spec_exp" in shell) == (spec not in want), name
+        assert all(k in r.delegate.program("shell", ALL) for k in ("u_albedo", "u_shell_b", "u_gravity", "u_spec_exp"))
         r.release()
+
+
+def test_value_features_are_checked():
+    """A value feature names a known number within its range; anything else is refused."""
+    from furpipe.preview.programs import program_key, program_sources, spec_exponent_feature
+    assert [spec_exponent_feature(e) for e in (40, 40.0, 1, 255, 256, 0.5, 37.5, 0, -3, float("inf"), float("nan"))] \
+        == ["FUR_SPEC_EXPONENT=40", "FUR_SPEC_EXPONENT=40", "FUR_SPEC_EXPONENT=1", "FUR_SPEC_EXPONENT=255"] + [None] * 7
+    vs, fs = program_sources("shell.glsl", features=frozenset({"FUR_SPEC_EXPONENT=40"}))
+    assert "#define FUR_SPEC_EXPONENT 40\n" in fs and "#define FUR_SPEC_EXPONENT 40\n" in vs
+    assert program_key("shell", frozenset({"FUR_SPEC_EXPONENT=40"})) == "shell+FUR_SPEC_EXPONENT=40"
+    for bad in ("FUR_SPEC_EXPONENT=0", "FUR_SPEC_EXPONENT=256", "FUR_SPEC_EXPONENT=4x", "FUR_SPEC_EXPONENT",
+                "FUR_ALBEDO_MAP=1", "FUR_OTHER=3", "FUR_SPEC_EXPONENT=040"):
+        with pytest.raises(ValueError, match="unknown shader features"):
+            program_sources("shell.glsl", features=frozenset({bad}))
 
 
 def test_fur_under_a_pixel_is_the_skin_with_the_furs_mean_look(ctx, assets):

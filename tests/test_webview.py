@@ -261,8 +261,9 @@ def test_the_page_and_the_window_share_their_controls(chrome, spot, tmp_path):
 
 
 def test_the_page_compiles_the_features_the_preview_does_and_draws_the_same(chrome, tmp_path):
-    """One colour, no comb: the page's programs carry the features the preview's do (none here),
-    and drawing with the general programs changes no pixel."""
+    """One colour, no comb: the page's programs carry the features the preview's do (only the
+    schema's whole specular exponent, fixed in them), and drawing with the general programs
+    changes no pixel."""
     from furpipe.convert.run import ConvertOptions, convert
     from furpipe.fixtures.shapes import torus, write_obj
     from furpipe.preview.render import Renderer
@@ -280,7 +281,7 @@ def test_the_page_compiles_the_features_the_preview_does_and_draws_the_same(chro
         own, general = on_and_off(page, "specialize")
     finally:
         page.close()
-    assert got == want == []
+    assert got == want == ["FUR_SPEC_EXPONENT=40"]
     assert np.abs(own.astype(int) - general.astype(int)).max() <= 1
     assert silhouette(own, background_display()).mean() > 0.05
 

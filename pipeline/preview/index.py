@@ -15,7 +15,7 @@ from ..mesh.topology import bounds, gpu_vertices
 from ..mesh.vectors import unit_rows
 from .clusters import build_clusters
 from .geometry import fin_quads, st_jacobian, tangent_frames
-from .programs import FEATURES
+from .programs import FEATURES, spec_exponent_feature
 from .scene import DirtyBits
 
 
@@ -168,7 +168,8 @@ class FurMeshPrim:
         if self.scaled:
             f.add("FUR_LENGTH_SCALE")
         assert f <= set(FEATURES)
-        return frozenset(f)
+        spec = spec_exponent_feature(q.specular_exponent) if q is not None else None
+        return frozenset(f | {spec} if spec else f)
 
     def _fin_cull_arrays(self, edges: np.ndarray, q: dict):
         """What the fin cull (geometry.silhouette_fins) reads of fins over these edges (e, 2), q
