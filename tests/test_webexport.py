@@ -79,11 +79,12 @@ def test_web_refuses_bad_input_and_keeps_other_files(tmp_path, spot):
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "w" / "notes.txt").read_text() == "mine"
     meta = json.loads(re.search(r"window.FURPIPE_ASSET = (.*?);\n", (tmp_path / "w" / "asset.js").read_text()).group(1))
-    # the general programs, and each prim's own (only the features it uses: spot has a texture)
+    # the general programs, and each prim's own (only the features it uses: spot has a texture,
+    # and the schema's whole specular exponent)
     own = meta["prims"][0]["programs"]
     assert set(meta["programs"]) == {"skin", "shell", "fin", "display", *own.values()}
-    assert own["shell"] == "shell+FUR_ALBEDO_MAP+FUR_ST_JACOBIAN" and meta["prims"][0]["features"] == \
-        ["FUR_ALBEDO_MAP", "FUR_ST_JACOBIAN"]
+    assert own["shell"] == "shell+FUR_ALBEDO_MAP+FUR_SPEC_EXPONENT=40+FUR_ST_JACOBIAN" and \
+        meta["prims"][0]["features"] == ["FUR_ALBEDO_MAP", "FUR_SPEC_EXPONENT=40", "FUR_ST_JACOBIAN"]
     assert "http" not in (tmp_path / "w" / "index.html").read_text().replace("http-equiv", "")
 
 
