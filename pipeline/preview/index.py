@@ -154,7 +154,8 @@ class FurMeshPrim:
         return self._clusters
 
     def features(self) -> frozenset:
-        """The shader features (programs.FEATURES) this mesh uses: its programs carry only these."""
+        """The shader features (programs.FEATURES) this mesh uses: its programs carry only these;
+        and its specular exponent where the programs can fix it (programs.VALUES)."""
         q = self.params
         f = set()
         if self.albedo_value is None:

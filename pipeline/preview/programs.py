@@ -49,7 +49,7 @@ def program_body(name: str) -> str:
 
 def program_sources(name: str, target: str = "gl330", features: frozenset = ALL) -> tuple[str, str]:
     """(vertex, fragment) sources of one program file for a target (see TARGETS), with the
-    features (see FEATURES) the asset uses defined."""
+    features (see FEATURES, and VALUES as "NAME=value") the asset uses defined."""
     if target not in TARGETS:
         raise ValueError(f"shader target must be one of {sorted(TARGETS)}, got {target!r}")
     unknown = [f for f in features if f not in FEATURES and _value(f) is None]
