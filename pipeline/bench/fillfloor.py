@@ -118,7 +118,8 @@ def table(rows) -> list[str]:
     for a in dict.fromkeys(x["asset"] for x in rows):
         r = [x["ratio"] for x in rows if x["asset"] == a]
         nf = [x["nofetch_ratio"] for x in rows if x["asset"] == a]
-        out.append(f"\n{a}: frame / fill floor, median over views {np.median(r):.2f}x (target <= 2x); "
+        target = "issue 20's target <= 2x" + ("; issue 30's <= 2.5x" if a == "bunny" else "")
+        out.append(f"\n{a}: frame / fill floor, median over views {np.median(r):.2f}x ({target}); "
                    f"with no texture fetches at all {np.median(nf):.2f}x")
     return out
 
