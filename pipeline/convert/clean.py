@@ -28,8 +28,8 @@ from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
 from ..mesh.data import MeshData
 from ..params import TOL
 from ..mesh.vectors import cross3
-from ..mesh.topology import (bbox_diagonal, bounds, box_centre, corner_rows, face_areas_doubled, face_components,
-                             unique_edges, weld_st, zero_area)
+from ..mesh.topology import (bbox_diagonal, bounds, box_centre, corner_rows, edge_end_corners, face_areas_doubled,
+                             face_components, unique_edges, weld_st, zero_area)
 
 __all__ = ["CleanReport", "clean", "degenerate_faces", "orientation_conflicts", "face_components",
            "orient_coherently", "orient_outward", "split_nonmanifold_edges", "vertex_fans"]
@@ -113,8 +113,7 @@ def _corner_links(mp: _Manifold, m: int) -> tuple[np.ndarray, np.ndarray]:
     directed edge 3f + c and ends 3f + c - 1 (mod 3 in the face); each directed edge is in one
     pair at most, so no slot is written twice, and both ends of a link are corners of one point."""
     ra, rb = mp.rows[:, 0], mp.rows[:, 1]
-    a1 = ra + 1 - 3 * (ra % 3 == 2)                # the corners at the edges' ends
-    b1 = rb + 1 - 3 * (rb % 3 == 2)
+    a1, b1 = edge_end_corners(ra), edge_end_corners(rb)
     out, inc = np.full(3 * m, -1, np.int64), np.full(3 * m, -1, np.int64)
     out[ra] = np.where(mp.same, rb, b1)            # the same way round: start meets start
     inc[a1] = np.where(mp.same, b1, rb)
@@ -268,8 +267,8 @@ def split_nonmanifold_edges(points: np.ndarray, faces: np.ndarray, topo=None) ->
     rank = np.arange(len(rows)) - start
     extra = rows[rank >= 2]
     flag = np.zeros((len(faces), 3), bool)
-    flag[extra // 3, extra % 3] = True
-    flag[extra // 3, (extra % 3 + 1) % 3] = True
+    flag.reshape(-1)[extra] = True                 # both ends of each extra face's edge
+    flag.reshape(-1)[edge_end_corners(extra)] = True
     faces = faces.copy()
     k = int(flag.sum())
     new_pts = points[faces[flag]]

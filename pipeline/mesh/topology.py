@@ -63,6 +63,12 @@ def directed_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return f.reshape(-1), f[:, [1, 2, 0]].reshape(-1)
 
 
+def edge_end_corners(rows: np.ndarray) -> np.ndarray:
+    """The corners (3f + c, flat over faces (m, 3)) where directed edges `rows` (directed_edges'
+    rows 3f + c, which start at corner c) end: corner c + 1 of the same face (2 -> 0)."""
+    return rows + 1 - 3 * (rows % 3 == 2)
+
+
 def st_gradients(points: np.ndarray, faces: np.ndarray, st_tri: np.ndarray):
     """Per-triangle world offsets per unit of s and of t (dP/ds, dP/dt), (m, 3) float64 each.
 
