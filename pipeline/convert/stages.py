@@ -183,9 +183,7 @@ def _fur_coordinates_beside(mesh, params: GeometryParams, fin_tiling, ratios, po
             if edges is not None and fins.cancel():
                 # the charts still grow: the fins here meanwhile, over their sorted edges, and
                 # the pool goes from the charts to the levels (the 1M torus waited 0.1-0.2 s here)
-                t_fins = {}
-                fins = _done((_timed(t_fins, None, "fins", build_fins, mesh.points, mesh.faces, mesh.st,
-                                     mesh.st_indices, fin_tiling, edges), t_fins["fins"]))
+                fins = _done(_timed_fins(mesh, fin_tiling, edges))
             del edges
     charts = _early_charts(early, mesh)
     if charts is None:
@@ -315,9 +313,13 @@ def _fins_on_early_charts(early: Future, mesh, fin_tiling) -> tuple[FinData, flo
     """The fins (and their seconds), over the sorted edges of the charts grown beside clean where
     clean left the mesh as they guessed."""
     charts = _early_charts(early, mesh)
+    return _timed_fins(mesh, fin_tiling, charts.edges if charts is not None else None)
+
+
+def _timed_fins(mesh, fin_tiling, edges) -> tuple[FinData, float]:
+    """The mesh's fins and their seconds; edges : sorted_edges of its faces, or None."""
     t = {}
-    fins = _timed(t, None, "fins", build_fins, mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling,
-                  charts.edges if charts is not None else None)
+    fins = _timed(t, None, "fins", build_fins, mesh.points, mesh.faces, mesh.st, mesh.st_indices, fin_tiling, edges)
     return fins, t["fins"]
 
 
