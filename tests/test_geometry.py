@@ -1,6 +1,9 @@
 """Geometry stages on real meshes and generated hard cases."""
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
 from conftest import SHARED_MESHES, grid, shared, uv_sphere
@@ -861,6 +864,43 @@ def test_obj_layouts_read_the_same_arrays(tmp_path, layout):
     for x, y in ((a.points, b.points), (a.faces, b.faces), (a.st, b.st), (a.st_indices, b.st_indices)):
         assert x.dtype == y.dtype and np.array_equal(x, y)
     assert np.array_equal(a.points, m.points) and np.array_equal(a.faces, m.faces)
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs named pipes")
+def test_obj_mapped_and_piped_read_the_same_and_the_map_goes(tmp_path):
+    """A regular file is mapped, a pipe read (no mapping there): the same arrays and notes, and
+    the same messages; no array read keeps the mapping, which is gone once the reader returns."""
+    import threading
+    from furpipe.fixtures.shapes import torus
+    from furpipe.ingest.obj import _file_bytes, read_obj
+    m = torus(6, 4)
+    maps = Path("/proc/self/maps")                  # Linux: the process's mappings, by file
+    text = "\n".join(["mtllib a.mtl"] + ["v " + " ".join(map(repr, map(float, q))) for q in m.points]
+                     + [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in m.faces]) + "\n"
+    for body in (text, text[:-1], "  \n\n", "f 1 2 3\n"):
+        plain, pipe = tmp_path / "plain.obj", tmp_path / "pipe.obj"
+        plain.write_text(body)
+        if pipe.exists():
+            pipe.unlink()
+        os.mkfifo(pipe)
+        writer = threading.Thread(target=pipe.write_text, args=(body,))
+        writer.start()
+
+        def read(p):
+            try:
+                r = read_obj(p)
+            except InputError as e:
+                return str(e).replace(str(p), "FILE")
+            return [None if a is None else (a.dtype.str, a.shape, a.tobytes()) for a in (r.points, r.faces, r.st)], \
+                r.notes, r.mtllib
+        got_pipe, got_plain = read(pipe), read(plain)
+        writer.join()
+        assert got_pipe == got_plain
+        if maps.exists():
+            assert str(plain) not in maps.read_text()
+    held = _file_bytes(plain)
+    assert type(held).__name__ == "mmap" and held[:1] == b"f"
+    assert not maps.exists() or str(plain) in maps.read_text()     # so the checks above can fail
 
 
 def test_fur_coordinates_measures_are_made_beside(monkeypatch):

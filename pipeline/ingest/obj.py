@@ -7,6 +7,9 @@ It works on the file's bytes with numpy: no Python loop over lines, vertices or 
 """
 from __future__ import annotations
 
+import mmap
+import os
+import re
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -167,16 +170,16 @@ class ObjMesh:
 
 def read_obj(path: Path) -> ObjMesh:
     """Read an OBJ file (vectorized over its lines: v, vt and f records; the rest is ignored)."""
-    data = path.read_bytes()
-    if not data or data.isspace():                 # (no stripped copy of the file)
+    data = _file_bytes(path)
+    if re.search(rb"\S", data) is None:            # (no stripped copy of the file)
         raise InputError(path, "file is empty")
     if b"\x00" in data[:4096]:
         raise InputError(path, "not a text OBJ file (binary data)")
     mtllib = _mtllibs(data)
     # most files hold neither: a byte search finds that, where masking the bytes cost three
     # fresh masks of the file's size (0.13 s of a 70 MB file)
-    blanks = [c for c in (b"\r", b"\t") if c in data]
-    if data.endswith(b"\n") and not blanks:
+    blanks = [c for c in (b"\r", b"\t") if data.find(c) != -1]
+    if data[-1:] == b"\n" and not blanks:
         buf = np.frombuffer(data, np.uint8)        # the file itself, read only: what follows copies what it changes
     else:
         buf = np.empty(len(data) + 1, np.uint8)    # the file and a closing newline, one copy
@@ -239,6 +242,24 @@ def read_obj(path: Path) -> ObjMesh:
     if np.any(groups_per_line < 3):
         notes.append(f"{int((groups_per_line < 3).sum())} face record(s) with fewer than 3 vertices skipped")
     return ObjMesh(points, faces, st, st_indices, mtllib, nflines, notes)
+
+
+def _file_bytes(path: Path):
+    """The file's bytes: mapped read-only where the system can (an mmap, with bytes' find and
+    slices), else read. A copy of a 70 MB file took 0.12 s of the reader's 0.98 s here, most of
+    it the first touch of a fresh block (docs/benchmarks/furcoords.md); the mapping takes the
+    page cache's own pages, prefaulted in one call where Linux offers MAP_POPULATE. A file cut
+    short by another program while it is read would stop the process (SIGBUS), as it would
+    usd-core's own mapped crate reader."""
+    with open(path, "rb") as f:
+        try:
+            if os.fstat(f.fileno()).st_size:
+                if hasattr(mmap, "MAP_POPULATE"):
+                    return mmap.mmap(f.fileno(), 0, flags=mmap.MAP_PRIVATE | mmap.MAP_POPULATE, prot=mmap.PROT_READ)
+                return mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+        except (OSError, ValueError):       # not a regular file (a pipe), or no mmap here
+            pass
+        return f.read()
 
 
 def _vertex_records(buf, starts, ends, is_v, is_vt, path):
