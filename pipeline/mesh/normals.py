@@ -50,9 +50,14 @@ def vertex_normals(points: np.ndarray, faces: np.ndarray, up_axis: str = "Y", re
         fu, _ = _unit(fn)
         w = np.empty((len(faces), 3, 3))
         for c in range(3):  # three corners, each vectorized over all faces
-            a, b = e[c], -e[(c + 2) % 3]
-            ang = np.arctan2(row_norms(cross3(a, b)), np.einsum("ij,ij->i", a, b))
-            w[:, c] = fu * ang[:, None]
+            # the angle between e[c] and -e[c - 1], without the negated copy: a cross and a dot
+            # with -b are those with b negated, bit for bit (IEEE products and sums are symmetric
+            # under a sign); the first corner's cross is fn itself
+            a, b = e[c], e[(c + 2) % 3]
+            sine = row_norms(fn if c == 0 else cross3(a, b))
+            dot = np.einsum("ij,ij->i", a, b)
+            ang = np.arctan2(sine, np.negative(dot, out=dot), out=sine)
+            np.multiply(fu, ang[:, None], out=w[:, c])
         # every corner at once, a bincount per component over the corners' points: the sums of one
         # bincount over (point, component) pairs, in the same order, without its (m, 3, 3) index
         acc = label_sums(np.asarray(faces, np.int64).reshape(-1), w.reshape(-1, 3), n)
