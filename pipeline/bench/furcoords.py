@@ -98,11 +98,21 @@ def child(*args) -> dict:
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
-def _median_run(*args, runs: int = 3) -> dict:
-    """A child case run `runs` times, each in its own process: the median run (one convert or
-    load swings by 30-40% on this machine)."""
-    out = sorted((child(*args) for _ in range(runs)), key=lambda x: x["s"])
-    return out[len(out) // 2]
+def _paired_runs(a: tuple, b: tuple, runs: int = 5) -> tuple[dict, dict, float]:
+    """Child cases a and b alternated, each in its own process, the order flipped each round:
+    the median a run, the median b run and the median of the rounds' a / b. One convert or load
+    swings by 30-40% on this machine from one minute to the next: run in blocks (three converts,
+    then three loads, as this bench did), the two met different minutes."""
+    xs, ys = [], []
+    for i in range(runs):
+        if i % 2 == 0:
+            xs.append(child(*a))
+            ys.append(child(*b))
+        else:
+            ys.append(child(*b))
+            xs.append(child(*a))
+    ratio = float(np.median([x["s"] / max(y["s"], 1e-9) for x, y in zip(xs, ys)]))
+    return (sorted(xs, key=lambda r: r["s"])[runs // 2], sorted(ys, key=lambda r: r["s"])[runs // 2], ratio)
 
 
 def scaling(levels=LEVELS, xatlas_levels=XATLAS_LEVELS) -> dict:
@@ -173,19 +183,18 @@ def converts(folder: Path = SHARED) -> list[dict]:
                      "peak_mb": c["peak_mb"], "target": "< 180 s, < 2500 MB"})
         tor = Path(tmp) / "torus1m.obj"
         write_obj(torus_with_faces(1_000_000), tor)
-        d = _median_run("--convert", str(tor))
-        ld = _median_run("--load", str(tor))
+        d, ld, ratio = _paired_runs(("--convert", str(tor)), ("--load", str(tor)))
         rows.append({"what": "torus (1M, valid UVs): convert / pymeshlab's bare load", "a": d["s"], "b": ld["s"],
-                     "peak_mb": d["peak_mb"], "target": "<= 3", "stages": d["stages"]})
+                     "ratio": ratio, "peak_mb": d["peak_mb"], "target": "<= 3", "stages": d["stages"]})
         # valid and even UVs (as a careful unwrap gives): no fur coordinates, the rest of the path alone
         m = blob(8)
         fc = fur_coordinates(m.points, m.faces)
         even = Path(tmp) / "blob_even_st.obj"
         write_obj(m.with_(st=fc.st, st_indices=fc.st_indices), even)
-        e = _median_run("--convert", str(even))
-        le = _median_run("--load", str(even))
+        e, le, ratio = _paired_runs(("--convert", str(even)), ("--load", str(even)))
         rows.append({"what": f"blob ({e['faces']:,} faces, valid and even UVs): convert / pymeshlab's bare load",
-                     "a": e["s"], "b": le["s"], "peak_mb": e["peak_mb"], "target": "<= 3", "stages": e["stages"]})
+                     "a": e["s"], "b": le["s"], "ratio": ratio, "peak_mb": e["peak_mb"], "target": "<= 3",
+                     "stages": e["stages"]})
     return rows
 
 
@@ -224,11 +233,13 @@ def tables(sc: dict, sweep: list, shared: list, conv: list | None) -> list[str]:
         out += ["### Whole converts at scale", "", "| case | measured | against | ratio | peak MB | target |",
                 "|---|---|---|---|---|---|"]
         for x in conv:
-            ratio = f"{x['a'] / x['b']:.2f}" if x["b"] else "-"
+            ratio = f"{x.get('ratio', x['a'] / x['b'] if x['b'] else 0):.2f}" if x["b"] else "-"
             out.append(f"| {x['what']} | {x['a']:.1f} s | {x['b']:.1f} s | {ratio} | {x['peak_mb']:.0f} | {x['target']} |"
                        if x["b"] else f"| {x['what']} | {x['a']:.1f} s | - | - | {x['peak_mb']:.0f} | {x['target']} |")
-        out += ["", "Each convert and each load runs in its own process; in the rows against the bare load, "
-                    "both are the median of three runs (the stages are the median convert's)."]
+        out += ["", "Each convert and each load runs in its own process. In the rows against the bare load, "
+                    "the two alternate over five rounds, the order flipped each round: the times are the median "
+                    "convert and the median load (the stages are the median convert's), the ratio the median of "
+                    "the rounds' ratios."]
         for x in conv:
             if "stages" in x:
                 out += ["", f"Stages of the convert, {x['what'].split(':')[0]}: " + ", ".join(
