@@ -877,6 +877,14 @@ def test_obj_mapped_and_piped_read_the_same_and_the_map_goes(tmp_path):
     maps = Path("/proc/self/maps")                  # Linux: the process's mappings, by file
     text = "\n".join(["mtllib a.mtl"] + ["v " + " ".join(map(repr, map(float, q))) for q in m.points]
                      + [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in m.faces]) + "\n"
+
+    def read(p):
+        try:
+            r = read_obj(p)
+        except InputError as e:
+            return str(e).replace(str(p), "FILE")
+        return [None if a is None else (a.dtype.str, a.shape, a.tobytes()) for a in (r.points, r.faces, r.st)], \
+            r.notes, r.mtllib
     for body in (text, text[:-1], "  \n\n", "f 1 2 3\n"):
         plain, pipe = tmp_path / "plain.obj", tmp_path / "pipe.obj"
         plain.write_text(body)
@@ -885,14 +893,6 @@ def test_obj_mapped_and_piped_read_the_same_and_the_map_goes(tmp_path):
         os.mkfifo(pipe)
         writer = threading.Thread(target=pipe.write_text, args=(body,))
         writer.start()
-
-        def read(p):
-            try:
-                r = read_obj(p)
-            except InputError as e:
-                return str(e).replace(str(p), "FILE")
-            return [None if a is None else (a.dtype.str, a.shape, a.tobytes()) for a in (r.points, r.faces, r.st)], \
-                r.notes, r.mtllib
         got_pipe, got_plain = read(pipe), read(plain)
         writer.join()
         assert got_pipe == got_plain

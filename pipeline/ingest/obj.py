@@ -246,9 +246,9 @@ def read_obj(path: Path) -> ObjMesh:
 
 def _file_bytes(path: Path):
     """The file's bytes: mapped read-only where the system can (an mmap, with bytes' find and
-    slices), else read. A copy of a 70 MB file took 0.12 s of the reader's 0.98 s here, most of
-    it the first touch of a fresh block (docs/benchmarks/furcoords.md); the mapping takes the
-    page cache's own pages, prefaulted in one call where Linux offers MAP_POPULATE. A file cut
+    slices), else read. The mapping takes the page cache's own pages, prefaulted in one call where
+    Linux offers MAP_POPULATE; a copy is a fresh block of the file's size (a 70 MB file: 17k more
+    page faults, and the reader 0.68 s against 0.64 s; docs/benchmarks/furcoords.md). A file cut
     short by another program while it is read would stop the process (SIGBUS), as it would
     usd-core's own mapped crate reader."""
     with open(path, "rb") as f:
