@@ -115,3 +115,21 @@ def test_groom_field_table_labels_each_variant_and_sums_its_rings():
     assert out[0].startswith("Guide sets: 26;")
     assert out[-2] == "| flow and taper, no spread | 171 | 1073 | 269 | 93 | 6.1 |"
     assert out[-1] == "| spread, 4 reweighting rounds (the default) | 171 | 780 | 27 | 21 | 8.7 |"
+
+
+def test_convert_bench_alternates_each_convert_with_its_load(monkeypatch):
+    """bench.furcoords times a convert against its load in rounds that alternate, the order
+    flipped each round; its table gives the median of the rounds' ratios, not the ratio of
+    the medians."""
+    from furpipe.bench import furcoords
+    calls = []
+    times = {"--convert": iter([6.0, 5.0, 9.0, 4.0, 5.5]), "--load": iter([2.0, 1.0, 3.0, 2.0, 1.1])}
+    monkeypatch.setattr(furcoords, "child", lambda *a: calls.append(a[0]) or {"s": next(times[a[0]]), "peak_mb": 1.0})
+    a, b, ratio = furcoords._paired_runs(("--convert", "m.obj"), ("--load", "m.obj"))
+    assert calls == ["--convert", "--load", "--load", "--convert", "--convert", "--load", "--load", "--convert",
+                     "--convert", "--load"]
+    assert (a["s"], b["s"]) == (5.5, 2.0)              # the median convert, the median load
+    assert ratio == 3.0                                 # 3, 5, 3, 2, 5: their median; 5.5 / 2.0 would say 2.75
+    row = {"what": "torus: convert / load", "a": a["s"], "b": b["s"], "ratio": ratio, "peak_mb": 1.0, "target": "<= 3"}
+    table = "\n".join(furcoords.tables({"rows": [], "slopes": {}}, [], [], [row]))
+    assert "| torus: convert / load | 5.5 s | 2.0 s | 3.00 | 1 | <= 3 |" in table
