@@ -112,7 +112,8 @@ def _paired_runs(a: tuple, b: tuple, runs: int = 5) -> tuple[dict, dict, float]:
             ys.append(child(*b))
             xs.append(child(*a))
     ratio = float(np.median([x["s"] / max(y["s"], 1e-9) for x, y in zip(xs, ys)]))
-    return (sorted(xs, key=lambda r: r["s"])[runs // 2], sorted(ys, key=lambda r: r["s"])[runs // 2], ratio)
+    a_run, b_run = (sorted(rs, key=lambda r: r["s"])[runs // 2] for rs in (xs, ys))
+    return a_run, b_run, ratio
 
 
 def scaling(levels=LEVELS, xatlas_levels=XATLAS_LEVELS) -> dict:
@@ -233,7 +234,7 @@ def tables(sc: dict, sweep: list, shared: list, conv: list | None) -> list[str]:
         out += ["### Whole converts at scale", "", "| case | measured | against | ratio | peak MB | target |",
                 "|---|---|---|---|---|---|"]
         for x in conv:
-            ratio = f"{x.get('ratio', x['a'] / x['b'] if x['b'] else 0):.2f}" if x["b"] else "-"
+            ratio = f"{x.get('ratio', x['a'] / x['b']):.2f}" if x["b"] else "-"
             out.append(f"| {x['what']} | {x['a']:.1f} s | {x['b']:.1f} s | {ratio} | {x['peak_mb']:.0f} | {x['target']} |"
                        if x["b"] else f"| {x['what']} | {x['a']:.1f} s | - | - | {x['peak_mb']:.0f} | {x['target']} |")
         out += ["", "Each convert and each load runs in its own process. In the rows against the bare load, "
