@@ -328,7 +328,7 @@ def test_the_page_draws_the_levels_the_preview_does(chrome, spot, tmp_path):
     page = browser.Page(chrome, tmp_path / "web" / "index.html", SIZE)
     try:
         for even in (True, False):          # shell counts that divide the layers, and any count
-            for d in (0.5, 1.0, 2.0, 4.0, 16.0):
+            for d in (0.5, 1.0, 2.0, 4.5, 16.0):   # 4.5: level 1 at 0.21 px, the fur 1.1 px
                 cam = ren.default_camera(150.0, 15.0, distance=d)
                 page.set(lod=True, lod_even=even, camera={"eye": cam.eye.tolist(), "target": cam.target.tolist(),
                                                           "near": cam.near, "far": cam.far})

@@ -1,11 +1,18 @@
-"""Level-of-detail benchmark alone: the report's camera path (bench.report's lod_section) on
-spot's default asset against the real strands, with the levels each step draws.
+"""Level-of-detail benchmark alone: the report's camera path (bench.report's lod_section)
+against the real strands, with the levels each step draws, on two assets of spot:
 
-    python -m furpipe.bench.lod [--steps N] [--runs N] [--size N] [--counts 3,4,6,8]
+- `long`: the report's own, the long preset's fur at report.HAIRS hairs a tile (sparse, so its
+  strands stay quick), at 320x320;
+- `default`: spot as `furpipe convert` makes it by default (12,000 hairs a tile: 4M strands, a
+  minute to grow and half a minute a frame), at 512x512, the asset and size issue 30 names.
 
-The whole report (`python -m furpipe.bench.report`) runs this section too; this runs it alone.
---counts adds each fixed shell count's error at every step (which counts LOD may draw), and the
-LOD default against the same with shell counts that need not divide the layers (lod_even off).
+    python -m furpipe.bench.lod [--asset long|default|both] [--steps N] [--runs N] [--size N]
+                                [--counts 3,4,6,8] [--pps 2,2.5,3,4]
+
+The whole report (`python -m furpipe.bench.report`) runs the `long` section too; this runs it
+alone. --counts adds each fixed shell count's error at every step (which counts LOD may draw),
+and the LOD default against the same with shell counts that need not divide the layers
+(lod_even off); --pps sweeps the pixels per shell, the other LOD settings the defaults.
 """
 from __future__ import annotations
 
@@ -33,6 +40,16 @@ def count_table(r, path, strands, size, counts) -> list[str]:
     return out
 
 
+def _assets(tmp: Path):
+    """name -> (a function making the asset, its frame size)."""
+    def default():
+        from ..convert.run import ConvertOptions, bundled_sample, convert
+        return convert(bundled_sample(), tmp, ConvertOptions(name="spot", fallback_shells=0)).asset
+    return {"long": (lambda: report._asset(tmp, "spot_default", 256, report.DEFAULT_SHELLS, report.HAIRS),
+                     report.FULL.size[0]),
+            "default": (default, 512)}
+
+
 def main(argv=None) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -42,41 +59,53 @@ def main(argv=None) -> None:
     from ..preview.render import Renderer, headless_context
     from .strands import StrandRenderer
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--asset", choices=("long", "default", "both"), default="both")
     ap.add_argument("--steps", type=int, default=report.FULL.path_steps)
     ap.add_argument("--runs", type=int, default=report.FULL.runs)
-    ap.add_argument("--size", type=int, default=report.FULL.size[0])
+    ap.add_argument("--size", type=int, help="frame width = height (default: the asset's, 320 or 512)")
     ap.add_argument("--counts", help="comma-separated fixed shell counts to tabulate per step")
+    ap.add_argument("--pps", help="comma-separated pixels per shell to sweep (other LOD settings the defaults)")
     a = ap.parse_args(argv)
     d = RenderOptions()
-    # the default with counts that need not divide the layers, and the setting used before even counts
-    uneven = ((d.lod_pixels_per_shell, d.lod_min_shells, d.lod_fin_pixels, False), (2.0, 3, 1.0, False))
-    plan = dataclasses.replace(report.FULL, path_steps=a.steps, runs=a.runs, size=(a.size, a.size),
-                               lod_grid=uneven if a.counts else ())
+    grid = tuple((float(p), d.lod_min_shells, d.lod_fin_pixels, d.lod_even) for p in a.pps.split(",")) if a.pps else ()
+    if a.counts:
+        # the default with counts that need not divide the layers, and the setting used before even counts
+        grid += ((d.lod_pixels_per_shell, d.lod_min_shells, d.lod_fin_pixels, False), (2.0, 3, 1.0, False))
     ctx = headless_context()
     with tempfile.TemporaryDirectory() as tmp:
-        r = Renderer(report._asset(Path(tmp), "spot_default", 256, report.DEFAULT_SHELLS, plan.hairs), ctx=ctx)
-        ls = report.lod_section({"default": r, "sr": StrandRenderer(r)}, plan, Path(tmp), plt)
-        fx, lod = ls["fixed"], ls["lod"]
-        print("| step | fur px | shells fixed | shells LOD | level: faces | RMSE fixed | RMSE LOD | DSSIM fixed | DSSIM LOD |")
-        print("|---|---|---|---|---|---|---|---|---|")
-        for i in range(len(ls["path"])):
-            print(f"| {i} | {lod['px'][i]:.1f} | {fx['drawn'][i]} | {lod['drawn'][i]} | {lod['levels'][i]}: "
-                  f"{lod['faces'][i]:,} | {fx['frame_rmse'][i]:.4f} | {lod['frame_rmse'][i]:.4f} | "
-                  f"{fx['frame_dssim'][i]:.4f} | {lod['frame_dssim'][i]:.4f} |")
-        print(f"\nfixed {1000 * fx['s']:.0f} ms, LOD {1000 * lod['s']:.0f} ms: {lod['speedup']:.2f}x; RMSE "
-              f"{100 * lod['drmse']:+.1f}%, DSSIM {100 * lod['ddssim']:+.1f}% (bound +{100 * report.LOD_RMSE_BOUND:.0f}%, "
-              f"+{100 * report.LOD_DSSIM_BOUND:.0f}%): {'met' if lod['ok'] else 'NOT met'}")
-        if a.counts:
-            print("\nshell counts that need not divide the layers (lod_even off):\n")
-            print("| px per shell | shells per step | speed-up | RMSE added | DSSIM added |\n|---|---|---|---|---|")
-            for u in ls["grid"]:
-                print(f"| {u['pps']:g} | {', '.join(map(str, u['drawn']))} | {u['speedup']:.2f}x | "
-                      f"{100 * u['drmse']:+.1f}% | {100 * u['ddssim']:+.1f}% |")
-            print("\nEach fixed shell count's RMSE / DSSIM against the strands:\n")
-            print("\n".join(count_table(r, ls["path"], ls["strands"], plan.size, [int(x) for x in a.counts.split(",")])))
-        r.release()
+        for name, (make, size) in _assets(Path(tmp)).items():
+            if a.asset not in (name, "both"):
+                continue
+            size = a.size or size
+            plan = dataclasses.replace(report.FULL, path_steps=a.steps, runs=a.runs, size=(size, size), lod_grid=grid)
+            r = Renderer(make(), ctx=ctx)
+            print(f"\n## {name}: {size}x{size}\n")
+            ls = report.lod_section({"default": r, "sr": StrandRenderer(r)}, plan, Path(tmp), plt)
+            _print_section(ls, a.counts and [int(x) for x in a.counts.split(",")], r, plan)
+            r.release()
     ctx.release()
 
+
+def _print_section(ls, counts, r, plan) -> None:
+    fx, lod = ls["fixed"], ls["lod"]
+    print("| step | fur px | shells fixed | shells LOD | level: faces | RMSE fixed | RMSE LOD | DSSIM fixed | DSSIM LOD |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for i in range(len(ls["path"])):
+        print(f"| {i} | {lod['px'][i]:.1f} | {fx['drawn'][i]} | {lod['drawn'][i]} | {lod['levels'][i]}: "
+              f"{lod['faces'][i]:,} | {fx['frame_rmse'][i]:.4f} | {lod['frame_rmse'][i]:.4f} | "
+              f"{fx['frame_dssim'][i]:.4f} | {lod['frame_dssim'][i]:.4f} |")
+    print(f"\nfixed {1000 * fx['s']:.0f} ms, LOD {1000 * lod['s']:.0f} ms: {lod['speedup']:.2f}x; RMSE "
+          f"{100 * lod['drmse']:+.1f}%, DSSIM {100 * lod['ddssim']:+.1f}% (bound +{100 * report.LOD_RMSE_BOUND:.0f}%, "
+          f"+{100 * report.LOD_DSSIM_BOUND:.0f}%): {'met' if lod['ok'] else 'NOT met'}")
+    if ls["grid"]:
+        print("\nswept (px per shell, min shells, fin px, even counts):\n")
+        print("| px per shell | even | shells per step | speed-up | RMSE added | DSSIM added | within bound |\n|---|---|---|---|---|---|---|")
+        for u in ls["grid"]:
+            print(f"| {u['pps']:g} | {'yes' if u['even'] else 'no'} | {', '.join(map(str, u['drawn']))} | {u['speedup']:.2f}x | "
+                  f"{100 * u['drmse']:+.1f}% | {100 * u['ddssim']:+.1f}% | {'yes' if u['ok'] else 'no'} |")
+    if counts:
+        print("\nEach fixed shell count's RMSE / DSSIM against the strands:\n")
+        print("\n".join(count_table(r, ls["path"], ls["strands"], plan.size, counts)))
 
 if __name__ == "__main__":
     main()

@@ -29,14 +29,19 @@ class RenderOptions:
     fin_fade: tuple = (0.2, 0.45)    # |dot(edge normal, view)| where fins are full / gone
     skin_darken: float = 0.6
     lod: bool = False                # shells from the fur's projected length; fins only if it shows
-    # LOD: within its stated error bound over the bench's camera path (docs/benchmarks/lod.md)
-    lod_pixels_per_shell: float = 4.0
+    # LOD: within its stated error bound over the bench's camera path on both of its assets,
+    # spot's default one at 512x512 and the report's sparse long fur at 320x320 (docs/benchmarks/lod.md;
+    # a shell per 4 px, tuned on the second alone, erred +23% RMSE and +43% DSSIM on the first)
+    lod_pixels_per_shell: float = 2.5
     lod_min_shells: int = 3
     lod_even: bool = True            # LOD draws shell counts that divide the texture's layers (even slabs)
     lod_fin_pixels: float = 1.0      # LOD draws no fins where the fur projects shorter than this
     oblique: bool = True             # shells' opacity follows the slab's projected hair area
     fin_cull: bool = True            # draw only the fins near the silhouette (same image, less work)
-    lod_error_pixels: float = 0.5    # LOD draws the coarsest level of detail whose error is under this on screen
+    # LOD draws the coarsest level of detail whose error is under this on screen. The error is the
+    # simplifier's, of the surface alone: at 0.5 px, spot's albedo patches moved over level 1's
+    # larger triangles and that frame erred half as much again against the strands (lod.md)
+    lod_error_pixels: float = 0.25
     lod_subpixel: float = 1.0        # LOD draws fur shorter than this on screen as the skin with its mean look
     specialize: bool = True          # programs with only the features each asset uses (False: the general ones)
     cull: bool = True                # skip the shells of clusters facing away or off screen (same picture)
