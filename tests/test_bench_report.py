@@ -133,3 +133,24 @@ def test_convert_bench_alternates_each_convert_with_its_load(monkeypatch):
     row = {"what": "torus: convert / load", "a": a["s"], "b": b["s"], "ratio": ratio, "peak_mb": 1.0, "target": "<= 3"}
     table = "\n".join(furcoords.tables({"rows": [], "slopes": {}}, [], [], [row]))
     assert "| torus: convert / load | 5.5 s | 2.0 s | 3.00 | 1 | <= 3 |" in table
+
+
+def test_frame_bench_alternates_the_furpipes_and_divides_round_by_round(monkeypatch):
+    """bench.frame alternates this furpipe and the baseline with the order flipped each round
+    (bench.metrics.alternated), and its ratio is the median of the rounds' ratios per view."""
+    from furpipe.bench import frame
+    calls = []
+    this = iter([{"35": 60.0, "150": 80.0}, {"35": 90.0, "150": 70.0}, {"35": 100.0, "150": 99.0}])
+    base = iter([{"35": 100.0, "150": 100.0}, {"35": 40.0, "150": 50.0}, {"35": 50.0, "150": 90.0}])
+    monkeypatch.setattr(frame, "_child", lambda frames, path: calls.append(path) or next(base if path else this))
+    xs, ys = frame.rounds(7, 3, "/base")
+    assert calls == [None, "/base", "/base", None, None, "/base"]
+    out = frame.table(xs, ys)
+    assert out[2] == "| this furpipe | 90.0 | 80.0 |" and out[3] == "| baseline | 50.0 | 90.0 |"
+    # azimuth 35: 0.6, 2.25, 2.0 -> 2.00 (the medians' ratio would say 1.80); 150: 0.8, 1.4, 1.1 -> 1.10 (0.89)
+    assert out[-1] == "this / baseline, the median of the rounds' ratios: azimuth 35 2.00x, azimuth 150 1.10x"
+    calls.clear()
+    this = iter([{"35": 1.0, "150": 2.0}] * 2)
+    assert frame.table(*frame.rounds(7, 2, None)) == [
+        "| furpipe | azimuth 35, ms | azimuth 150, ms |", "|---|---|---|", "| this furpipe | 1.0 | 2.0 |"]
+    assert calls == [None, None]

@@ -6,7 +6,8 @@ drawing its own, at 512x512 and azimuths 35 and 150, alternating in their own pr
 DIR holds another installation of furpipe (`pip install --no-deps --target DIR <checkout>`),
 put first on PYTHONPATH for its runs. Each run converts the bundled spot with its own defaults
 (no fallback shells, which no renderer of furpipe's draws), then times `draw` (to the finished
-frame) over --frames frames after two warm-up frames; the table gives the median over rounds.
+frame) over --frames frames after two warm-up frames. The two furpipes alternate, the order
+flipped each round; the table gives the medians over rounds and the median of the rounds' ratios.
 """
 from __future__ import annotations
 
@@ -68,20 +69,29 @@ def main(argv=None) -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--frames", type=int, default=7)
     a = ap.parse_args(argv)
-    who = [("this furpipe", None)] + ([("baseline", a.baseline_path)] if a.baseline_path else [])
-    got = {w: [] for w, _ in who}
-    for _ in range(a.rounds):
-        for w, path in who:
-            got[w].append(_child(a.frames, path))
-    print("| furpipe | " + " | ".join(f"azimuth {az:g}, ms" for az in AZIMUTHS) + " |")
-    print("|---|" + "---|" * len(AZIMUTHS))
-    med = {w: {k: float(np.median([x[k] for x in xs])) for k in xs[0]} for w, xs in got.items()}
-    for w, m in med.items():
-        print(f"| {w} | " + " | ".join(f"{m[f'{az:g}']:.1f}" for az in AZIMUTHS) + " |")
-    if a.baseline_path:
-        print("\nthis / baseline: " + ", ".join(f"azimuth {az:g} {med['this furpipe'][f'{az:g}'] / med['baseline'][f'{az:g}']:.2f}x"
-                                                for az in AZIMUTHS))
+    print("\n".join(table(*rounds(a.frames, a.rounds, a.baseline_path))))
 
+
+def rounds(frames: int, n: int, baseline_path: str | None) -> tuple[list, list | None]:
+    """Each round's per-view frame times of this furpipe and of the baseline (None without one),
+    the two alternated with the order flipped each round."""
+    if not baseline_path:
+        return [_child(frames, None) for _ in range(n)], None
+    from .metrics import alternated
+    return alternated(lambda: _child(frames, None), lambda: _child(frames, baseline_path), n)
+
+
+def table(this: list, base: list | None) -> list[str]:
+    """Medians over rounds per view, and this / baseline as the median of the rounds' ratios."""
+    keys = [f"{az:g}" for az in AZIMUTHS]
+    out = ["| furpipe | " + " | ".join(f"azimuth {k}, ms" for k in keys) + " |", "|---|" + "---|" * len(keys)]
+    for who, xs in (("this furpipe", this), ("baseline", base)):
+        if xs:
+            out.append(f"| {who} | " + " | ".join(f"{np.median([x[k] for x in xs]):.1f}" for k in keys) + " |")
+    if base:
+        out += ["", "this / baseline, the median of the rounds' ratios: " + ", ".join(
+            f"azimuth {k} {np.median([x[k] / max(y[k], 1e-9) for x, y in zip(this, base)]):.2f}x" for k in keys)]
+    return out
 
 if __name__ == "__main__":
     main()

@@ -50,6 +50,21 @@ def median_time(fn, runs: int):
     return float(np.median(ts)), out
 
 
+def alternated(a, b, rounds: int) -> tuple[list, list]:
+    """a() and b() run `rounds` times each, alternating, the order flipped each round: their
+    results, round by round. One run swings by 30-40% here from one minute to the next, and the
+    first run of a pair ran slower (docs/benchmarks/furcoords.md): only pairs compare."""
+    xs, ys = [], []
+    for i in range(rounds):
+        if i % 2 == 0:
+            xs.append(a())
+            ys.append(b())
+        else:
+            ys.append(b())
+            xs.append(a())
+    return xs, ys
+
+
 def loglog_slope(x, y) -> float:
     """Least-squares slope of log y against log x (the exponent of a power law)."""
     x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
