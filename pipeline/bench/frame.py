@@ -93,5 +93,6 @@ def table(this: list, base: list | None) -> list[str]:
             f"azimuth {k} {np.median([x[k] / max(y[k], 1e-9) for x, y in zip(this, base)]):.2f}x" for k in keys)]
     return out
 
+
 if __name__ == "__main__":
     main()

@@ -107,5 +107,6 @@ def _print_section(ls, counts, r, plan) -> None:
         print("\nEach fixed shell count's RMSE / DSSIM against the strands:\n")
         print("\n".join(count_table(r, ls["path"], ls["strands"], plan.size, counts)))
 
+
 if __name__ == "__main__":
     main()
