@@ -39,8 +39,9 @@ class RenderOptions:
     oblique: bool = True             # shells' opacity follows the slab's projected hair area
     fin_cull: bool = True            # draw only the fins near the silhouette (same image, less work)
     # LOD draws the coarsest level of detail whose error is under this on screen. The error is the
-    # simplifier's, of the surface alone: at 0.5 px, spot's patches blurred at level 1 and that
-    # frame erred half as much again against the strands (lod.md)
+    # simplifier's, of the surface's position alone: at 0.5 px, level 1's larger triangles lit
+    # spot's hairs otherwise (its normals interpolated over them) and that frame erred half as much
+    # again against the strands (lod.md)
     lod_error_pixels: float = 0.25
     lod_subpixel: float = 1.0        # LOD draws fur shorter than this on screen as the skin with its mean look
     specialize: bool = True          # programs with only the features each asset uses (False: the general ones)
