@@ -1,12 +1,13 @@
 """Level-of-detail benchmark alone: the report's camera path (bench.report's lod_section)
-against the real strands, with the levels each step draws, on two assets of spot:
+against the real strands, with the levels each step draws, on three assets of spot:
 
 - `long`: the report's own, the long preset's fur at report.HAIRS hairs a tile (sparse, so its
   strands stay quick), at 320x320;
 - `default`: spot as `furpipe convert` makes it by default (12,000 hairs a tile: 4M strands, a
-  minute to grow and half a minute a frame), at 512x512, the asset and size issue 30 names.
+  minute to grow and half a minute a frame), at 512x512, the asset and size issue 30 names;
+- `short`: the same with the short preset (20,000 hairs a tile, half as long), at 512x512.
 
-    python -m furpipe.bench.lod [--asset long|default|both] [--steps N] [--runs N] [--size N]
+    python -m furpipe.bench.lod [--asset long|default|short|all] [--steps N] [--runs N] [--size N]
                                 [--counts 3,4,6,8] [--pps 2,2.5,3,4]
 
 The whole report (`python -m furpipe.bench.report`) runs the `long` section too; this runs it
@@ -42,12 +43,15 @@ def count_table(r, path, strands, size, counts) -> list[str]:
 
 def _assets(tmp: Path):
     """name -> (a function making the asset, its frame size)."""
-    def default():
-        from ..convert.run import ConvertOptions, bundled_sample, convert
-        return convert(bundled_sample(), tmp, ConvertOptions(name="spot", fallback_shells=0)).asset
+    def converted(preset: str):
+        def make():
+            from ..convert.run import ConvertOptions, bundled_sample, convert
+            return convert(bundled_sample(), tmp, ConvertOptions(name=f"spot_{preset}", preset=preset,
+                                                                  fallback_shells=0)).asset
+        return make
     return {"long": (lambda: report._asset(tmp, "spot_default", 256, report.DEFAULT_SHELLS, report.HAIRS),
                      report.FULL.size[0]),
-            "default": (default, 512)}
+            "default": (converted("default"), 512), "short": (converted("short"), 512)}
 
 
 def main(argv=None) -> None:
@@ -59,7 +63,7 @@ def main(argv=None) -> None:
     from ..preview.render import Renderer, headless_context
     from .strands import StrandRenderer
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--asset", choices=("long", "default", "both"), default="both")
+    ap.add_argument("--asset", choices=("long", "default", "short", "all"), default="all")
     ap.add_argument("--steps", type=int, default=report.FULL.path_steps)
     ap.add_argument("--runs", type=int, default=report.FULL.runs)
     ap.add_argument("--size", type=int, help="frame width = height (default: the asset's, 320 or 512)")
@@ -74,7 +78,7 @@ def main(argv=None) -> None:
     ctx = headless_context()
     with tempfile.TemporaryDirectory() as tmp:
         for name, (make, size) in _assets(Path(tmp)).items():
-            if a.asset not in (name, "both"):
+            if a.asset not in (name, "all"):
                 continue
             size = a.size or size
             plan = dataclasses.replace(report.FULL, path_steps=a.steps, runs=a.runs, size=(size, size), lod_grid=grid)

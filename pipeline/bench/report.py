@@ -478,8 +478,8 @@ def write_report(folder: Path, out: Path, quick: bool, plan: Plan, elapsed: floa
               f"Bound: at most +{100 * LOD_RMSE_BOUND:.0f}% RMSE and +{100 * LOD_DSSIM_BOUND:.0f}% DSSIM: "
               f"{'met' if lod['ok'] else 'NOT met'}.", "", "![LOD over the path](lod.png)", "",
               "LOD settings swept, each timed in pairs against the fixed default like the row above (the product default "
-              "is the fastest within the bound on this asset and on spot's default asset at 512x512, whose denser fur "
-              "needs more shells: `python -m furpipe.bench.lod`; the timing noise here is about 10%):", ""]
+              "is the fastest within the bound on this asset and on spot's default and short-preset assets at 512x512, "
+              "whose denser fur needs more shells: `python -m furpipe.bench.lod`; the timing noise here is about 10%):", ""]
     lines += _table(["px per shell", "min shells", "fin px", "speed-up", "RMSE added", "DSSIM added", "within bound"],
                     [[f"{x['pps']:g}", x["min"], f"{x['finpx']:g}", f"{x['speedup']:.2f}x", f"{100 * x['drmse']:+.1f}%",
                       f"{100 * x['ddssim']:+.1f}%", "yes" if x["ok"] else "no"] for x in ls["grid"]])

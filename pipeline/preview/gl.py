@@ -29,10 +29,11 @@ class RenderOptions:
     fin_fade: tuple = (0.2, 0.45)    # |dot(edge normal, view)| where fins are full / gone
     skin_darken: float = 0.6
     lod: bool = False                # shells from the fur's projected length; fins only if it shows
-    # LOD: within its stated error bound over the bench's camera path on both of its assets,
-    # spot's default one at 512x512 and the report's sparse long fur at 320x320 (docs/benchmarks/lod.md;
-    # a shell per 4 px, tuned on the second alone, erred +23% RMSE and +43% DSSIM on the first)
-    lod_pixels_per_shell: float = 2.5
+    # LOD: within its stated error bound over the bench's camera path on spot's default asset and
+    # its short preset at 512x512, and the report's sparse long fur at 320x320 (docs/benchmarks/lod.md).
+    # A shell per 4 px, tuned on the last alone, erred +23% RMSE and +43% DSSIM on the first; a shell
+    # per 2.5 px, +12% and +25% on the short fur
+    lod_pixels_per_shell: float = 2.0
     lod_min_shells: int = 3
     lod_even: bool = True            # LOD draws shell counts that divide the texture's layers (even slabs)
     lod_fin_pixels: float = 1.0      # LOD draws no fins where the fur projects shorter than this
