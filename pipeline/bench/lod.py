@@ -46,7 +46,7 @@ def _assets(tmp: Path):
     def converted(preset: str):
         def make():
             from ..convert.run import ConvertOptions, bundled_sample, convert
-            return convert(bundled_sample(), tmp, ConvertOptions(name=f"spot_{preset}", preset=preset,
+            return convert(bundled_sample(), tmp, ConvertOptions(name=f"spot_preset_{preset}", preset=preset,
                                                                   fallback_shells=0)).asset
         return make
     return {"long": (lambda: report._asset(tmp, "spot_default", 256, report.DEFAULT_SHELLS, report.HAIRS),
@@ -84,9 +84,12 @@ def main(argv=None) -> None:
             plan = dataclasses.replace(report.FULL, path_steps=a.steps, runs=a.runs, size=(size, size), lod_grid=grid)
             r = Renderer(make(), ctx=ctx)
             print(f"\n## {name}: {size}x{size}\n")
-            ls = report.lod_section({"default": r, "sr": StrandRenderer(r)}, plan, Path(tmp), plt)
+            sr = StrandRenderer(r)
+            ls = report.lod_section({"default": r, "sr": sr}, plan, Path(tmp), plt)
             _print_section(ls, a.counts and [int(x) for x in a.counts.split(",")], r, plan)
+            sr.release()            # the next asset's strands: 4-7M of them fill this machine's memory
             r.release()
+            del ls, sr, r
     ctx.release()
 
 

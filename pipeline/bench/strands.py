@@ -211,6 +211,7 @@ class StrandRenderer:
         self.prog = ctx.program(vertex_shader=vs, fragment_shader=fs)
         hairs, tile = asset_hairs(renderer.stage)
         self.vaos = []
+        self.buffers = []
         self.count = 0
         for prim in renderer.index.prims.values():
             t = prim.topo
@@ -223,8 +224,18 @@ class StrandRenderer:
                     (("position", "3f"), ("tangent", "3f"), ("side", "1f"), ("width", "1f"),
                      ("albedo_st", "2f"), ("thinning", "1f"), ("height", "1f"))]
             ibo = ctx.buffer(a["index"].tobytes())
+            self.buffers += [b for b, _, _ in bufs] + [ibo]
             self.vaos.append((prim, ctx.vertex_array(self.prog, [b for b in bufs if b[2] in self.prog], ibo,
                                                      index_element_size=4)))
+
+    def release(self) -> None:
+        """Free the strands' vertex buffers: a few million strands hold gigabytes."""
+        for _, vao in self.vaos:
+            vao.release()
+        for b in self.buffers:
+            b.release()
+        self.prog.release()
+        self.vaos, self.buffers = [], []
 
     def draw(self, camera, size, supersample: int = 2) -> None:
         """Draw skin + strands at `supersample` x `size` into the renderer's framebuffer and wait."""
