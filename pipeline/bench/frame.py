@@ -77,7 +77,7 @@ def rounds(frames: int, n: int, baseline_path: str | None) -> tuple[list, list |
     the two alternated with the order flipped each round."""
     if not baseline_path:
         return [_child(frames, None) for _ in range(n)], None
-    from .metrics import alternated
+    from .metrics import alternated      # here, not at the top: the child runs this file alone, as `frame`
     return alternated(lambda: _child(frames, None), lambda: _child(frames, baseline_path), n)
 
 
@@ -89,8 +89,9 @@ def table(this: list, base: list | None) -> list[str]:
         if xs:
             out.append(f"| {who} | " + " | ".join(f"{np.median([x[k] for x in xs]):.1f}" for k in keys) + " |")
     if base:
+        from .metrics import round_ratio
         out += ["", "this / baseline, the median of the rounds' ratios: " + ", ".join(
-            f"azimuth {k} {np.median([x[k] / max(y[k], 1e-9) for x, y in zip(this, base)]):.2f}x" for k in keys)]
+            f"azimuth {k} {round_ratio(this, base, k):.2f}x" for k in keys)]
     return out
 
 

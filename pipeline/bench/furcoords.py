@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .geometry import _peak_rss_mb
-from .metrics import alternated, loglog_slope
+from .metrics import alternated, loglog_slope, round_ratio
 
 LEVELS = (5, 6, 7, 8)            # blob faces: 20k, 82k, 328k, 1.3M
 XATLAS_LEVELS = (5, 6)           # whole-mesh xatlas past 82k takes minutes and grows faster
@@ -104,9 +104,8 @@ def _paired_runs(a: tuple, b: tuple, runs: int = 5) -> tuple[dict, dict, float]:
     swings by 30-40% on this machine from one minute to the next: run in blocks (three converts,
     then three loads, as this bench did), the two met different minutes."""
     xs, ys = alternated(lambda: child(*a), lambda: child(*b), runs)
-    ratio = float(np.median([x["s"] / max(y["s"], 1e-9) for x, y in zip(xs, ys)]))
     a_run, b_run = (sorted(rs, key=lambda r: r["s"])[runs // 2] for rs in (xs, ys))
-    return a_run, b_run, ratio
+    return a_run, b_run, round_ratio(xs, ys, "s")
 
 
 def scaling(levels=LEVELS, xatlas_levels=XATLAS_LEVELS) -> dict:

@@ -65,6 +65,12 @@ def alternated(a, b, rounds: int) -> tuple[list, list]:
     return xs, ys
 
 
+def round_ratio(xs: list, ys: list, key: str) -> float:
+    """The median over rounds of x[key] / y[key], for alternated's results: each ratio within
+    one round, never the ratio of two medians taken in different minutes."""
+    return float(np.median([x[key] / max(y[key], 1e-9) for x, y in zip(xs, ys)]))
+
+
 def loglog_slope(x, y) -> float:
     """Least-squares slope of log y against log x (the exponent of a power law)."""
     x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
