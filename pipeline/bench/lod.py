@@ -73,8 +73,10 @@ def main(argv=None) -> None:
     d = RenderOptions()
     grid = tuple((float(p), d.lod_min_shells, d.lod_fin_pixels, d.lod_even) for p in a.pps.split(",")) if a.pps else ()
     if a.counts:
-        # the default with counts that need not divide the layers, and the setting used before even counts
-        grid += ((d.lod_pixels_per_shell, d.lod_min_shells, d.lod_fin_pixels, False), (2.0, 3, 1.0, False))
+        # the default with counts that need not divide the layers, and the setting used before even
+        # counts: once where they are the same (the default is now 2 px a shell too)
+        grid += tuple(dict.fromkeys(((d.lod_pixels_per_shell, d.lod_min_shells, d.lod_fin_pixels, False),
+                                     (2.0, 3, 1.0, False))))
     ctx = headless_context()
     with tempfile.TemporaryDirectory() as tmp:
         for name, (make, size) in _assets(Path(tmp)).items():
